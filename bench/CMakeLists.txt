@@ -13,3 +13,11 @@ foreach(source ${TAXIRL_BENCH_SOURCES})
   add_executable(${name} ${source})
   target_link_libraries(${name} PRIVATE ${TAXIRL_BENCH_LIBRARIES} benchmark::benchmark)
 endforeach()
+
+# Issue 10's service benchmarks: plain programs (their own main), driven by the scripts
+# beside them (bench/service_bench.py) and smoke-tested by CTest.
+add_executable(learner_load learner_load.cc)
+target_link_libraries(learner_load PRIVATE ${TAXIRL_BENCH_LIBRARIES})
+target_include_directories(learner_load PRIVATE ${TAXIRL_SOURCE_ROOT})
+add_executable(latency_relay latency_relay.cc)
+target_link_libraries(latency_relay PRIVATE CLI11::CLI11)
