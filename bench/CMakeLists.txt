@@ -21,3 +21,12 @@ target_link_libraries(learner_load PRIVATE ${TAXIRL_BENCH_LIBRARIES})
 target_include_directories(learner_load PRIVATE ${TAXIRL_SOURCE_ROOT})
 add_executable(latency_relay latency_relay.cc)
 target_link_libraries(latency_relay PRIVATE CLI11::CLI11)
+
+# Smoke test of the instruments above: they run and write well-formed JSON (no timing).
+if(TAXIRL_BUILD_TESTS AND TARGET taxi-learner)
+  find_package(Python3 REQUIRED COMPONENTS Interpreter)
+  add_test(NAME bench_instruments_smoke
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/smoke_test.py
+                   --build ${CMAKE_BINARY_DIR})
+  set_tests_properties(bench_instruments_smoke PROPERTIES TIMEOUT 60)
+endif()

@@ -309,7 +309,8 @@ struct Counters {
   int64_t stale = 0;
   int64_t other = 0;  // refused for another reason
   int64_t env_steps = 0;
-  double round_trip_seconds = 0;  // summed over replies
+  double round_trip_seconds = 0;        // summed over replies
+  double min_round_trip_seconds = 1e9;  // the transport's floor, least disturbed by the load
 };
 
 struct Client {
@@ -360,6 +361,7 @@ class LoadRun {
     for (Client& client : clients_) SendNext(&client);
     Pump(Clock::now() + ToDuration(warmup));
     const Counters before = counters_;
+    counters_.min_round_trip_seconds = 1e9;
     const auto server_before = ThreadCpuSeconds(server);
     const double client_before = ProcessCpuSeconds();
     const auto start = Clock::now();
@@ -379,9 +381,11 @@ class LoadRun {
 
  private:
   static Counters Difference(const Counters& a, const Counters& b) {
+    // The minimum is taken over the window only: Run() resets it when the window starts.
     return Counters{a.replies - b.replies,     a.applied - b.applied,
                     a.stale - b.stale,         a.other - b.other,
-                    a.env_steps - b.env_steps, a.round_trip_seconds - b.round_trip_seconds};
+                    a.env_steps - b.env_steps, a.round_trip_seconds - b.round_trip_seconds,
+                    a.min_round_trip_seconds};
   }
 
   // Every client registers; a refused or unanswered registration is retried (a learner may
@@ -450,7 +454,9 @@ class LoadRun {
     counters_.stale += stale;
     counters_.other += !applied && !stale;
     if (applied) counters_.env_steps += client->pending_steps;
-    counters_.round_trip_seconds += Seconds(Clock::now() - client->sent);
+    const double round_trip = Seconds(Clock::now() - client->sent);
+    counters_.round_trip_seconds += round_trip;
+    counters_.min_round_trip_seconds = std::min(counters_.min_round_trip_seconds, round_trip);
   }
 
   void Pump(Clock::time_point until) {
@@ -561,6 +567,7 @@ std::string PointJson(const PointResult& r, int clients) {
                 "\"env_steps_per_second\":%.0f,\"server_cpu_us_per_push\":%.3f,"
                 "\"server_busiest_thread_cpu_us_per_push\":%.3f,\"server_threads\":%d,"
                 "\"client_cpu_us_per_push\":%.3f,\"mean_round_trip_us\":%.2f,"
+                "\"min_round_trip_us\":%.2f,"
                 "\"server_cpu_share\":%.3f,\"server_lifetime_cpu_seconds\":%.4f,"
                 "\"stopped_clients\":%lld,\"clients\":%d",
                 r.seconds, static_cast<long long>(c.replies), static_cast<long long>(c.applied),
@@ -570,8 +577,8 @@ std::string PointJson(const PointResult& r, int clients) {
                 static_cast<double>(c.env_steps) / r.seconds, 1e6 * r.server_cpu_seconds / replies,
                 1e6 * r.server_busiest_thread_cpu_seconds / replies, r.server_threads,
                 1e6 * r.client_cpu_seconds / replies, 1e6 * c.round_trip_seconds / replies,
-                r.server_cpu_seconds / r.seconds, r.server_lifetime_cpu_seconds,
-                static_cast<long long>(r.stopped_clients), clients);
+                1e6 * c.min_round_trip_seconds, r.server_cpu_seconds / r.seconds,
+                r.server_lifetime_cpu_seconds, static_cast<long long>(r.stopped_clients), clients);
   std::string out = buffer;
   if (!r.learner_report.empty() && r.learner_report.front() == '{') {
     out += ",\"learner_report\":" + r.learner_report;
