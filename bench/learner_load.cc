@@ -43,6 +43,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iostream>
 #include <map>
 #include <optional>
@@ -62,6 +63,8 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 double Seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
+// A rate that is 0, not NaN, for a window that never ran (a failed point).
+double PerSecond(double count, double seconds) { return seconds > 0 ? count / seconds : 0.0; }
 Clock::duration ToDuration(double seconds) {
   return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds));
 }
@@ -153,6 +156,18 @@ int FreeLoopbackPort() {
   return ntohs(address.sin_port);
 }
 
+// The instruction count of a callgrind dump (its "summary:" or "totals:" line).
+double CallgrindTotal(const std::string& path) {
+  std::ifstream in(path);
+  for (std::string line; std::getline(in, line);) {
+    for (const char* key : {"summary: ", "totals: "}) {
+      if (line.rfind(key, 0) == 0) return std::stod(line.substr(std::strlen(key)));
+    }
+  }
+  std::fprintf(stderr, "learner_load: no instruction count in %s\n", path.c_str());
+  return 0;
+}
+
 // --- The child processes ---------------------------------------------------------------
 
 struct Child {
@@ -175,7 +190,7 @@ Child Spawn(const std::vector<std::string>& argv, const std::string& scratch_pre
   std::vector<char*> args;
   for (const std::string& arg : argv) args.push_back(const_cast<char*>(arg.c_str()));
   args.push_back(nullptr);
-  if (posix_spawn(&child.pid, args[0], &actions, nullptr, args.data(), environ) != 0) {
+  if (posix_spawnp(&child.pid, args[0], &actions, nullptr, args.data(), environ) != 0) {
     std::fprintf(stderr, "learner_load: cannot start %s\n", args[0]);
     std::exit(1);
   }
@@ -332,7 +347,8 @@ struct PointResult {
   double client_cpu_seconds = 0;
   double server_lifetime_cpu_seconds = 0;
   int64_t stopped_clients = 0;
-  std::string learner_report;  // the learner's --json report, if any
+  std::string learner_report;      // the learner's --json report, if any
+  double server_instructions = 0;  // with --callgrind: instructions over the window
   std::string failure;
 };
 
@@ -342,7 +358,9 @@ class LoadRun {
       : kind_(kind), pushes_(pushes), clients_(static_cast<size_t>(clients)) {}
 
   // Connects, registers (learner), runs `warmup` then measures `seconds`.
-  PointResult Run(const std::string& endpoint, pid_t server, double warmup, double seconds) {
+  // `window` is called when the measured window starts (true) and ends (false).
+  PointResult Run(const std::string& endpoint, pid_t server, double warmup, double seconds,
+                  const std::function<void(bool)>& window) {
     PointResult result;
     for (size_t k = 0; k < clients_.size(); ++k) {
       Client& client = clients_[k];
@@ -362,11 +380,13 @@ class LoadRun {
     Pump(Clock::now() + ToDuration(warmup));
     const Counters before = counters_;
     counters_.min_round_trip_seconds = 1e9;
+    window(true);
     const auto server_before = ThreadCpuSeconds(server);
     const double client_before = ProcessCpuSeconds();
     const auto start = Clock::now();
     Pump(start + ToDuration(seconds));
     result.seconds = Seconds(Clock::now() - start);
+    window(false);
     const auto server_after = ThreadCpuSeconds(server);
     const ServerCpu cpu = CpuBetween(server_before, server_after);
     result.server_cpu_seconds = cpu.total;
@@ -494,6 +514,7 @@ struct Settings {
   int max_staleness = 0;  // 0: max(16, 2K)
   std::vector<std::string> learner_args;
   int recorded_pushes = 64;
+  bool callgrind = false;
   double worker_seconds = 1.0;
   std::string out;
 };
@@ -539,10 +560,29 @@ PointResult RunPoint(const Settings& settings, ServerKind kind, int clients,
   } else {
     argv = {settings.self, "--serve-bare", endpoint, "--reply-bytes", std::to_string(reply_bytes)};
   }
+  if (settings.callgrind) {
+    argv.insert(argv.begin(), {"valgrind", "--tool=callgrind", "--quiet",
+                               "--callgrind-out-file=" + scratch + ".callgrind"});
+  }
   const Child child = Spawn(argv, scratch);
   LoadRun run(kind, clients, pushes);
-  PointResult result = run.Run(endpoint, child.pid, settings.warmup, settings.seconds);
+  // Under callgrind the counters are zeroed when the window starts and dumped when it ends:
+  // the dump holds the instructions of the window only, every thread included.
+  auto window = [&](bool starts) {
+    if (!settings.callgrind) return;
+    const std::string command = std::string("callgrind_control ") + (starts ? "-z " : "-d ") +
+                                std::to_string(child.pid) + " > /dev/null";
+    if (std::system(command.c_str()) != 0)
+      std::fprintf(stderr, "learner_load: %s failed\n", command.c_str());
+  };
+  PointResult result = run.Run(endpoint, child.pid, settings.warmup, settings.seconds, window);
   result.server_lifetime_cpu_seconds = Stop(child, std::chrono::seconds(10));
+  if (settings.callgrind) {
+    result.server_instructions = CallgrindTotal(scratch + ".callgrind.1");
+    for (const char* suffix : {".callgrind", ".callgrind.1"}) {
+      std::filesystem::remove(scratch + suffix);
+    }
+  }
   if (kind == ServerKind::kLearner) {
     std::string report = ReadFile(child.stdout_path);
     while (!report.empty() && (report.back() == '\n' || report.back() == ' ')) report.pop_back();
@@ -572,14 +612,18 @@ std::string PointJson(const PointResult& r, int clients) {
                 "\"stopped_clients\":%lld,\"clients\":%d",
                 r.seconds, static_cast<long long>(c.replies), static_cast<long long>(c.applied),
                 static_cast<long long>(c.stale), static_cast<long long>(c.other),
-                static_cast<double>(c.replies) / r.seconds,
-                static_cast<double>(c.applied) / r.seconds,
-                static_cast<double>(c.env_steps) / r.seconds, 1e6 * r.server_cpu_seconds / replies,
+                PerSecond(static_cast<double>(c.replies), r.seconds),
+                PerSecond(static_cast<double>(c.applied), r.seconds),
+                PerSecond(static_cast<double>(c.env_steps), r.seconds),
+                1e6 * r.server_cpu_seconds / replies,
                 1e6 * r.server_busiest_thread_cpu_seconds / replies, r.server_threads,
                 1e6 * r.client_cpu_seconds / replies, 1e6 * c.round_trip_seconds / replies,
-                1e6 * c.min_round_trip_seconds, r.server_cpu_seconds / r.seconds,
+                1e6 * c.min_round_trip_seconds, PerSecond(r.server_cpu_seconds, r.seconds),
                 r.server_lifetime_cpu_seconds, static_cast<long long>(r.stopped_clients), clients);
   std::string out = buffer;
+  if (r.server_instructions > 0) {
+    out += ",\"server_instructions_per_push\":" + std::to_string(r.server_instructions / replies);
+  }
   if (!r.learner_report.empty() && r.learner_report.front() == '{') {
     out += ",\"learner_report\":" + r.learner_report;
   }
@@ -618,7 +662,7 @@ int Main(const Settings& settings) {
   double worst_share = 1e9, worst_cpu = 0;
   for (size_t i = 0; i < settings.clients.size(); ++i) {
     const int k = settings.clients[i];
-    std::vector<double> learner_rates, bare_rates, learner_cpu, shares;
+    std::vector<double> learner_rates, bare_rates, learner_cpu, shares, learner_ir, bare_ir;
     std::ostringstream samples;
     for (int repeat = 0; repeat < settings.repeats; ++repeat) {
       // Learner and bare back to back, the order alternating, so both see the same load.
@@ -630,13 +674,18 @@ int Main(const Settings& settings) {
         bare = RunPoint(settings, ServerKind::kBare, k, &pushes, reply_bytes, serial++);
         learner = RunPoint(settings, ServerKind::kLearner, k, &pushes, reply_bytes, serial++);
       }
-      const double learner_rate = static_cast<double>(learner.counters.applied) / learner.seconds;
-      const double bare_rate = static_cast<double>(bare.counters.replies) / bare.seconds;
+      const double learner_rate =
+          PerSecond(static_cast<double>(learner.counters.applied), learner.seconds);
+      const double bare_rate = PerSecond(static_cast<double>(bare.counters.replies), bare.seconds);
       learner_rates.push_back(learner_rate);
       bare_rates.push_back(bare_rate);
       learner_cpu.push_back(1e6 * learner.server_cpu_seconds /
                             std::max<double>(1, static_cast<double>(learner.counters.replies)));
       shares.push_back(bare_rate > 0 ? learner_rate / bare_rate : 0);
+      learner_ir.push_back(learner.server_instructions /
+                           std::max<double>(1, static_cast<double>(learner.counters.replies)));
+      bare_ir.push_back(bare.server_instructions /
+                        std::max<double>(1, static_cast<double>(bare.counters.replies)));
       samples << (repeat ? "," : "") << "{\"learner\":" << PointJson(learner, k)
               << ",\"bare\":" << PointJson(bare, k) << "}";
       std::fprintf(stderr,
@@ -649,13 +698,15 @@ int Main(const Settings& settings) {
     worst_cpu = std::max(worst_cpu, cpu);
     share_target = share_target && share >= 0.8;
     cpu_target = cpu_target && cpu <= 10.0;
-    char summary[512];
+    char summary[768];
     std::snprintf(summary, sizeof(summary),
                   "{\"clients\":%d,\"learner_applied_per_second\":%.1f,"
                   "\"learner_env_steps_per_second\":%.0f,\"bare_replies_per_second\":%.1f,"
-                  "\"share\":%.3f,\"learner_cpu_us_per_push\":%.3f,\"samples\":[",
+                  "\"share\":%.3f,\"learner_cpu_us_per_push\":%.3f,"
+                  "\"learner_instructions_per_push\":%.0f,\"bare_instructions_per_reply\":%.0f,"
+                  "\"samples\":[",
                   k, Median(learner_rates), Median(learner_rates) * steps_per_push,
-                  Median(bare_rates), share, cpu);
+                  Median(bare_rates), share, cpu, Median(learner_ir), Median(bare_ir));
     points << (i ? ",\n    " : "") << summary << samples.str() << "]}";
   }
 
@@ -666,7 +717,8 @@ int Main(const Settings& settings) {
        << LoadAverage() << "\"},\n"
        << "  \"settings\":{\"transport\":\"" << settings.transport
        << "\",\"seconds\":" << settings.seconds << ",\"warmup\":" << settings.warmup
-       << ",\"repeats\":" << settings.repeats << ",\"max_staleness\":"
+       << ",\"repeats\":" << settings.repeats
+       << ",\"callgrind\":" << (settings.callgrind ? "true" : "false") << ",\"max_staleness\":"
        << (settings.max_staleness > 0 ? std::to_string(settings.max_staleness)
                                       : std::string("\"max(16, 2K)\""))
        << ",\"learner_args\":\"";
@@ -736,6 +788,9 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   app.add_option("--out", settings.out, "Write the JSON here instead of stdout");
+  app.add_flag("--callgrind", settings.callgrind,
+               "Run each server under valgrind's callgrind and report instructions per push "
+               "(independent of the machine's load; rates are then meaningless)");
   app.add_option("--serve-bare", bare_endpoint, "(internal) run the bare server on this endpoint");
   app.add_option("--reply-bytes", reply_bytes, "(internal) the bare server's reply size");
   CLI11_PARSE(app, argc, argv);

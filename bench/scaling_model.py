@@ -138,12 +138,20 @@ def main():
     parser.add_argument("--capacity", required=True, help="learner_load's JSON")
     parser.add_argument("--real", help="service_bench.py scaling's JSON")
     parser.add_argument("--cores", type=float, default=2, help="cores of the machine of --real")
+    parser.add_argument("--set", action="append", default=[], metavar="NAME=US",
+                        help="override an input, e.g. S_us=10 (what-if: a faster learner)")
     parser.add_argument("--out")
     parser.add_argument("--svg")
     args = parser.parse_args()
     with open(args.capacity) as f:
         capacity = json.load(f)
     p = inputs_from(capacity)
+    for item in args.set:
+        name, value = item.split("=", 1)
+        if name not in p:
+            raise SystemExit(f"scaling_model: --set: required one of {sorted(p)}, got {name}")
+        p[name] = float(value)
+    p["overridden"] = args.set
     curves = [dict(curve(p, 1, False), name="today, R=1")]
     for rollouts in [1, 2, 4, 8, 16, 32]:
         curves.append(dict(curve(p, rollouts, True), name=f"pipelined, R={rollouts}"))
