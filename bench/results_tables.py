@@ -61,11 +61,12 @@ def model_table(model):
           f"{i['saturating_clients']}; all threads {i['S_all_us']:.1f} us), L = {i['L_us']:.1f} us "
           f"(fastest bare round trip).\n")
     print("| model | " + " | ".join(f"{n}" for n in [1, 2, 4, 8, 16, 32, 64]) +
-          " | learner saturates at |")
-    print("| --- " * 9 + "|")
+          " | learner saturates at | steps/s at 1 / 16 workers |")
+    print("| --- " * 10 + "|")
     for c in model["curves"]:
+        at = {q["workers"]: q["steps_per_second"] for q in c["points"]}
         print(f"| {c['name']} | " + " | ".join(f"{q['speedup']:.1f}x" for q in c["points"]) +
-              f" | {c['saturation_workers']:.1f} workers |")
+              f" | {c['saturation_workers']:.1f} workers | {at[1]:,} / {at[16]:,} |")
     print()
     if "check_here" in model:
         print("| workers here (2 cores) | measured steps/s | model steps/s | measured speed-up | "
