@@ -110,8 +110,10 @@ def draw(svg, model, real):
         f.write("\n".join(lines) + "\n\n\n# workers measured_speedup model_here_speedup\n")
         for row in model.get("check_here", []):
             f.write(f"{row['workers']} {row['measured_speedup']} {row['model_speedup']}\n")
+    terminal = ("pngcairo size 760,480 font 'sans,10'" if svg.endswith(".png") else
+                "svg size 760,480 dynamic font 'sans,12' background '#ffffff'")
     script = f"""
-set terminal svg size 760,480 dynamic font 'sans,12' background '#ffffff'
+set terminal {terminal}
 set output '{svg}'
 set title 'taxirl A3C: speed-up against workers (issue 10, benchmark 3)'
 set xlabel 'workers (each on a core of its own; the learner on its own)'
@@ -123,6 +125,7 @@ set yrange [0.5:70]
 set key top left
 set grid
 plot '{data}' index 0 using 1:5 with lines dt 2 lc rgb '#999999' title 'ideal', \\
+     12 with lines dt 3 lc rgb '#9467bd' title 'target: 12x at 16 workers', \\
      '' index 0 using 1:2 with linespoints lw 2 lc rgb '#d62728' title 'model, today (Ack awaited, 1 rollout/push)', \\
      '' index 0 using 1:3 with linespoints lw 2 lc rgb '#1f77b4' title 'model, pipelined, 1 rollout/push', \\
      '' index 0 using 1:4 with linespoints lw 2 lc rgb '#2ca02c' title 'model, {chosen["name"]}', \\
@@ -141,7 +144,7 @@ def main():
     parser.add_argument("--set", action="append", default=[], metavar="NAME=US",
                         help="override an input, e.g. S_us=10 (what-if: a faster learner)")
     parser.add_argument("--out")
-    parser.add_argument("--svg")
+    parser.add_argument("--svg", help="the picture (SVG; a name ending in .png: PNG)")
     args = parser.parse_args()
     with open(args.capacity) as f:
         capacity = json.load(f)
