@@ -331,7 +331,7 @@ struct Counters {
 struct Client {
   zmq::socket_t socket;
   std::string id;
-  uint64_t version = 0;
+  uint64_t version = 0;  // of the weights it holds
   size_t next_push = 0;
   Clock::time_point sent;
   int64_t pending_steps = 0;
@@ -462,10 +462,13 @@ class LoadRun {
       client->stopped = true;
       return;
     }
-    if (reply.kind != LearnerReply::Kind::kAck) return;  // heartbeats
-    client->version = reply.version;
-    Count(client, reply.applied, reply.stale);
-    SendNext(client);
+    if (reply.weights_version) client->version = *reply.weights_version;
+    if (reply.kind == LearnerReply::Kind::kAck) {
+      Count(client, reply.applied, reply.stale);
+      if (!reply.weights_follow) SendNext(client);
+    } else if (reply.kind == LearnerReply::Kind::kWeights) {
+      SendNext(client);
+    }  // heartbeats and anything else: nothing to do
   }
 
   void Count(Client* client, bool applied, bool stale) {

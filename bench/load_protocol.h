@@ -11,6 +11,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -68,24 +69,28 @@ inline std::string RegisterFrame(const std::string& worker_id, uint64_t seed) {
   return EncodeEnvelope(&envelope);
 }
 
-// Stamps the sender and the version its gradient was computed from, and serializes.
-inline void PushFrame(RecordedPush* recorded, const std::string& worker_id, uint64_t version,
+// Stamps the sender and the version of the weights it holds (its gradient was computed
+// from them: a load client computes nothing), and serializes.
+inline void PushFrame(RecordedPush* recorded, const std::string& worker_id, uint64_t held_version,
                       std::string* frame) {
   wire::GradientPush* push = recorded->envelope.mutable_gradient_push();
   push->set_worker_id(worker_id);
-  push->set_version(version);
+  push->set_version(held_version);
   EncodeEnvelope(&recorded->envelope, frame);
 }
 
-// What one frame from the learner means to a load client.
+// What one frame from the learner means to a load client. A client answered with an Ack
+// sends its next push at once, unless weights_follow: then after the weights frame (kWeights),
+// as taxi-worker does.
 struct LearnerReply {
-  enum class Kind { kRegistered, kAck, kStop, kError, kOther, kUnreadable };
+  enum class Kind { kRegistered, kAck, kWeights, kStop, kError, kOther, kUnreadable };
   Kind kind = Kind::kUnreadable;
-  bool applied = false;  // kAck: the gradient was applied
-  bool stale = false;    // kAck: rejected as too old
-  bool stop = false;     // training is over (an Ack's flag, or a Stop)
-  uint64_t version = 0;  // kAck: the learner's version after the push
-  std::string error;     // kError: the learner's message
+  bool applied = false;                     // kAck: the gradient was applied
+  bool stale = false;                       // kAck: rejected as too old
+  bool stop = false;                        // training is over
+  bool weights_follow = false;              // kAck: a weights frame comes next
+  std::optional<uint64_t> weights_version;  // the version of weights this frame carries
+  std::string error;                        // kError: the learner's message
 };
 
 inline LearnerReply ReadLearnerReply(std::string_view frame, wire::Envelope* scratch) {
@@ -100,7 +105,11 @@ inline LearnerReply ReadLearnerReply(std::string_view frame, wire::Envelope* scr
       reply.applied = scratch->ack().verdict() == wire::Ack::VERDICT_APPLIED;
       reply.stale = scratch->ack().verdict() == wire::Ack::VERDICT_STALE;
       reply.stop = scratch->ack().stop();
-      reply.version = scratch->ack().version();
+      if (scratch->ack().has_weights()) reply.weights_version = scratch->ack().weights().version();
+      break;
+    case wire::Envelope::kWeightsReply:
+      reply.kind = LearnerReply::Kind::kWeights;
+      reply.weights_version = scratch->weights_reply().version();
       break;
     case wire::Envelope::kStop:
       reply.kind = LearnerReply::Kind::kStop;
