@@ -151,7 +151,9 @@ TEST(ExactScorerTest, StochasticScoreOfADeterministicPolicyMatchesTheDeterminist
   for (int s = 0; s < scorer.model().num_states; s += 7) policy[s] = kPickup;
   const PolicyScore deterministic = scorer.ScoreDeterministic(policy);
   const PolicyScore stochastic = scorer.ScoreStochastic(PolicyProbabilities(policy));
-  EXPECT_DOUBLE_EQ(deterministic.score, stochastic.score);
+  // Two dynamic programmes (one action per state, a sum over probabilities) round apart by
+  // a few ulps per step over 200 steps: 1e-9 relative is far below any score difference.
+  EXPECT_NEAR(deterministic.score, stochastic.score, 1e-9 * std::abs(deterministic.score));
   EXPECT_DOUBLE_EQ(deterministic.optimal_action_share, stochastic.optimal_action_share);
   EXPECT_LT(deterministic.optimal_action_share, 1.0);
   EXPECT_GT(deterministic.gap, 1.0);

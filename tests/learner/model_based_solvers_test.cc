@@ -69,7 +69,10 @@ TEST(ModelBasedSolversTest, ValueAndPolicyIterationAgreeOnEveryVariant) {
     EXPECT_LT(vi->bellman_residual, vi_options.tolerance);
     // The solver's fused extraction gives what the plain functions give.
     EXPECT_EQ(vi->policy, ExtractPolicy(model, v.gamma, vi->values));
-    EXPECT_EQ(vi->bellman_residual, BellmanResidual(model, v.gamma, vi->values));
+    // The fused sweep and the plain BellmanResidual sum in different orders (and -march=native
+    // may contract them into FMAs on one CPU and not another), so they agree to rounding, not
+    // to the bit: 1e-12 is ~100 ulps of the largest |V| (~100) these games reach.
+    EXPECT_NEAR(vi->bellman_residual, BellmanResidual(model, v.gamma, vi->values), 1e-12);
 
     for (PolicyEvaluationMethod method :
          {PolicyEvaluationMethod::kExact, PolicyEvaluationMethod::kIterative}) {
