@@ -98,8 +98,8 @@ std::optional<int> Parse(CLI::App* app, int argc, const char* const* argv) {
     std::cout << app->help("", CLI::AppFormatMode::All);
     return kExitOk;
   } catch (const CLI::ParseError& error) {
-    std::cerr << app->get_name() << ": error: " << error.what() << EnvironmentSource(*app, error, argc, argv)
-              << "\n"
+    std::cerr << app->get_name() << ": error: " << error.what()
+              << EnvironmentSource(*app, error, argc, argv) << "\n"
               << "Run '" << app->get_name() << " --help' for the options and what they accept.\n";
     return kExitUsage;
   }

@@ -31,9 +31,7 @@ class [[nodiscard]] Status {
   static Status Corruption(std::string message) {
     return Status(Code::kCorruption, std::move(message));
   }
-  static Status IoError(std::string message) {
-    return Status(Code::kIoError, std::move(message));
-  }
+  static Status IoError(std::string message) { return Status(Code::kIoError, std::move(message)); }
   static Status Unavailable(std::string message) {
     return Status(Code::kUnavailable, std::move(message));
   }
@@ -57,7 +55,7 @@ class [[nodiscard]] Status {
 template <typename T>
 class [[nodiscard]] Result {
  public:
-  Result(T value) : value_(std::move(value)) {}  // NOLINT: implicit, like absl::StatusOr
+  Result(T value) : value_(std::move(value)) {}         // NOLINT: implicit, like absl::StatusOr
   Result(Status status) : status_(std::move(status)) {  // NOLINT
     if (status_.ok()) std::abort();  // an OK Status carries no value: a programmer error
   }

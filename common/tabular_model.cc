@@ -50,9 +50,9 @@ void WriteModel(const TabularModel& model, ModelFormat format, std::ostream& out
   if (format == ModelFormat::kCsv) {
     out << "state,action,probability,next_state,reward,terminal\n";
   } else {
-    out << "{\"game\":\"" << GameName(model.config.game) << "\",\"rainy\":"
-        << (model.config.rainy() ? "true" : "false") << ",\"num_states\":" << model.num_states
-        << ",\"num_actions\":" << kNumActions
+    out << "{\"game\":\"" << GameName(model.config.game)
+        << "\",\"rainy\":" << (model.config.rainy() ? "true" : "false")
+        << ",\"num_states\":" << model.num_states << ",\"num_actions\":" << kNumActions
         << ",\"columns\":[\"state\",\"action\",\"probability\",\"next_state\",\"reward\","
            "\"terminal\"],\"transitions\":[";
   }
@@ -63,8 +63,8 @@ void WriteModel(const TabularModel& model, ModelFormat format, std::ostream& out
         const std::string_view p = ShortestDecimal(model.probability[i], probability);
         const std::string_view r = ShortestDecimal(model.reward[i], reward);
         if (format == ModelFormat::kCsv) {
-          out << state << ',' << action << ',' << p << ',' << model.next_state[i] << ',' << r
-              << ',' << int{model.terminal[i]} << '\n';
+          out << state << ',' << action << ',' << p << ',' << model.next_state[i] << ',' << r << ','
+              << int{model.terminal[i]} << '\n';
         } else {
           out << (first ? "[" : ",[") << state << ',' << action << ',' << p << ','
               << model.next_state[i] << ',' << r << ',' << (model.terminal[i] ? "true" : "false")

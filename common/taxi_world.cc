@@ -39,7 +39,8 @@ constexpr auto kOpenMoves = ComputeOpenMoves();
 constexpr std::array<std::array<int8_t, kGridSize>, kGridSize> ComputeStandAt() {
   std::array<std::array<int8_t, kGridSize>, kGridSize> stand{};
   for (auto& row : stand) row.fill(-1);
-  for (int i = 0; i < kNumStands; ++i) stand[kStands[i].row][kStands[i].col] = static_cast<int8_t>(i);
+  for (int i = 0; i < kNumStands; ++i)
+    stand[kStands[i].row][kStands[i].col] = static_cast<int8_t>(i);
   return stand;
 }
 constexpr auto kStandAt = ComputeStandAt();
@@ -174,11 +175,11 @@ Status GameConfig::Validate() const {
 
 std::string GameConfig::Describe() const {
   char buffer[160];
-  std::snprintf(buffer, sizeof(buffer), "%s, %s, rewards %g/%+g/%g, time limit %d",
-                game == Game::kClassic ? "classic" : "three passengers",
-                rainy() ? ("rainy p=" + std::to_string(move_success_probability)).c_str()
-                        : "dry roads",
-                rewards.step, rewards.delivery, rewards.illegal, time_limit);
+  std::snprintf(
+      buffer, sizeof(buffer), "%s, %s, rewards %g/%+g/%g, time limit %d",
+      game == Game::kClassic ? "classic" : "three passengers",
+      rainy() ? ("rainy p=" + std::to_string(move_success_probability)).c_str() : "dry roads",
+      rewards.step, rewards.delivery, rewards.illegal, time_limit);
   return buffer;
 }
 
@@ -263,8 +264,7 @@ namespace {
 // The rare step with chance in a dry game: a delivery that brings the next passenger,
 // sampled from ListOutcomes()' 12 respawns. Kept out of line so that the common step
 // stays small.
-[[gnu::noinline]] Outcome SampleRespawn(const GameConfig& config, int state, int action,
-                                        Rng& rng) {
+[[gnu::noinline]] Outcome SampleRespawn(const GameConfig& config, int state, int action, Rng& rng) {
   OutcomeList outcomes;
   ListOutcomes(config, state, action, &outcomes);
   double u = rng.UniformDouble();
@@ -298,8 +298,8 @@ StepResult TaxiWorld::Step(int action) {
   double reward;
   bool terminal;
   uint8_t mask;
-  if (dry.reward != kDeliveryReward ||
-      !RespawnsAfterDelivery(config_, state_ / kClassicStates)) [[likely]] {
+  if (dry.reward != kDeliveryReward || !RespawnsAfterDelivery(config_, state_ / kClassicStates))
+      [[likely]] {
     state_ = dry.next_state;
     reward = RewardOf(config_.rewards, dry.reward);
     terminal = dry.reward == kDeliveryReward;

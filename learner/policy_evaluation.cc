@@ -3,7 +3,6 @@
 #include <Eigen/Dense>
 #include <Eigen/SparseCore>
 #include <Eigen/SparseLU>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdint>

@@ -1,7 +1,6 @@
 #include "learner/value_iteration.h"
 
 #include <Eigen/Core>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>

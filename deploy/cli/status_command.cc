@@ -2,12 +2,12 @@
 // envelope), prints them and exits 0 when it answers in time, 1 otherwise. This is the
 // health check of the container image and the Kubernetes probes:
 //   taxi status --connect tcp://127.0.0.1:5555
+#include <fmt/format.h>
+
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <iostream>
-
-#include <fmt/format.h>
 
 #include "common/cli.h"
 #include "common/transport.h"
@@ -89,9 +89,10 @@ int LearnerStatus(int argc, const char* const* argv) {
           "\"game\":\"%s\"}\n",
           static_cast<unsigned long long>(s.version()), s.workers_alive(),
           static_cast<long long>(s.env_steps()), static_cast<long long>(s.updates()),
-          number(s.score()).c_str(), number(s.gap()).c_str(), s.solved() ? "true" : "false", s.finished() ? "true" : "false",
-          s.steps_per_second(), static_cast<long long>(s.rejected_stale()),
-          static_cast<long long>(s.malformed_frames()), s.algorithm().c_str(), s.game().c_str());
+          number(s.score()).c_str(), number(s.gap()).c_str(), s.solved() ? "true" : "false",
+          s.finished() ? "true" : "false", s.steps_per_second(),
+          static_cast<long long>(s.rejected_stale()), static_cast<long long>(s.malformed_frames()),
+          s.algorithm().c_str(), s.game().c_str());
     } else {
       std::printf(
           "learner at %s: %s on %s%s\n  version %llu, %d workers alive, %lld env steps, "

@@ -22,7 +22,8 @@ const Command kCommands[] = {
     {"train", taxirl::commands::Train, "train an a3c, a2c or vpg agent (--in-process: no sockets)"},
     {"eval", taxirl::commands::Eval, "score a saved model exactly (greedy and stochastic)"},
     {"watch", taxirl::commands::Watch, "show a saved agent driving, step by step"},
-    {"status", taxirl::commands::LearnerStatus, "ask a running learner for its stats (health check)"},
+    {"status", taxirl::commands::LearnerStatus,
+     "ask a running learner for its stats (health check)"},
     {"keygen", taxirl::commands::Keygen, "write a CURVE key pair for learner or worker"},
 };
 
