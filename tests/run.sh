@@ -1,16 +1,39 @@
 #!/usr/bin/env bash
-# Builds taxirl (warnings are errors) and runs every test. The README's test command.
-# Under CI (CI=true), or with TAXIRL_CONTAINER_TEST=1, it also runs the real container test
-# (deploy/container-test.sh: Docker image, docker-compose with scaling), which skips itself
-# with a message where dockerd cannot start.
+# Builds taxirl (warnings are errors), checks the formatting and runs every test. The
+# README's test command.
+# Under CI (CI=true), or with TAXIRL_FULL_TEST=1, it also runs the stages only CI needs:
+#   - the portable build (-DTAXIRL_NATIVE=OFF, what the Docker image ships) and the whole
+#     suite again on it, so the native and the portable instruction sets are both tested;
+#   - the real container test (deploy/container-test.sh: Docker image, docker-compose with
+#     scaling), which skips itself with a message where dockerd cannot start.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-bash deploy/install-deps.sh
-cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DTAXIRL_WERROR=ON
-cmake --build build
-ctest --test-dir build --output-on-failure --timeout 600 -j2
+full=0
+{ [ "${CI:-}" = true ] || [ "${TAXIRL_FULL_TEST:-0}" = 1 ]; } && full=1
 
-if [ "${CI:-}" = true ] || [ "${TAXIRL_CONTAINER_TEST:-0}" = 1 ]; then
+stage() { printf '\n=== %s (%s)\n' "$1" "$(date -u +%H:%M:%S)"; }
+
+# Builds into $1 with the extra CMake arguments that follow, then runs the whole suite there.
+build_and_test() {
+  local dir=$1
+  shift
+  cmake -S . -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=Release -DTAXIRL_WERROR=ON "$@"
+  cmake --build "$dir"
+  ctest --test-dir "$dir" --output-on-failure --timeout 600 -j2
+}
+
+stage "dependencies"
+bash deploy/install-deps.sh
+stage "format"
+bash tests/check-format.sh
+stage "native build and tests"
+build_and_test build
+
+if [ "$full" = 1 ]; then
+  stage "portable build and tests (-DTAXIRL_NATIVE=OFF)"
+  build_and_test build-portable -DTAXIRL_NATIVE=OFF -DTAXIRL_BUILD_BENCH=OFF
+  stage "container test"
   bash deploy/container-test.sh
 fi
+stage "done"
