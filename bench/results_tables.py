@@ -63,7 +63,7 @@ def model_table(model):
     print("| model | " + " | ".join(f"{n}" for n in [1, 2, 4, 8, 16, 32, 64]) +
           " | learner saturates at | steps/s at 1 / 16 workers |")
     print("| --- " * 10 + "|")
-    for c in model["curves"]:
+    for c in model["curves"] + ([model["defaults"]] if "defaults" in model else []):
         at = {q["workers"]: q["steps_per_second"] for q in c["points"]}
         print(f"| {c['name']} | " + " | ".join(f"{q['speedup']:.1f}x" for q in c["points"]) +
               f" | {c['saturation_workers']:.1f} workers | {at[1]:,} / {at[16]:,} |")

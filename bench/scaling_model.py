@@ -64,7 +64,9 @@ def inputs_from(capacity):
         "S_us": best_sample["learner"]["server_busiest_thread_cpu_us_per_push"],
         "S_all_us": best_sample["learner"]["server_cpu_us_per_push"],
         "L_us": wire,
-        "steps_per_rollout": capacity["model"]["env_steps_per_push"],
+        "steps_per_rollout": worker["env_steps_per_push"],  # one rollout, timed alone
+        "recorded_rollouts_per_push": round(capacity["model"]["env_steps_per_push"]
+                                            / worker["env_steps_per_push"]),
         "saturating_clients": best["clients"],
         "learner_capacity_pushes_per_second": best["learner_applied_per_second"],
     }
@@ -143,6 +145,11 @@ def main():
     parser.add_argument("--cores", type=float, default=2, help="cores of the machine of --real")
     parser.add_argument("--set", action="append", default=[], metavar="NAME=US",
                         help="override an input, e.g. S_us=10 (what-if: a faster learner)")
+    parser.add_argument("--default-rollouts", type=int,
+                        help="rollouts per push of the chosen defaults (default: those of the "
+                             "pushes learner_load recorded)")
+    parser.add_argument("--default-overlap", choices=["on", "off"], default="off",
+                        help="whether the default worker computes while its push travels")
     parser.add_argument("--out")
     parser.add_argument("--svg", help="the picture (SVG; a name ending in .png: PNG)")
     args = parser.parse_args()
@@ -158,6 +165,9 @@ def main():
     curves = [dict(curve(p, 1, False), name="today, R=1")]
     for rollouts in [1, 2, 4, 8, 16, 32]:
         curves.append(dict(curve(p, rollouts, True), name=f"pipelined, R={rollouts}"))
+    rollouts = args.default_rollouts or p["recorded_rollouts_per_push"]
+    defaults = dict(curve(p, rollouts, args.default_overlap == "on"),
+                    name=f"chosen defaults (R={rollouts}, overlap {args.default_overlap})")
     needed = next((c for c in curves[1:] if speedup_at(c, 16) >= 12), None)
     # The learner demand per push that would give 12x at 16 workers today (R=1, no overlap).
     think = p["c_us"] + p["o_us"] + p["L_us"]
@@ -173,6 +183,8 @@ def main():
              "speedup_at_16_today": speedup_at(curves[0], 16),
              "speedup_at_16_pipelined_R1": speedup_at(curves[1], 16),
              "target_12x_at_16_met_today": speedup_at(curves[0], 16) >= 12,
+             "defaults": defaults, "speedup_at_16_defaults": speedup_at(defaults, 16),
+             "target_12x_at_16_met_with_defaults": speedup_at(defaults, 16) >= 12,
              "learner_us_per_push_needed_for_12x_today": s_needed,
              "rollouts_needed_name": needed["name"] if needed else None,
              "capacity_load": capacity["machine"]}
