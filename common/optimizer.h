@@ -62,10 +62,15 @@ class Optimizer {
 enum class ScheduleKind { kConstant, kLinear };
 std::string_view ScheduleName(ScheduleKind kind);  // "constant", "linear"
 
+// The one default learning rate of the project: twice the A3C peers' 7e-4, 25% fewer
+// steps to solved over 5 seeds of 5 (bench/RESULTS.md, issue 4). TrainOptions and the
+// parameter server take it from here.
+inline constexpr double kDefaultLearningRate = 1.4e-3;
+
 // The learning rate as a function of the environment steps taken so far.
 struct LearningRateSchedule {
   ScheduleKind kind = ScheduleKind::kConstant;
-  double base = 7e-4;       // the rate at step 0
+  double base = kDefaultLearningRate;  // the rate at step 0
   int64_t decay_steps = 0;  // kLinear: the rate falls linearly to 0 at this many steps
 
   double At(int64_t env_steps) const;

@@ -98,6 +98,14 @@ Status TrainOptions::Validate() const {
   if (max_staleness < 0) {
     return Required("max-staleness", ">= 0", std::to_string(max_staleness));
   }
+  if (rollouts_per_push < 1 || rollouts_per_push > kMaxRolloutsPerPush) {
+    return Required("rollouts-per-push", "in [1, " + std::to_string(kMaxRolloutsPerPush) + "]",
+                    std::to_string(rollouts_per_push));
+  }
+  if (max_weights_lag < 0 || max_weights_lag > max_staleness) {
+    return Required("max-weights-lag", "in [0, max-staleness = " + std::to_string(max_staleness) + "]",
+                    std::to_string(max_weights_lag));
+  }
   return Status::Ok();
 }
 
@@ -179,6 +187,13 @@ void AddTrainOptions(CLI::App* app, TrainOptions* o) {
                        &o->stop_when_solved, "Stop at the first exact check with gap < 0.01");
   app->add_option("--max-staleness", o->max_staleness,
                   "Distributed: reject gradients more than this many versions old")
+      ->capture_default_str();
+  app->add_option("--rollouts-per-push", o->rollouts_per_push,
+                  "Distributed a3c/vpg: rollouts a worker sums into one gradient push")
+      ->capture_default_str();
+  app->add_option("--max-weights-lag", o->max_weights_lag,
+                  "Distributed: send a worker fresh weights only when its copy is more than "
+                  "this many versions old")
       ->capture_default_str();
   app->add_option("--checkpoint", o->checkpoint, "Save the final model to this file")
       ->capture_default_str();

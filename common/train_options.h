@@ -32,6 +32,9 @@ std::string_view BaselineName(Baseline baseline);  // "none", "learned"
 
 enum class StopWhenSolved { kNo, kYes };
 
+// The most rollouts a worker sums into one push: beyond it a push carries seconds of work.
+inline constexpr int kMaxRolloutsPerPush = 1024;
+
 struct TrainOptions {
   // --- What is trained ---
   Algorithm algorithm = Algorithm::kA3c;
@@ -48,7 +51,7 @@ struct TrainOptions {
 
   // --- The optimiser (held by the parameter server) ---
   OptimizerKind optimizer = OptimizerKind::kRmsProp;
-  double learning_rate = 1.4e-3;  // twice the peers' 7e-4: 25% fewer steps, 5 seeds of 5
+  double learning_rate = kDefaultLearningRate;  // common/optimizer.h says why
   ScheduleKind lr_schedule = ScheduleKind::kConstant;
   // kLinear: env steps over which the rate falls to 0; 0 means max_steps.
   int64_t lr_decay_steps = 0;
@@ -81,6 +84,14 @@ struct TrainOptions {
 
   // --- The distributed learner (issue 5) ---
   int max_staleness = 16;  // a gradient from more than this many versions ago is rejected
+  // a3c, vpg: rollouts a worker sums into one gradient push, all from the same weights.
+  // More work per push amortises the round trip (issue 10: the sweep behind the default
+  // is in bench/RESULTS.md); 1 is the paper's one push per rollout. In-process training
+  // ignores it. a2c keeps one rollout per push (its step is the mean over workers).
+  int rollouts_per_push = 1;
+  // The learner sends fresh weights with an Ack only when the worker's copy is more than
+  // this many versions behind; 0: whenever there are newer ones.
+  int max_weights_lag = 0;
 
   // --- Checkpoints (written by the checkpoint code, issue 4) ---
   std::string checkpoint;  // file to save the final model to; empty: none

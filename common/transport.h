@@ -1,18 +1,20 @@
 // The transport seam: how the learner and the workers move frames (SPEC 6).
 //
 // The learner's and the worker's logic talk only to these two small interfaces; one frame
-// is one serialized wire message (proto/taxirl.proto), never interpreted here. Two
-// implementations:
-//   - ZeroMQ (BindZmqServer / ConnectZmqClient): a ROUTER on the learner, a DEALER on each
-//     worker, optionally authenticated and encrypted with CURVE. This file pair is the
-//     only place in taxirl that includes ZeroMQ.
-//   - FakeNetwork: an in-memory network with fault switches (drop, corrupt, delay), so the
-//     service logic is tested without sockets.
+// is one serialized wire message (proto/taxirl.proto), never interpreted here. The ZeroMQ
+// implementation (BindZmqServer / ConnectZmqClient, common/zmq_transport.cc) is a ROUTER
+// on the learner and a DEALER on each worker, optionally authenticated and encrypted with
+// CURVE (keys: common/curve_keys.h); it is the only place in taxirl that includes ZeroMQ.
+// Tests use an in-memory fake with fault switches (tests/testing/fake_network.h).
 // "Nothing arrived in time" is an empty optional, not an error; a Status is returned only
 // when the transport itself failed.
 //
+// Received bytes are handed out without a copy (FrameBytes holds the transport's own
+// buffer), and a frame sent to many peers can be shared (SendShared): the learner's
+// weights go out once per version, whatever the number of workers.
+//
 // Thread safety: a transport object is used by one thread at a time (ZeroMQ sockets are
-// not thread-safe). FakeNetwork and the transports it makes may live on different threads.
+// not thread-safe).
 #pragma once
 
 #include <chrono>
@@ -21,8 +23,10 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
+#include "common/curve_keys.h"
 #include "common/status.h"
 
 namespace taxirl {
@@ -31,9 +35,37 @@ namespace taxirl {
 // bytes, new for every connection, so a reconnecting worker gets a new one.
 using PeerId = std::string;
 
+// The bytes of one received frame, owned without a copy: a ZeroMQ message's own buffer, or
+// a string. Move-only; the bytes live as long as this object.
+class FrameBytes {
+ public:
+  FrameBytes() = default;
+  explicit FrameBytes(std::string bytes)
+      : FrameBytes(new std::string(std::move(bytes)), &DeleteString, {}) {
+    view_ = *static_cast<const std::string*>(owner_.get());
+  }
+  // Takes `owner`, which keeps `bytes` alive until `release(owner)`.
+  FrameBytes(void* owner, void (*release)(void*), std::string_view bytes)
+      : owner_(owner, release), view_(bytes) {}
+
+  std::string_view view() const { return view_; }
+  operator std::string_view() const { return view_; }  // NOLINT: a frame is its bytes
+  const char* data() const { return view_.data(); }
+  size_t size() const { return view_.size(); }
+  bool empty() const { return view_.empty(); }
+  char operator[](size_t i) const { return view_[i]; }
+  friend bool operator==(const FrameBytes& a, std::string_view b) { return a.view_ == b; }
+
+ private:
+  static void NoRelease(void*) {}
+  static void DeleteString(void* owned) { delete static_cast<std::string*>(owned); }
+  std::unique_ptr<void, void (*)(void*)> owner_{nullptr, &NoRelease};
+  std::string_view view_;
+};
+
 struct ServerMessage {
   PeerId peer;
-  std::string payload;  // the first payload frame
+  FrameBytes payload;  // the first payload frame
   // Payload frames the peer sent as one message; the protocol allows exactly 1, so any
   // other count is a malformed message (the extra frames are read and discarded).
   int num_frames = 1;
@@ -54,6 +86,12 @@ class ServerTransport {
   // are dropped, as a ROUTER does.
   virtual Status Send(const PeerId& peer, std::string_view payload) = 0;
 
+  // Queues the shared `frame` for `peer` without copying it where the transport can (the
+  // buffer is kept alive until sent); the same frame may go to any number of peers.
+  virtual Status SendShared(const PeerId& peer, const std::shared_ptr<const std::string>& frame) {
+    return Send(peer, *frame);
+  }
+
   // CURVE handshakes refused because the client key was not on the allowed list.
   virtual int64_t denied_handshakes() const { return 0; }
 };
@@ -63,7 +101,7 @@ class ClientTransport {
  public:
   virtual ~ClientTransport() = default;
 
-  virtual Result<std::optional<std::string>> Receive(std::chrono::milliseconds timeout) = 0;
+  virtual Result<std::optional<FrameBytes>> Receive(std::chrono::milliseconds timeout) = 0;
 
   // Queues `payload` for the server; fails with kUnavailable when the queue is full.
   virtual Status Send(std::string_view payload) = 0;
@@ -71,12 +109,6 @@ class ClientTransport {
   // Drops the connection and whatever is queued either way, and connects again to the
   // same endpoint: the Paranoid Pirate's reconnect after the server went silent.
   virtual Status Reconnect() = 0;
-};
-
-// A CURVE key pair, both keys Z85-encoded (40 characters).
-struct CurveKeyPair {
-  std::string public_key;
-  std::string secret_key;
 };
 
 struct ServerSecurity {
@@ -109,50 +141,5 @@ Result<std::unique_ptr<ServerTransport>> BindZmqServer(const std::string& endpoi
 // frames are queued until one is.
 Result<std::unique_ptr<ClientTransport>> ConnectZmqClient(const std::string& endpoint,
                                                           const ClientSecurity& security = {});
-
-// A fresh CURVE key pair (zmq_curve_keypair). Fails when libzmq was built without CURVE.
-Result<CurveKeyPair> GenerateCurveKeyPair();
-
-// Key files, as `taxi keygen --out DIR --name NAME` writes them:
-//   NAME.key  (mode 0600): two lines `public-key = <z85>` and `secret-key = <z85>`;
-//   NAME.pub: one line `public-key = <z85>`.
-// A list of allowed clients is any file of such lines, `#` comments allowed (the .pub
-// files concatenated); bare 40-character Z85 keys on a line are accepted as well.
-// (Comments are whole lines: '#' is also a Z85 digit.)
-Status WriteCurveKeyFiles(const std::string& directory, const std::string& name,
-                          const CurveKeyPair& keys);
-Result<CurveKeyPair> ReadCurveKeyPair(const std::string& path);
-Result<std::vector<std::string>> ReadCurvePublicKeys(const std::string& path);
-
-// The in-memory network. One server per network; any number of clients.
-class FakeNetwork {
- public:
-  // Fault switches, applied to every frame in either direction from the next one on.
-  struct Faults {
-    double drop_probability = 0.0;       // the frame vanishes
-    double corrupt_probability = 0.0;    // one byte of the frame is flipped
-    std::chrono::milliseconds delay{0};  // the frame is delivered this much later
-    uint64_t seed = 1;                   // of the stream that decides drops and corruptions
-  };
-
-  FakeNetwork();
-  ~FakeNetwork();
-  FakeNetwork(const FakeNetwork&) = delete;
-  FakeNetwork& operator=(const FakeNetwork&) = delete;
-
-  void set_faults(const Faults& faults);
-  int64_t dropped_frames() const;
-  int64_t corrupted_frames() const;
-
-  // The server end; at most one at a time per network.
-  std::unique_ptr<ServerTransport> Bind(const std::string& endpoint = "fake://learner");
-  // A new client end, with a new PeerId.
-  std::unique_ptr<ClientTransport> Connect();
-
-  struct State;  // shared with the transports, which may outlive the network
-
- private:
-  std::shared_ptr<State> state_;
-};
 
 }  // namespace taxirl

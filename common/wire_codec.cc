@@ -160,6 +160,7 @@ void TrainOptionsToWire(const TrainOptions& options, wire::TrainOptions* out) {
   out->set_value_coefficient(options.value_coefficient);
   out->set_reward_scale(options.reward_scale);
   out->set_action_masking(options.masking == Masking::kOn);
+  out->set_rollouts_per_push(options.rollouts_per_push);
 }
 
 Status TrainOptionsFromWire(const wire::TrainOptions& in, TrainOptions* options) {
@@ -184,7 +185,17 @@ Status TrainOptionsFromWire(const wire::TrainOptions& in, TrainOptions* options)
   options->value_coefficient = in.value_coefficient();
   options->reward_scale = in.reward_scale();
   options->masking = in.action_masking() ? Masking::kOn : Masking::kOff;
+  options->rollouts_per_push = in.rollouts_per_push();
   return options->Validate();
+}
+
+std::shared_ptr<const std::string> EncodeWeightsFrame(const Eigen::VectorXf& weights,
+                                                      uint64_t version) {
+  wire::Envelope envelope;
+  EncodeWeights(weights, version, envelope.mutable_weights_reply());
+  auto frame = std::make_shared<std::string>();
+  EncodeEnvelope(&envelope, frame.get());
+  return frame;
 }
 
 void EncodeWeights(const Eigen::VectorXf& weights, uint64_t version, wire::WeightsReply* out) {

@@ -12,6 +12,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <string_view>
 
@@ -24,7 +25,9 @@
 namespace taxirl {
 
 // Envelope.protocol_version of this build. Bump on a change an older peer would misread.
-inline constexpr uint32_t kProtocolVersion = 1;
+// 2 (issue 10): weights travel as their own WeightsReply frame after an Ack
+// (Ack.weights_follow), pushes say which version the worker holds, rollouts_per_push.
+inline constexpr uint32_t kProtocolVersion = 2;
 
 // Stamps kProtocolVersion into *envelope and serializes it into *frame (reusing its
 // capacity).
@@ -57,6 +60,10 @@ Status TrainOptionsFromWire(const wire::TrainOptions& in, TrainOptions* options)
 void EncodeWeights(const Eigen::VectorXf& weights, uint64_t version, wire::WeightsReply* out);
 Status DecodeWeights(const wire::WeightsReply& in, int64_t num_parameters,
                      Eigen::VectorXf* weights);
+// A whole WeightsReply envelope, ready to send to any number of peers (SendShared): the
+// learner encodes it once per version.
+std::shared_ptr<const std::string> EncodeWeightsFrame(const Eigen::VectorXf& weights,
+                                                      uint64_t version);
 
 // Gradients. kSparseWhenSmaller sends the first layer's weight matrix as the columns a
 // rollout touched (one per active input unit: the states visited, for one-hot input)

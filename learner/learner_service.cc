@@ -2,6 +2,9 @@
 
 #include <spdlog/spdlog.h>
 
+#include <sys/resource.h>
+
+#include <algorithm>
 #include <cinttypes>
 #include <cmath>
 #include <cstdio>
@@ -16,6 +19,18 @@ namespace taxirl {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+
+// After an exact check taking t, the next one waits at least this many t: the checks
+// take at most about a tenth of the learner's time, however fast the pushes come.
+constexpr int kEvaluationSpacing = 9;
+
+// User and system CPU of this process, every thread (ZeroMQ's I/O thread included).
+double ProcessCpuSeconds() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return static_cast<double>(usage.ru_utime.tv_sec + usage.ru_stime.tv_sec) +
+         1e-6 * static_cast<double>(usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
+}
 
 double SecondsBetween(Clock::time_point from, Clock::time_point to) {
   return std::chrono::duration<double>(to - from).count();
@@ -60,68 +75,20 @@ std::string JsonString(const std::string& text) {
 
 }  // namespace
 
-Status LearnerOptions::Validate() const {
-  if (bind.empty()) return Status::InvalidArgument("bind: required an endpoint, got nothing");
-  if (heartbeat_interval.count() < 1) {
-    return Status::InvalidArgument("heartbeat-ms: required >= 1, got " +
-                                   std::to_string(heartbeat_interval.count()));
-  }
-  if (heartbeat_liveness < 1) {
-    return Status::InvalidArgument("heartbeat-liveness: required >= 1, got " +
-                                   std::to_string(heartbeat_liveness));
-  }
-  if (!(checkpoint_interval_seconds >= 0)) {
-    return Status::InvalidArgument("checkpoint-interval: required >= 0 seconds");
-  }
-  if (curve_key.empty() != curve_allowed.empty()) {
-    return Status::InvalidArgument(
-        "curve-key and curve-allowed: required both (CURVE on) or neither, got only one");
-  }
-  return Status::Ok();
-}
-
-void AddLearnerOptions(CLI::App* app, LearnerOptions* options) {
-  app->add_option("--bind", options->bind,
-                  "Endpoint to listen on: tcp://HOST:PORT (PORT * picks a free one), ipc://PATH")
-      ->capture_default_str();
-  app->add_option_function<int64_t>(
-         "--heartbeat-ms",
-         [options](int64_t ms) { options->heartbeat_interval = std::chrono::milliseconds(ms); },
-         "Milliseconds between heartbeats, both ways")
-      ->check(CLI::PositiveNumber)
-      ->default_str(std::to_string(options->heartbeat_interval.count()));
-  app->add_option("--heartbeat-liveness", options->heartbeat_liveness,
-                  "Missed heartbeats after which a worker is forgotten")
-      ->check(CLI::PositiveNumber)
-      ->capture_default_str();
-  app->add_option("--checkpoint-interval", options->checkpoint_interval_seconds,
-                  "Seconds between checkpoints while training (0: only at the end)")
-      ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
-  app->add_flag("--resume", options->resume, "Resume from --checkpoint when the file exists");
-  app->add_option("--metrics", options->metrics,
-                  "File for one JSON line per evaluation (default: beside the checkpoint)");
-  app->add_option("--curve-key", options->curve_key,
-                  "CURVE key pair of the learner (taxi keygen); turns encryption on");
-  app->add_option("--curve-allowed", options->curve_allowed,
-                  "File of the worker public keys let in (their .pub files, concatenated)");
-  app->add_option("--workers", options->launched_workers,
-                  "Workers the run is launched with (reported)")
-      ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
-  app->add_option("--progress-interval", options->progress_seconds,
-                  "Seconds between progress lines on stderr (0: none)")
-      ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
-}
-
 LearnerService::LearnerService(const TrainOptions& options, const LearnerOptions& learner,
                                std::unique_ptr<ServerTransport> transport)
     : options_(options),
       learner_(learner),
       transport_(std::move(transport)),
       server_(std::make_unique<ParameterServer>(ParameterServerOptions::From(options))),
-      shape_(options.network_shape()) {}
+      shape_(options.network_shape()),
+      a2c_step_(learner.a2c_step_deadline) {
+  // A push of R rollouts carries R rollouts' steps: check after as many steps as in-process.
+  const int rollouts = options.algorithm == Algorithm::kA2c ? 1 : options.rollouts_per_push;
+  eval_interval_updates_ = std::max(1, options.eval_interval / rollouts);
+  batch_.reserve(kMaxBatch);
+  answers_.reserve(kMaxBatch);
+}
 
 LearnerService::~LearnerService() = default;
 
@@ -180,7 +147,19 @@ Result<bool> LearnerService::Serve(std::chrono::milliseconds timeout) {
   // Never wait longer than a heartbeat: liveness duties run between frames.
   auto received = transport_->Receive(std::min(timeout, learner_.heartbeat_interval));
   if (!received.ok()) return received.status();
-  if (received->has_value()) Handle(**received);
+  if (received->has_value()) {
+    batch_.push_back(std::move(**received));
+    // What is already queued behind it joins the batch: one pass, one answer each.
+    while (static_cast<int>(batch_.size()) < kMaxBatch) {
+      auto more = transport_->Receive(std::chrono::milliseconds(0));
+      if (!more.ok()) return more.status();
+      if (!more->has_value()) break;
+      batch_.push_back(std::move(**more));
+    }
+    for (const ServerMessage& message : batch_) Handle(message);
+    batch_.clear();
+    AnswerPushes();
+  }
   Periodic();
   std::lock_guard<std::mutex> lock(stats_mutex_);
   return !stats_.stop_reason.empty();
@@ -201,10 +180,9 @@ void LearnerService::Handle(const ServerMessage& message) {
                    status.message());
     return;
   }
-  const bool finished = stats().finished;
   switch (in_.body_case()) {
     case wire::Envelope::kRegister:
-      if (finished) return SendStop(peer);
+      if (finished_) return SendStop(peer);
       return HandleRegister(peer, in_.register_());
     case wire::Envelope::kWeightsRequest: {
       Worker* worker = FindWorker(in_.weights_request().worker_id(), peer);
@@ -213,14 +191,15 @@ void LearnerService::Handle(const ServerMessage& message) {
             peer, wire::Error::ERROR_NOT_REGISTERED,
             "weights requested by unregistered worker '" + in_.weights_request().worker_id() + "'");
       }
-      if (finished) return SendStop(peer);
-      out_.Clear();
-      const int64_t version = server_->CopyWeights(&weights_);
-      EncodeWeights(weights_, static_cast<uint64_t>(version), out_.mutable_weights_reply());
-      return Reply(peer, &out_);
+      if (finished_) return SendStop(peer);
+      if (Status status = transport_->SendShared(peer, WeightsFrame()); !status.ok()) {
+        spdlog::warn(fmt::runtime("learner: {}"), status.message());
+      }
+      worker->last_sent = Clock::now();
+      return;
     }
     case wire::Envelope::kGradientPush:
-      if (finished) {
+      if (finished_) {
         if (FindWorker(in_.gradient_push().worker_id(), peer) != nullptr) return SendStop(peer);
       }
       return HandleGradient(peer, in_.gradient_push());
@@ -230,7 +209,7 @@ void LearnerService::Handle(const ServerMessage& message) {
             peer, wire::Error::ERROR_NOT_REGISTERED,
             "heartbeat from unregistered worker '" + in_.heartbeat().worker_id() + "'");
       }
-      if (finished) return SendStop(peer);
+      if (finished_) return SendStop(peer);
       return;  // FindWorker refreshed its liveness; no answer needed
     }
     case wire::Envelope::kStatsRequest:
@@ -249,16 +228,6 @@ void LearnerService::HandleRegister(const PeerId& peer, const wire::Register& re
     return CountMalformed(peer, wire::Error::ERROR_MALFORMED,
                           "register: wanted a worker id, got an empty one");
   }
-  if (request.has_expected_game()) {
-    auto game = GameFromWire(request.expected_game());
-    if (!game.ok() || game->game != options_.game.game ||
-        game->move_success_probability != options_.game.move_success_probability ||
-        game->time_limit != options_.game.time_limit) {
-      return CountMalformed(peer, wire::Error::ERROR_INCOMPATIBLE,
-                            "worker '" + request.worker_id() + "' expects another game; the " +
-                                "learner runs " + options_.game.Describe());
-    }
-  }
   if (request.has_expected_shape()) {
     auto shape = ShapeFromWire(request.expected_shape(), options_.game.game);
     if (!shape.ok() || !(*shape == shape_)) {
@@ -269,10 +238,15 @@ void LearnerService::HandleRegister(const PeerId& peer, const wire::Register& re
   }
   const auto now = Clock::now();
   const bool known = workers_.count(request.worker_id()) > 0;
+  // A worker registering again (a new connection) starts its a2c step afresh.
+  if (known) a2c_step_.Forget(request.worker_id());
   workers_[request.worker_id()] = Worker{peer, now, now, request.seed()};
-  if (!started_) started_ = now;
   {
     std::lock_guard<std::mutex> lock(stats_mutex_);
+    if (!started_) {
+      started_ = now;
+      cpu_seconds_at_start_ = ProcessCpuSeconds();
+    }
     ++stats_.workers_seen;
     stats_.workers_alive = static_cast<int>(workers_.size());
   }
@@ -295,6 +269,12 @@ void LearnerService::HandleGradient(const PeerId& peer, const wire::GradientPush
     return CountMalformed(peer, wire::Error::ERROR_NOT_REGISTERED,
                           "gradient from unregistered worker '" + push.worker_id() + "'");
   }
+  {
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    ++stats_.pushes;
+  }
+  Answer answer{push.worker_id(), wire::Ack::VERDICT_APPLIED, {}, push.want_weights(),
+                static_cast<int64_t>(push.held_version())};
   Status status = CheckCounters(push.counters());
   if (status.ok()) status = DecodeGradient(shape_, push, &update_.gradient);
   if (!status.ok()) {
@@ -302,72 +282,103 @@ void LearnerService::HandleGradient(const PeerId& peer, const wire::GradientPush
       std::lock_guard<std::mutex> lock(stats_mutex_);
       ++invalid_;
     }
-    return SendAck(peer, wire::Ack::VERDICT_INVALID, status.message(), push.want_weights());
+    answer.verdict = wire::Ack::VERDICT_INVALID;
+    answer.reason = status.message();
+    answers_.push_back(std::move(answer));
+    return;
   }
   update_.env_steps = push.counters().env_steps();
   update_.episodes_finished = push.counters().episodes();
   update_.episode_return_sum = push.counters().sum_of_returns();
-  if (options_.algorithm == Algorithm::kA2c) return HandleA2cGradient(peer, push);
+  if (options_.algorithm == Algorithm::kA2c) return HandleA2cGradient(push);
 
+  // Applied now, in arrival order: the batch changes when answers go, not what is applied.
   const ApplyResult result = server_->Apply(update_, static_cast<int64_t>(push.version()));
-  SendAck(peer, ToVerdict(result.verdict), result.reason, push.want_weights());
+  answer.verdict = ToVerdict(result.verdict);
+  answer.reason = result.reason;
+  answers_.push_back(std::move(answer));
 }
 
-void LearnerService::HandleA2cGradient(const PeerId& peer, const wire::GradientPush& push) {
+void LearnerService::HandleA2cGradient(const wire::GradientPush& push) {
   const int64_t version = server_->version();
   const int64_t age = version - static_cast<int64_t>(push.version());
+  Answer answer{push.worker_id(), wire::Ack::VERDICT_APPLIED, {}, push.want_weights(),
+                static_cast<int64_t>(push.held_version())};
   if (age > options_.max_staleness || age < 0) {
     // Hand it to the server anyway, so that the rejection is counted where all are.
     const ApplyResult result = server_->Apply(update_, static_cast<int64_t>(push.version()));
-    return SendAck(peer, ToVerdict(result.verdict), result.reason, push.want_weights());
+    answer.verdict = ToVerdict(result.verdict);
+    answer.reason = result.reason;
+    answers_.push_back(std::move(answer));
+    return;
   }
-  if (a2c_pending_.count(push.worker_id())) {
-    return SendAck(peer, wire::Ack::VERDICT_DUPLICATE,
-                   "one gradient per worker per a2c step; this step already has yours",
-                   push.want_weights());
+  if (a2c_step_.Has(push.worker_id())) {
+    answer.verdict = wire::Ack::VERDICT_DUPLICATE;
+    answer.reason = "one gradient per worker per a2c step; this step already has yours";
+    answers_.push_back(std::move(answer));
+    return;
   }
-  if (a2c_pending_.empty()) {
-    a2c_sum_.setZero(update_.gradient.size());
-    a2c_batch_ = RolloutGradient();
-    a2c_oldest_version_ = static_cast<int64_t>(push.version());
-  }
-  a2c_sum_ += update_.gradient;
-  a2c_batch_.env_steps += update_.env_steps;
-  a2c_batch_.episodes_finished += update_.episodes_finished;
-  a2c_batch_.episode_return_sum += update_.episode_return_sum;
-  a2c_oldest_version_ = std::min(a2c_oldest_version_, static_cast<int64_t>(push.version()));
-  a2c_pending_[push.worker_id()] = PendingGradient{push.worker_id(), peer, push.want_weights()};
+  a2c_step_.Add(push.worker_id(), update_, static_cast<int64_t>(push.version()), Clock::now());
+  a2c_answers_[push.worker_id()] = std::move(answer);
   MaybeStepA2c();
 }
 
 void LearnerService::MaybeStepA2c() {
-  if (a2c_pending_.empty()) return;
-  for (const auto& [id, worker] : workers_) {
-    if (!a2c_pending_.count(id)) return;  // the step waits for every live worker
+  if (a2c_step_.empty()) return;
+  int missing = 0;
+  for (const auto& [id, worker] : workers_) missing += a2c_step_.Has(id) ? 0 : 1;
+  // The step waits for every live worker, up to its deadline.
+  if (missing > 0 && !a2c_step_.DeadlinePassed(Clock::now())) return;
+  if (missing > 0) {
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    stats_.a2c_left_out += missing;
   }
-  a2c_batch_.gradient = a2c_sum_ / static_cast<float>(a2c_pending_.size());
-  const ApplyResult result = server_->Apply(a2c_batch_, a2c_oldest_version_);
-  auto pending = std::move(a2c_pending_);
-  a2c_pending_.clear();
-  for (const auto& [id, gradient] : pending) {
-    SendAck(gradient.peer, ToVerdict(result.verdict), result.reason, gradient.want_weights);
+  const int64_t oldest = a2c_step_.Take(&a2c_mean_, &a2c_contributors_);
+  const ApplyResult result = server_->Apply(a2c_mean_, oldest);
+  for (const std::string& id : a2c_contributors_) {
+    auto it = a2c_answers_.find(id);
+    if (it == a2c_answers_.end()) continue;
+    it->second.verdict = ToVerdict(result.verdict);
+    it->second.reason = result.reason;
+    answers_.push_back(std::move(it->second));
+    a2c_answers_.erase(it);
   }
 }
 
-void LearnerService::SendAck(const PeerId& peer, wire::Ack::Verdict verdict,
-                             const std::string& reason, bool want_weights) {
-  out_.Clear();
-  wire::Ack* ack = out_.mutable_ack();
-  ack->set_verdict(verdict);
-  ack->set_reason(reason);
-  if (want_weights) {
-    const int64_t version = server_->CopyWeights(&weights_);
-    EncodeWeights(weights_, static_cast<uint64_t>(version), ack->mutable_weights());
+void LearnerService::AnswerPushes() {
+  if (answers_.empty()) return;
+  const int64_t version = server_->version();
+  const auto now = Clock::now();
+  for (const Answer& answer : answers_) {
+    auto worker = workers_.find(answer.worker_id);
+    if (worker == workers_.end()) continue;  // forgotten meanwhile: nobody to answer
+    const bool weights =
+        answer.want_weights && version - answer.held_version > options_.max_weights_lag;
+    out_.Clear();
+    wire::Ack* ack = out_.mutable_ack();
+    ack->set_verdict(answer.verdict);
+    ack->set_reason(answer.reason);
     ack->set_version(static_cast<uint64_t>(version));
-  } else {
-    ack->set_version(static_cast<uint64_t>(server_->version()));
+    ack->set_weights_follow(weights);
+    EncodeEnvelope(&out_, &frame_);
+    SendFrame(worker->second.peer, frame_);
+    if (weights) {
+      if (Status status = transport_->SendShared(worker->second.peer, WeightsFrame());
+          !status.ok()) {
+        spdlog::warn(fmt::runtime("learner: {}"), status.message());
+      }
+    }
+    worker->second.last_sent = now;
   }
-  Reply(peer, &out_);
+  answers_.clear();
+}
+
+const std::shared_ptr<const std::string>& LearnerService::WeightsFrame() {
+  if (weights_frame_version_ != server_->version() || !weights_frame_) {
+    weights_frame_version_ = server_->CopyWeights(&weights_);
+    weights_frame_ = EncodeWeightsFrame(weights_, static_cast<uint64_t>(weights_frame_version_));
+  }
+  return weights_frame_;
 }
 
 void LearnerService::SendStop(const PeerId& peer) {
@@ -381,12 +392,9 @@ void LearnerService::Reply(const PeerId& peer, wire::Envelope* envelope) {
   SendFrame(peer, frame_);
 }
 
-void LearnerService::SendFrame(const PeerId& peer, const std::string& frame) {
+void LearnerService::SendFrame(const PeerId& peer, std::string_view frame) {
   if (Status status = transport_->Send(peer, frame); !status.ok()) {
     spdlog::warn(fmt::runtime("learner: {}"), status.message());
-  }
-  for (auto& [id, worker] : workers_) {
-    if (worker.peer == peer) worker.last_sent = Clock::now();
   }
 }
 
@@ -422,7 +430,8 @@ void LearnerService::Periodic() {
           fmt::runtime("learner: worker '{}' silent for {} ms, forgotten"), it->first,
           std::chrono::duration_cast<std::chrono::milliseconds>(now - it->second.last_heard)
               .count());
-      a2c_pending_.erase(it->first);
+      a2c_step_.Forget(it->first);
+      a2c_answers_.erase(it->first);
       it = workers_.erase(it);
       forgot = true;
     } else {
@@ -430,38 +439,36 @@ void LearnerService::Periodic() {
     }
   }
   if (forgot) {
-    {
-      std::lock_guard<std::mutex> lock(stats_mutex_);
-      stats_.workers_alive = static_cast<int>(workers_.size());
-    }
-    if (options_.algorithm == Algorithm::kA2c) MaybeStepA2c();
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    stats_.workers_alive = static_cast<int>(workers_.size());
+  }
+  // A forgotten worker, or the deadline, may complete the step.
+  if (options_.algorithm == Algorithm::kA2c) {
+    MaybeStepA2c();
+    AnswerPushes();
   }
   for (auto& [id, worker] : workers_) {
     if (now - worker.last_sent >= learner_.heartbeat_interval) {
       out_.Clear();
       out_.mutable_heartbeat()->set_worker_id(id);
       EncodeEnvelope(&out_, &frame_);
-      if (Status status = transport_->Send(worker.peer, frame_); !status.ok()) {
-        spdlog::warn(fmt::runtime("learner: {}"), status.message());
-      }
+      SendFrame(worker.peer, frame_);
       worker.last_sent = now;
     }
   }
 
-  if (stats().finished) return;
+  if (finished_) return;
   const TrainingCounters counters = server_->counters();
-  if (counters.updates - std::max<int64_t>(updates_at_last_eval_, 0) >= options_.eval_interval ||
-      (updates_at_last_eval_ < 0 && counters.updates > 0)) {
-    Evaluate();
-  }
+  if (EvaluationDue(counters.updates, now)) TimedEvaluate();
   std::string reason;
+  double seconds = 0.0;
   {
     std::lock_guard<std::mutex> lock(stats_mutex_);
     if (options_.stop_when_solved == StopWhenSolved::kYes && stats_.score.solved) {
       reason = "solved";
     }
+    if (started_) seconds = seconds_before_resume_ + SecondsBetween(*started_, now);
   }
-  const double seconds = started_ ? seconds_before_resume_ + SecondsBetween(*started_, now) : 0;
   if (reason.empty() && options_.max_steps > 0 && counters.env_steps >= options_.max_steps) {
     reason = "max-steps";
   }
@@ -480,6 +487,22 @@ void LearnerService::Periodic() {
     }
     last_checkpoint_ = now;
   }
+}
+
+bool LearnerService::EvaluationDue(int64_t updates, Clock::time_point now) const {
+  if (updates_at_last_eval_ < 0) return updates > 0;
+  if (updates - updates_at_last_eval_ < eval_interval_updates_) return false;
+  // The exact check never takes more than about 1 / (1 + kEvaluationSpacing) of the time.
+  return now >= next_evaluation_allowed_;
+}
+
+void LearnerService::TimedEvaluate() {
+  const auto begin = Clock::now();
+  Evaluate();
+  const auto end = Clock::now();
+  next_evaluation_allowed_ = end + kEvaluationSpacing * (end - begin);
+  std::lock_guard<std::mutex> lock(stats_mutex_);
+  stats_.evaluation_seconds += SecondsBetween(begin, end);
 }
 
 void LearnerService::Evaluate() {
@@ -564,16 +587,18 @@ Status LearnerService::Finish(const std::string& reason) {
     if (!stopped_) stopped_ = Clock::now();
   }
   const TrainingCounters counters = server_->counters();
-  if (counters.updates != updates_at_last_eval_) Evaluate();
+  if (counters.updates != updates_at_last_eval_) TimedEvaluate();
   {
     std::lock_guard<std::mutex> lock(stats_mutex_);
     stats_.finished = true;
   }
+  finished_ = true;
   const LearnerStats final_stats = stats();
+  LogCost(final_stats);
   spdlog::info(fmt::runtime("learner: stopping ({}), telling {} workers"), final_stats.stop_reason,
                workers_.size());
   for (const auto& [id, worker] : workers_) SendStop(worker.peer);
-  a2c_pending_.clear();
+  a2c_answers_.clear();
   const auto drain_end = Clock::now() + learner_.drain;
   while (Clock::now() < drain_end) {
     auto received = transport_->Receive(
@@ -591,6 +616,17 @@ Status LearnerService::Finish(const std::string& reason) {
     }
   }
   return Status::Ok();
+}
+
+void LearnerService::LogCost(const LearnerStats& stats) const {
+  const double cpu = ProcessCpuSeconds() - cpu_seconds_at_start_;
+  const double pushes = static_cast<double>(std::max<int64_t>(stats.pushes, 1));
+  const double live = std::max(stats.seconds - seconds_before_resume_, 1e-9);
+  spdlog::info(fmt::runtime("learner: cost: {} pushes in {:.3f} s, {:.3f} s CPU (all threads), "
+                            "{:.2f} us CPU per push; exact checks {:.4f} s ({:.1f}% of the "
+                            "run); {} workers left out of a2c steps"),
+               stats.pushes, live, cpu, 1e6 * cpu / pushes, stats.evaluation_seconds,
+               100.0 * stats.evaluation_seconds / live, stats.a2c_left_out);
 }
 
 LearnerStats LearnerService::stats() const {

@@ -4,17 +4,24 @@
 // counters) with a ServerTransport (common/transport.h) and speaks proto/taxirl.proto:
 //   - Register -> RegisterReply (the game, the network shape, the learning-rule options);
 //   - WeightsRequest -> WeightsReply;
-//   - GradientPush -> Ack (with the fresh weights when asked). a3c and vpg apply each
-//     accepted gradient at once; a2c waits for one gradient from every live worker, then
-//     applies their mean and answers them all (a synchronous step per version). A gradient
-//     older than max_staleness versions is rejected and counted, as are gradients of the
-//     wrong size or not finite;
+//   - GradientPush -> Ack, followed by a WeightsReply when the worker's copy (the push's
+//     held_version) is more than max_weights_lag versions old. a3c and vpg apply each
+//     accepted gradient at once; a2c collects one gradient from every live worker (or
+//     those that came before the step's deadline), then applies their mean and answers
+//     them all (learner/a2c_step.h). A gradient older than max_staleness versions is
+//     rejected and counted, as are gradients of the wrong size or not finite;
 //   - Heartbeat both ways (Paranoid Pirate): a worker silent for
 //     heartbeat_interval * heartbeat_liveness is forgotten;
 //   - StatsRequest -> StatsReply, for anyone (taxi status, the launcher's progress line);
 //   - anything else, or bytes that do not parse, or another protocol version: counted,
 //     answered with an Error where there is a peer to answer; never fatal.
-// Every eval_interval updates it scores the global greedy policy exactly, writes one line
+// Frames that arrived together are handled as one batch: each push is checked and applied
+// in arrival order (A3C's order), then every push of the batch is answered, and the
+// weights are encoded once per version and sent to every worker that needs them without
+// a copy (ServerTransport::SendShared).
+// Every eval_interval updates (divided by rollouts_per_push, so the exact check comes
+// after as many env steps as in-process training), and never taking more than about a
+// tenth of the learner's time, it scores the global greedy policy exactly, writes one line
 // of the metrics file and checks the stop criteria (solved, max steps, max seconds); an
 // interrupt (SIGINT/SIGTERM through the flag given to Run) stops it too. When it stops it
 // tells every worker to stop and saves the checkpoint.
@@ -23,7 +30,6 @@
 // any thread.
 #pragma once
 
-#include <CLI/CLI.hpp>
 #include <Eigen/Core>
 #include <atomic>
 #include <chrono>
@@ -39,47 +45,12 @@
 #include "common/status.h"
 #include "common/train_options.h"
 #include "common/transport.h"
+#include "learner/a2c_step.h"
+#include "learner/learner_options.h"
 #include "learner/parameter_server.h"
 #include "proto/taxirl.pb.h"
 
 namespace taxirl {
-
-// Paranoid Pirate liveness: how often each side must be heard from, and how many missed
-// intervals mean "gone".
-inline constexpr std::chrono::milliseconds kDefaultHeartbeatInterval{250};
-inline constexpr int kDefaultHeartbeatLiveness = 4;
-
-struct LearnerOptions {
-  // Where to listen: "tcp://127.0.0.1:5555", "tcp://*:5555", "tcp://127.0.0.1:*" (any free
-  // port, read back and logged), "ipc:///tmp/taxi.sock".
-  std::string bind = "tcp://127.0.0.1:5555";
-  std::chrono::milliseconds heartbeat_interval = kDefaultHeartbeatInterval;
-  int heartbeat_liveness = kDefaultHeartbeatLiveness;
-  // Seconds between checkpoints while training (one is always written at the end);
-  // 0: only at the end. No checkpoint at all without TrainOptions::checkpoint.
-  double checkpoint_interval_seconds = 60.0;
-  // Resume from TrainOptions::checkpoint when the file exists.
-  bool resume = false;
-  // One JSON line per evaluation; empty: beside the checkpoint (<checkpoint>.metrics.jsonl),
-  // or none without a checkpoint.
-  std::string metrics;
-  // CURVE: the learner's key pair file and the file of allowed worker public keys
-  // (taxi keygen writes both kinds). Empty: plain TCP.
-  std::string curve_key;
-  std::string curve_allowed;
-  // After stopping, how long the learner keeps answering Stop to late workers.
-  std::chrono::milliseconds drain{300};
-  // Workers the run was launched with (reported; 0 when unknown).
-  int launched_workers = 0;
-  // Seconds between progress lines on stderr (at evaluations); 0: none.
-  double progress_seconds = 1.0;
-
-  Status Validate() const;
-};
-
-// Adds --bind, --heartbeat-ms, --heartbeat-liveness, --checkpoint-interval, --resume,
-// --metrics, --curve-key, --curve-allowed, --workers and --progress-interval.
-void AddLearnerOptions(CLI::App* app, LearnerOptions* options);
 
 // What the learner knows about the run, at any moment.
 struct LearnerStats {
@@ -100,10 +71,16 @@ struct LearnerStats {
   bool finished = false;
   std::string stop_reason;       // "solved", "max-steps", "max-seconds", "interrupted"
   std::string checkpoint_error;  // why the final checkpoint could not be written, if so
+  int64_t pushes = 0;              // gradient pushes received from registered workers
+  int64_t a2c_left_out = 0;        // a2c: live workers left out of a step by its deadline
+  double evaluation_seconds = 0.0; // spent in the exact checks
 };
 
 class LearnerService {
  public:
+  // Frames handled as one batch at most: bounds the wait of the first push's answer.
+  static constexpr int kMaxBatch = 64;
+
   // `options` and `learner` must be valid. With learner.resume and an existing checkpoint
   // file the server state is restored from it (Create fails if the file does not fit).
   static Result<std::unique_ptr<LearnerService>> Create(const TrainOptions& options,
@@ -120,8 +97,9 @@ class LearnerService {
   Result<LearnerStats> Run(const std::atomic<bool>* interrupted);
 
   // The pieces of Run(), for tests that drive the service step by step.
-  // Handles at most one incoming frame (waiting up to `timeout`) and the periodic duties
-  // (heartbeats, forgetting, evaluation, checkpoints); returns true once training is over.
+  // Waits up to `timeout` for a frame, then handles it and every frame already queued
+  // behind it (at most kMaxBatch) as one batch, and the periodic duties (heartbeats,
+  // forgetting, evaluation, checkpoints); returns true once training is over.
   Result<bool> Serve(std::chrono::milliseconds timeout);
   // Stops training (if not yet stopped, with `reason`), tells every worker to stop,
   // answers late frames for the drain time and writes the final checkpoint.
@@ -130,17 +108,20 @@ class LearnerService {
   LearnerStats stats() const;
 
  private:
+  using Clock = std::chrono::steady_clock;
   struct Worker {
     PeerId peer;
-    std::chrono::steady_clock::time_point last_heard;
-    std::chrono::steady_clock::time_point last_sent;
+    Clock::time_point last_heard;
+    Clock::time_point last_sent;
     uint64_t seed = 0;
   };
-  // A gradient waiting for the a2c step of its version.
-  struct PendingGradient {
+  // A push handled in this batch, answered once the batch is done.
+  struct Answer {
     std::string worker_id;
-    PeerId peer;
+    wire::Ack::Verdict verdict = wire::Ack::VERDICT_APPLIED;
+    std::string reason;
     bool want_weights = false;
+    int64_t held_version = 0;
   };
 
   LearnerService(const TrainOptions& options, const LearnerOptions& learner,
@@ -150,56 +131,72 @@ class LearnerService {
   void Handle(const ServerMessage& message);
   void HandleRegister(const PeerId& peer, const wire::Register& request);
   void HandleGradient(const PeerId& peer, const wire::GradientPush& push);
-  void HandleA2cGradient(const PeerId& peer, const wire::GradientPush& push);
+  void HandleA2cGradient(const wire::GradientPush& push);
   void MaybeStepA2c();
-  void SendAck(const PeerId& peer, wire::Ack::Verdict verdict, const std::string& reason,
-               bool want_weights);
+  // Sends the Acks of the batch, and the weights to the workers that need them.
+  void AnswerPushes();
+  // The WeightsReply frame of the current version, encoded once per version.
+  const std::shared_ptr<const std::string>& WeightsFrame();
   void SendStop(const PeerId& peer);
   void Reply(const PeerId& peer, wire::Envelope* envelope);
-  void SendFrame(const PeerId& peer, const std::string& frame);
+  void SendFrame(const PeerId& peer, std::string_view frame);
   void CountMalformed(const PeerId& peer, wire::Error::Code code, const std::string& why);
   // The worker a frame claims to come from, if it is registered at that peer.
   Worker* FindWorker(const std::string& worker_id, const PeerId& peer);
   void Periodic();
+  bool EvaluationDue(int64_t updates, Clock::time_point now) const;
+  void TimedEvaluate();
   void Evaluate();
   Status WriteCheckpoint();
   Status Resume();
   void FillStats(wire::StatsReply* reply) const;
+  void LogCost(const LearnerStats& stats) const;
 
+  // Everything below is owned by the thread that runs Serve(), except where a member says
+  // it is guarded by stats_mutex_ (stats() reads those from any thread).
   TrainOptions options_;
   LearnerOptions learner_;
   std::unique_ptr<ServerTransport> transport_;
   std::unique_ptr<ParameterServer> server_;
   NetworkShape shape_;
+  int eval_interval_updates_ = 1;  // eval_interval / rollouts_per_push, at least 1
 
-  std::map<std::string, Worker> workers_;               // by worker id
-  std::map<std::string, PendingGradient> a2c_pending_;  // by worker id
-  Eigen::VectorXf a2c_sum_;
-  RolloutGradient a2c_batch_;
-  int64_t a2c_oldest_version_ = 0;
+  std::map<std::string, Worker> workers_;  // by worker id
+  A2cStep a2c_step_;
+  std::map<std::string, Answer> a2c_answers_;  // by worker id: the pushes in a2c_step_
+  RolloutGradient a2c_mean_;
+  std::vector<std::string> a2c_contributors_;
 
-  // Reused buffers: the learner allocates nothing per message once warm.
+  // Reused buffers: once warm, the learner allocates nothing per push but what the
+  // transport needs to hold a frame.
   wire::Envelope in_;
   wire::Envelope out_;
   std::string frame_;
   RolloutGradient update_;
   Eigen::VectorXf weights_;
+  std::vector<ServerMessage> batch_;
+  std::vector<Answer> answers_;
+  std::shared_ptr<const std::string> weights_frame_;
+  int64_t weights_frame_version_ = -1;
 
-  std::optional<std::chrono::steady_clock::time_point> started_;
-  // When a stop criterion first held: the run's seconds end there, not after the drain.
-  std::optional<std::chrono::steady_clock::time_point> stopped_;
-  std::chrono::steady_clock::time_point last_checkpoint_;
+  bool finished_ = false;  // mirrors stats_.finished for this thread, without the lock
+  Clock::time_point last_checkpoint_;
+  Clock::time_point next_evaluation_allowed_{};
   int64_t updates_at_last_eval_ = -1;
   int64_t episodes_at_last_eval_ = 0;
   double returns_at_last_eval_ = 0.0;
-  double seconds_before_resume_ = 0.0;
+  double seconds_before_resume_ = 0.0;  // set before serving, read-only afterwards
   double last_progress_seconds_ = -1e9;
+  double cpu_seconds_at_start_ = 0.0;
   std::ofstream metrics_;
 
-  mutable std::mutex stats_mutex_;  // guards stats_
-  LearnerStats stats_;
-  int64_t malformed_ = 0;
-  int64_t invalid_ = 0;
+  mutable std::mutex stats_mutex_;
+  LearnerStats stats_;                 // guarded by stats_mutex_
+  std::optional<Clock::time_point> started_;  // guarded by stats_mutex_
+  // When a stop criterion first held: the run's seconds end there, not after the drain.
+  std::optional<Clock::time_point> stopped_;  // guarded by stats_mutex_
+  int64_t malformed_ = 0;                     // guarded by stats_mutex_
+  int64_t invalid_ = 0;                       // guarded by stats_mutex_
 };
 
 // The SPEC 7 report of a finished run: human-readable, or one JSON object.

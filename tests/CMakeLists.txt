@@ -3,7 +3,11 @@
 # TAXIRL_BINARY_DIR.
 include(GoogleTest)
 
-set(TAXIRL_TEST_LIBRARIES taxirl_common)
+# One library of test support (fakes and helpers), linked by every test, never by a program.
+add_library(taxirl_testing STATIC ${CMAKE_CURRENT_SOURCE_DIR}/testing/fake_network.cc)
+target_link_libraries(taxirl_testing PUBLIC taxirl_common)
+
+set(TAXIRL_TEST_LIBRARIES taxirl_testing taxirl_common)
 foreach(library taxirl_learner taxirl_worker)
   if(TARGET ${library})
     list(APPEND TAXIRL_TEST_LIBRARIES ${library})

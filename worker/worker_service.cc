@@ -54,6 +54,9 @@ void AddWorkerOptions(CLI::App* app, WorkerOptions* options) {
                   "Exit after the learner has been unreachable this many seconds (0: never)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  cli::AddChoiceOption(app, "--overlap", {{"on", Overlap::kOn}, {"off", Overlap::kOff}},
+                       &options->overlap,
+                       "on: compute the next rollout while a push is in flight (a3c, vpg)");
 }
 
 WorkerService::WorkerService(const WorkerOptions& options,
@@ -111,8 +114,8 @@ Result<WorkerService::Wait> WorkerService::Await(wire::Envelope::BodyCase wanted
         stats_.stop_reason = in_.stop().reason();
         return Wait::kStop;
       case wire::Envelope::kAck:
-        // A late answer to a push from before a reconnect: only its stop flag matters.
-        if (in_.ack().stop()) return Wait::kStop;
+      case wire::Envelope::kWeightsReply:
+        // A late answer to a push from before a reconnect: the next one counts.
         break;
       case wire::Envelope::kError:
         if (in_.error().code() == wire::Error::ERROR_NOT_REGISTERED) return Wait::kNotRegistered;
@@ -171,7 +174,16 @@ Status WorkerService::TakeWeights(const wire::WeightsReply& reply) {
     return status;
   }
   version_ = reply.version();
+  ++stats_.weights_received;
   return Status::Ok();
+}
+
+void WorkerService::Rollout() {
+  // a2c's step is the mean over workers of one rollout each.
+  const int rollouts = train_->algorithm == Algorithm::kA2c ? 1 : train_->rollouts_per_push;
+  SumRollouts(rule_, std::span<const float>(weights_.data(), weights_.size()), rollouts,
+              &scratch_, &gradient_);
+  computed_from_ = version_;
 }
 
 Result<bool> WorkerService::Reconnect(const std::atomic<bool>* interrupted) {
@@ -199,6 +211,7 @@ Result<bool> WorkerService::Reconnect(const std::atomic<bool>* interrupted) {
 Result<WorkerStats> WorkerService::Run(const std::atomic<bool>* interrupted) {
   std::optional<Clock::time_point> started;
   bool registered = false;
+  bool next_ready = false;  // gradient_ holds a rollout not pushed yet
   auto finish = [&](const std::string& reason) {
     if (stats_.stop_reason.empty()) stats_.stop_reason = reason;
     if (started) stats_.seconds = std::chrono::duration<double>(Clock::now() - *started).count();
@@ -239,11 +252,12 @@ Result<WorkerStats> WorkerService::Run(const std::atomic<bool>* interrupted) {
                    options_.connect, version_);
     }
 
-    rule_(std::span<const float>(weights_.data(), weights_.size()), &gradient_);
+    if (!next_ready) Rollout();
     out_.Clear();
     wire::GradientPush* push = out_.mutable_gradient_push();
     push->set_worker_id(id_);
-    push->set_version(version_);
+    push->set_version(computed_from_);
+    push->set_held_version(version_);
     push->set_want_weights(true);
     EncodeGradient(shape_, gradient_.gradient, options_.gradient_encoding, push);
     push->mutable_counters()->set_env_steps(gradient_.env_steps);
@@ -254,25 +268,32 @@ Result<WorkerStats> WorkerService::Run(const std::atomic<bool>* interrupted) {
     if (Status status = Send(&out_); !status.ok()) return status;
     ++stats_.pushes;
     stats_.bytes_pushed += static_cast<int64_t>(frame_.size());
+    const uint64_t pushed_version = computed_from_;
+    next_ready = false;
+    // The next rollout, while this push travels and is applied: from the weights held now.
+    if (options_.overlap == Overlap::kOn && train_->algorithm != Algorithm::kA2c) {
+      Rollout();
+      next_ready = true;
+    }
 
-    const auto pushed = Clock::now();
+    const auto waiting = Clock::now();
     auto wait = Await(wire::Envelope::kAck, interrupted);
-    stats_.seconds_waiting += std::chrono::duration<double>(Clock::now() - pushed).count();
+    stats_.seconds_waiting += std::chrono::duration<double>(Clock::now() - waiting).count();
     if (!wait.ok()) return wait.status();
     if (*wait == Wait::kStop) return finish("stopped");
     if (*wait == Wait::kInterrupted) return finish("interrupted");
-    if (*wait == Wait::kNotRegistered) {
+    if (*wait == Wait::kNotRegistered || *wait == Wait::kLost) {
       registered = false;
-      continue;
-    }
-    if (*wait == Wait::kLost) {
-      registered = false;
-      auto again = Reconnect(interrupted);
-      if (!again.ok()) return again.status();
-      if (!*again) return finish("gave up");
+      next_ready = false;  // computed for a run that may have moved on
+      if (*wait == Wait::kLost) {
+        auto again = Reconnect(interrupted);
+        if (!again.ok()) return again.status();
+        if (!*again) return finish("gave up");
+      }
       continue;
     }
     const wire::Ack& ack = in_.ack();
+    stats_.staleness_sum += static_cast<int64_t>(ack.version()) - static_cast<int64_t>(pushed_version);
     switch (ack.verdict()) {
       case wire::Ack::VERDICT_APPLIED:
         ++stats_.applied;
@@ -284,10 +305,21 @@ Result<WorkerStats> WorkerService::Run(const std::atomic<bool>* interrupted) {
         ++stats_.rejected_other;
         spdlog::warn(fmt::runtime("worker {}: gradient refused: {}"), id_, ack.reason());
     }
-    if (ack.stop()) return finish("stopped");
-    if (ack.has_weights()) {
-      if (Status status = TakeWeights(ack.weights()); !status.ok()) return status;
+    if (!ack.weights_follow()) continue;
+    // Right behind the Ack; a lost connection is found again at the next push's Ack.
+    const auto weights_waiting = Clock::now();
+    wait = Await(wire::Envelope::kWeightsReply, interrupted);
+    stats_.seconds_waiting +=
+        std::chrono::duration<double>(Clock::now() - weights_waiting).count();
+    if (!wait.ok()) return wait.status();
+    if (*wait == Wait::kStop) return finish("stopped");
+    if (*wait == Wait::kInterrupted) return finish("interrupted");
+    if (*wait != Wait::kGot) {
+      registered = false;
+      next_ready = false;
+      continue;
     }
+    if (Status status = TakeWeights(in_.weights_reply()); !status.ok()) return status;
   }
 }
 

@@ -3,8 +3,12 @@
 // It registers with the learner, takes the game, the network shape and the learning rule
 // from the reply, pulls the weights, and then loops: roll out with the rule
 // (worker/actor_critic.h for a3c and a2c, worker/vpg.h for vpg) from the weights it has,
-// push the gradient tagged with their version, and take the fresh weights that come back
-// with the acknowledgement. Liveness follows the Paranoid Pirate pattern: the worker sends
+// rollouts_per_push times summed (worker/rollout_sum.h), push the gradient tagged with the
+// version it was computed from and the version it holds, and take the fresh weights that
+// follow the acknowledgement when the learner sends them. With overlap on (a3c and vpg)
+// the worker computes its next rollout while its push is in flight: one push outstanding
+// at a time, so the next push is computed from weights one round trip older, and its
+// version says so (the learner counts and bounds the staleness). Liveness follows the Paranoid Pirate pattern: the worker sends
 // a heartbeat when it has sent nothing for a heartbeat interval, takes any frame from the
 // learner as a sign of life, and when the learner has been silent for
 // heartbeat_interval * liveness it drops the connection, waits (back-off doubling from
@@ -19,18 +23,19 @@
 #include <atomic>
 #include <chrono>
 #include <cstdint>
-#include <functional>
 #include <memory>
 #include <optional>
 #include <span>
 #include <string>
 
 #include "common/actor_critic_net.h"
+#include "common/heartbeat.h"
 #include "common/status.h"
 #include "common/train_options.h"
 #include "common/transport.h"
 #include "common/wire_codec.h"
 #include "proto/taxirl.pb.h"
+#include "worker/rollout_sum.h"
 
 namespace taxirl {
 
@@ -38,9 +43,9 @@ namespace taxirl {
 // twice as late, never later than the maximum.
 inline constexpr std::chrono::milliseconds kInitialReconnectDelay{100};
 inline constexpr std::chrono::milliseconds kMaxReconnectDelay{3200};
-// Liveness used before the learner has told its own (RegisterReply).
-inline constexpr std::chrono::milliseconds kWorkerHeartbeatInterval{250};
-inline constexpr int kWorkerHeartbeatLiveness = 4;
+
+// Whether the next rollout is computed while a push is in flight.
+enum class Overlap { kOff, kOn };
 
 struct WorkerOptions {
   std::string connect = "tcp://127.0.0.1:5555";  // the learner's endpoint
@@ -54,12 +59,15 @@ struct WorkerOptions {
   std::string curve_server_key;
   // Give up after the learner has been unreachable this long (0: retry for ever).
   double give_up_seconds = 0.0;
+  // kOn: compute the next rollout while the push is in flight (a3c and vpg; a2c's
+  // synchronous step always waits). kOff: one rollout, one round trip, as in the paper.
+  Overlap overlap = Overlap::kOn;
 
   Status Validate() const;
 };
 
-// Adds --connect, --id, --seed, --gradient-encoding, --curve-key, --curve-server-key and
-// --give-up-after.
+// Adds --connect, --id, --seed, --gradient-encoding, --curve-key, --curve-server-key,
+// --give-up-after and --overlap.
 void AddWorkerOptions(CLI::App* app, WorkerOptions* options);
 
 struct WorkerStats {
@@ -72,6 +80,10 @@ struct WorkerStats {
   int64_t registrations = 0;
   int64_t reconnects = 0;
   int64_t bytes_pushed = 0;      // serialized gradient frames
+  int64_t weights_received = 0;  // weight frames taken (the first pull included)
+  // Sum over acknowledged pushes of (the learner's version at the Ack - the version the
+  // push was computed from): divided by `pushes`, the mean staleness the learner saw.
+  int64_t staleness_sum = 0;
   double seconds = 0.0;          // from the first registration to the end
   double seconds_waiting = 0.0;  // on the learner: from a push to its acknowledgement
   std::string stop_reason;       // the learner's, or "interrupted", "gave up"
@@ -99,6 +111,8 @@ class WorkerService {
   Status Send(wire::Envelope* envelope);
   Status Register(const wire::RegisterReply& reply);
   Status TakeWeights(const wire::WeightsReply& reply);
+  // Computes the next push's gradient from weights_ into gradient_.
+  void Rollout();
   // Drops the connection and reconnects after the back-off; false when giving up.
   Result<bool> Reconnect(const std::atomic<bool>* interrupted);
 
@@ -109,13 +123,15 @@ class WorkerService {
   // From the learner.
   std::optional<TrainOptions> train_;
   NetworkShape shape_;
-  std::chrono::milliseconds heartbeat_interval_ = kWorkerHeartbeatInterval;
-  int heartbeat_liveness_ = kWorkerHeartbeatLiveness;
-  std::function<void(std::span<const float>, RolloutGradient*)> rule_;
+  std::chrono::milliseconds heartbeat_interval_ = kDefaultHeartbeatInterval;
+  int heartbeat_liveness_ = kDefaultHeartbeatLiveness;
+  RolloutRule rule_;
 
   Eigen::VectorXf weights_;
-  uint64_t version_ = 0;
-  RolloutGradient gradient_;
+  uint64_t version_ = 0;        // of weights_
+  RolloutGradient gradient_;    // the next push's, computed from computed_from_
+  RolloutGradient scratch_;
+  uint64_t computed_from_ = 0;
   wire::Envelope in_;
   wire::Envelope out_;
   std::string frame_;

@@ -1,0 +1,301 @@
+// The ZeroMQ transport: the one adapter that turns libzmq's exceptions into Statuses, the
+// ZAP handler that checks CURVE clients against the allowed list, received frames handed
+// out in their zmq::message_t and shared frames sent zero-copy.
+#include <algorithm>
+#include <cerrno>
+#include <set>
+#include <zmq.hpp>
+
+#include "common/transport.h"
+
+namespace taxirl {
+
+namespace {
+
+// ZeroMQ's fixed address of the authentication handler (RFC 27, ZAP).
+constexpr const char* kZapEndpoint = "inproc://zeromq.zap.01";
+
+// A received zmq::message_t as FrameBytes: the message moves to the heap, no byte is copied.
+FrameBytes TakeMessage(zmq::message_t* message) {
+  auto* owned = new zmq::message_t(std::move(*message));
+  return FrameBytes(
+      owned, [](void* p) { delete static_cast<zmq::message_t*>(p); },
+      std::string_view(static_cast<const char*>(owned->data()), owned->size()));
+}
+
+// zmq_msg_init_data's free function for a shared frame: drops the message's reference.
+void ReleaseShared(void* /*data*/, void* hint) {
+  delete static_cast<std::shared_ptr<const std::string>*>(hint);
+}
+
+Status ZmqFailure(const std::string& what, const zmq::error_t& error) {
+  return Status::IoError(what + ": " + error.what());
+}
+
+int ToMillis(std::chrono::milliseconds timeout) {
+  return static_cast<int>(std::clamp<int64_t>(timeout.count(), 0, INT32_MAX));
+}
+
+// Reads the rest of a multipart message after `first`; returns how many frames it had.
+int DrainMore(zmq::socket_t& socket) {
+  int extra = 0;
+  while (socket.get(zmq::sockopt::rcvmore)) {
+    zmq::message_t part;
+    if (!socket.recv(part, zmq::recv_flags::dontwait)) break;
+    ++extra;
+  }
+  return extra;
+}
+
+class ZmqServer final : public ServerTransport {
+ public:
+  ZmqServer(std::string endpoint, const ZmqServerOptions& options)
+      : requested_endpoint_(std::move(endpoint)), options_(options) {}
+
+  Status Open() {
+    try {
+      const ServerSecurity& security = options_.security;
+      if (security.server_keys) {
+        if (!zmq_has("curve")) {
+          return Status::FailedPrecondition("CURVE requested, but libzmq was built without it");
+        }
+        for (const std::string& key : security.allowed_client_keys) allowed_.insert(key);
+        // The handler must be bound before the first handshake can ask it.
+        zap_ = zmq::socket_t(context_, zmq::socket_type::rep);
+        zap_.set(zmq::sockopt::linger, 0);
+        zap_.bind(kZapEndpoint);
+      }
+      router_ = zmq::socket_t(context_, zmq::socket_type::router);
+      router_.set(zmq::sockopt::linger, ToMillis(options_.linger));
+      router_.set(zmq::sockopt::maxmsgsize, options_.max_message_bytes);
+      if (security.server_keys) {
+        router_.set(zmq::sockopt::curve_server, true);
+        router_.set(zmq::sockopt::curve_secretkey, security.server_keys->secret_key);
+        router_.set(zmq::sockopt::zap_domain, "taxirl");
+      }
+      router_.bind(requested_endpoint_);
+      endpoint_ = router_.get(zmq::sockopt::last_endpoint);
+    } catch (const zmq::error_t& error) {
+      return ZmqFailure("cannot bind " + requested_endpoint_, error);
+    }
+    return Status::Ok();
+  }
+
+  const std::string& endpoint() const override { return endpoint_; }
+
+  Result<std::optional<ServerMessage>> Receive(std::chrono::milliseconds timeout) override {
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    try {
+      // Frames already queued are taken without a poll: the learner drains a burst of
+      // pushes with one wake-up. With CURVE the ZAP socket needs the poll.
+      if (!zap_) {
+        if (auto message = TryReceive(); message) return message;
+      }
+      while (true) {
+        // On the stack: this runs once per frame on the learner's hot path.
+        zmq::pollitem_t items[2] = {{router_.handle(), 0, ZMQ_POLLIN, 0},
+                                    {zap_ ? zap_.handle() : nullptr, 0, ZMQ_POLLIN, 0}};
+        const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+            deadline - std::chrono::steady_clock::now());
+        try {
+          zmq::poll(items, zap_ ? 2 : 1, std::max(left, std::chrono::milliseconds(0)));
+        } catch (const zmq::error_t& error) {
+          // A signal (SIGINT, SIGTERM) interrupts the wait: the caller checks its flags.
+          if (error.num() == EINTR) return std::optional<ServerMessage>();
+          throw;
+        }
+        if (zap_ && (items[1].revents & ZMQ_POLLIN)) AnswerZap();
+        if (items[0].revents & ZMQ_POLLIN) {
+          if (auto message = TryReceive(); message) return message;
+        }
+        if (std::chrono::steady_clock::now() >= deadline) return std::optional<ServerMessage>();
+      }
+    } catch (const zmq::error_t& error) {
+      return ZmqFailure("receive on " + endpoint_, error);
+    }
+  }
+
+  Status Send(const PeerId& peer, std::string_view payload) override {
+    try {
+      // Without ROUTER_MANDATORY a frame for a vanished peer is dropped, as promised.
+      if (!router_.send(zmq::buffer(peer), zmq::send_flags::sndmore | zmq::send_flags::dontwait)) {
+        return Status::Ok();
+      }
+      if (!router_.send(zmq::buffer(payload), zmq::send_flags::dontwait)) return Status::Ok();
+    } catch (const zmq::error_t& error) {
+      return ZmqFailure("send on " + endpoint_, error);
+    }
+    return Status::Ok();
+  }
+
+  Status SendShared(const PeerId& peer, const std::shared_ptr<const std::string>& frame) override {
+    try {
+      if (!router_.send(zmq::buffer(peer), zmq::send_flags::sndmore | zmq::send_flags::dontwait)) {
+        return Status::Ok();
+      }
+      // The message holds its own reference to the frame until libzmq has sent it.
+      auto* reference = new std::shared_ptr<const std::string>(frame);
+      zmq::message_t message(const_cast<char*>(frame->data()), frame->size(), &ReleaseShared,
+                             reference);
+      if (!router_.send(message, zmq::send_flags::dontwait)) return Status::Ok();
+    } catch (const zmq::error_t& error) {
+      return ZmqFailure("send on " + endpoint_, error);
+    }
+    return Status::Ok();
+  }
+
+  int64_t denied_handshakes() const override { return denied_; }
+
+ private:
+  // One message if one is queued: [routing id][payload][extra frames...].
+  std::optional<ServerMessage> TryReceive() {
+    zmq::message_t identity;
+    if (!router_.recv(identity, zmq::recv_flags::dontwait)) return std::nullopt;
+    ServerMessage message;
+    message.peer.assign(static_cast<const char*>(identity.data()), identity.size());
+    if (!router_.get(zmq::sockopt::rcvmore)) {
+      message.num_frames = 0;
+      return message;
+    }
+    zmq::message_t payload;
+    if (!router_.recv(payload, zmq::recv_flags::dontwait)) return std::nullopt;
+    message.payload = TakeMessage(&payload);
+    message.num_frames = 1 + DrainMore(router_);
+    return message;
+  }
+
+  // One ZAP request (RFC 27): version, request id, domain, address, identity, mechanism,
+  // then for CURVE the client's 32-byte public key. 200 lets the client in, 400 refuses.
+  void AnswerZap() {
+    std::vector<zmq::message_t> request;
+    do {
+      zmq::message_t part;
+      if (!zap_.recv(part, zmq::recv_flags::dontwait)) return;
+      request.push_back(std::move(part));
+    } while (zap_.get(zmq::sockopt::rcvmore));
+    if (request.size() < 6) return;  // not a ZAP request; libzmq never sends one
+    bool allowed = false;
+    if (request[5].to_string_view() == "CURVE" && request.size() >= 7 &&
+        request[6].size() == kBinaryKeyLength) {
+      char z85[kZ85KeyLength + 1];
+      zmq_z85_encode(z85, static_cast<const uint8_t*>(request[6].data()), kBinaryKeyLength);
+      allowed = allowed_.count(std::string(z85, kZ85KeyLength)) > 0;
+    }
+    if (!allowed) ++denied_;
+    const std::string code = allowed ? "200" : "400";
+    const std::string text = allowed ? "OK" : "client key not on the allowed list";
+    zap_.send(zmq::str_buffer("1.0"), zmq::send_flags::sndmore);
+    zap_.send(request[1], zmq::send_flags::sndmore);
+    zap_.send(zmq::buffer(code), zmq::send_flags::sndmore);
+    zap_.send(zmq::buffer(text), zmq::send_flags::sndmore);
+    zap_.send(zmq::str_buffer(""), zmq::send_flags::sndmore);  // user id
+    zap_.send(zmq::str_buffer(""), zmq::send_flags::none);     // metadata
+  }
+
+  std::string requested_endpoint_;
+  ZmqServerOptions options_;
+  std::set<std::string> allowed_;
+  // Declared first, destroyed last: sockets close before their context.
+  zmq::context_t context_;
+  zmq::socket_t zap_;
+  zmq::socket_t router_;
+  std::string endpoint_;
+  int64_t denied_ = 0;
+};
+
+class ZmqClient final : public ClientTransport {
+ public:
+  ZmqClient(std::string endpoint, ClientSecurity security)
+      : endpoint_(std::move(endpoint)), security_(std::move(security)) {}
+
+  Status Open() {
+    try {
+      dealer_ = zmq::socket_t(context_, zmq::socket_type::dealer);
+      // Frames queued for a learner that is gone are worthless after a reconnect.
+      dealer_.set(zmq::sockopt::linger, 0);
+      if (security_.client_keys) {
+        dealer_.set(zmq::sockopt::curve_serverkey, security_.server_public_key);
+        dealer_.set(zmq::sockopt::curve_publickey, security_.client_keys->public_key);
+        dealer_.set(zmq::sockopt::curve_secretkey, security_.client_keys->secret_key);
+      }
+      dealer_.connect(endpoint_);
+    } catch (const zmq::error_t& error) {
+      return ZmqFailure("cannot connect to " + endpoint_, error);
+    }
+    return Status::Ok();
+  }
+
+  Result<std::optional<FrameBytes>> Receive(std::chrono::milliseconds timeout) override {
+    try {
+      zmq::message_t payload;
+      // A frame already queued (the weights right behind their Ack) needs no poll.
+      if (!dealer_.recv(payload, zmq::recv_flags::dontwait)) {
+        if (timeout.count() <= 0) return std::optional<FrameBytes>();
+        zmq::pollitem_t items[1] = {{dealer_.handle(), 0, ZMQ_POLLIN, 0}};
+        try {
+          zmq::poll(items, 1, timeout);
+        } catch (const zmq::error_t& error) {
+          if (error.num() == EINTR) return std::optional<FrameBytes>();
+          throw;
+        }
+        if (!(items[0].revents & ZMQ_POLLIN)) return std::optional<FrameBytes>();
+        if (!dealer_.recv(payload, zmq::recv_flags::dontwait)) return std::optional<FrameBytes>();
+      }
+      DrainMore(dealer_);
+      return std::optional<FrameBytes>(TakeMessage(&payload));
+    } catch (const zmq::error_t& error) {
+      return ZmqFailure("receive from " + endpoint_, error);
+    }
+  }
+
+  Status Send(std::string_view payload) override {
+    try {
+      if (!dealer_.send(zmq::buffer(payload), zmq::send_flags::dontwait)) {
+        return Status::Unavailable("send queue to " + endpoint_ + " is full");
+      }
+    } catch (const zmq::error_t& error) {
+      return ZmqFailure("send to " + endpoint_, error);
+    }
+    return Status::Ok();
+  }
+
+  Status Reconnect() override {
+    try {
+      dealer_.close();
+    } catch (const zmq::error_t& error) {
+      return ZmqFailure("close connection to " + endpoint_, error);
+    }
+    return Open();
+  }
+
+ private:
+  std::string endpoint_;
+  ClientSecurity security_;
+  zmq::context_t context_;
+  zmq::socket_t dealer_;
+};
+
+}  // namespace
+
+Result<std::unique_ptr<ServerTransport>> BindZmqServer(const std::string& endpoint,
+                                                       const ZmqServerOptions& options) {
+  auto server = std::make_unique<ZmqServer>(endpoint, options);
+  if (Status status = server->Open(); !status.ok()) return status;
+  return std::unique_ptr<ServerTransport>(std::move(server));
+}
+
+Result<std::unique_ptr<ClientTransport>> ConnectZmqClient(const std::string& endpoint,
+                                                          const ClientSecurity& security) {
+  if (security.client_keys.has_value() != !security.server_public_key.empty()) {
+    return Status::InvalidArgument(
+        "CURVE needs both the client key pair and the server's public key, got only one");
+  }
+  if (security.client_keys && !zmq_has("curve")) {
+    return Status::FailedPrecondition("CURVE requested, but libzmq was built without it");
+  }
+  auto client = std::make_unique<ZmqClient>(endpoint, security);
+  if (Status status = client->Open(); !status.ok()) return status;
+  return std::unique_ptr<ClientTransport>(std::move(client));
+}
+
+}  // namespace taxirl

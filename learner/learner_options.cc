@@ -1,0 +1,72 @@
+#include "learner/learner_options.h"
+
+#include <string>
+
+namespace taxirl {
+
+Status LearnerOptions::Validate() const {
+  if (bind.empty()) return Status::InvalidArgument("bind: required an endpoint, got nothing");
+  if (heartbeat_interval.count() < 1) {
+    return Status::InvalidArgument("heartbeat-ms: required >= 1, got " +
+                                   std::to_string(heartbeat_interval.count()));
+  }
+  if (heartbeat_liveness < 1) {
+    return Status::InvalidArgument("heartbeat-liveness: required >= 1, got " +
+                                   std::to_string(heartbeat_liveness));
+  }
+  if (!(checkpoint_interval_seconds >= 0)) {
+    return Status::InvalidArgument("checkpoint-interval: required >= 0 seconds");
+  }
+  if (a2c_step_deadline.count() < 1) {
+    return Status::InvalidArgument("a2c-deadline-ms: required >= 1, got " +
+                                   std::to_string(a2c_step_deadline.count()));
+  }
+  if (curve_key.empty() != curve_allowed.empty()) {
+    return Status::InvalidArgument(
+        "curve-key and curve-allowed: required both (CURVE on) or neither, got only one");
+  }
+  return Status::Ok();
+}
+
+void AddLearnerOptions(CLI::App* app, LearnerOptions* options) {
+  app->add_option("--bind", options->bind,
+                  "Endpoint to listen on: tcp://HOST:PORT (PORT * picks a free one), ipc://PATH")
+      ->capture_default_str();
+  app->add_option_function<int64_t>(
+         "--heartbeat-ms",
+         [options](int64_t ms) { options->heartbeat_interval = std::chrono::milliseconds(ms); },
+         "Milliseconds between heartbeats, both ways")
+      ->check(CLI::PositiveNumber)
+      ->default_str(std::to_string(options->heartbeat_interval.count()));
+  app->add_option("--heartbeat-liveness", options->heartbeat_liveness,
+                  "Missed heartbeats after which a worker is forgotten")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app->add_option("--checkpoint-interval", options->checkpoint_interval_seconds,
+                  "Seconds between checkpoints while training (0: only at the end)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  app->add_flag("--resume", options->resume, "Resume from --checkpoint when the file exists");
+  app->add_option("--metrics", options->metrics,
+                  "File for one JSON line per evaluation (default: beside the checkpoint)");
+  app->add_option("--curve-key", options->curve_key,
+                  "CURVE key pair of the learner (taxi keygen); turns encryption on");
+  app->add_option("--curve-allowed", options->curve_allowed,
+                  "File of the worker public keys let in (their .pub files, concatenated)");
+  app->add_option("--workers", options->launched_workers,
+                  "Workers the run is launched with (reported)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  app->add_option("--progress-interval", options->progress_seconds,
+                  "Seconds between progress lines on stderr (0: none)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  app->add_option_function<int64_t>(
+         "--a2c-deadline-ms",
+         [options](int64_t ms) { options->a2c_step_deadline = std::chrono::milliseconds(ms); },
+         "a2c: milliseconds a synchronous step waits for every live worker")
+      ->check(CLI::PositiveNumber)
+      ->default_str(std::to_string(options->a2c_step_deadline.count()));
+}
+
+}  // namespace taxirl

@@ -1,0 +1,53 @@
+// LearnerOptions: how taxi-learner serves (SPEC 6), apart from what it trains
+// (TrainOptions): the endpoint, liveness, checkpoints, metrics, CURVE, progress and the a2c
+// step's deadline. Defaults inline, one comment per field, validated with "required X,
+// got Y"; AddLearnerOptions maps the command line onto it.
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <chrono>
+#include <string>
+
+#include "common/heartbeat.h"
+#include "common/status.h"
+
+namespace taxirl {
+
+struct LearnerOptions {
+  // Where to listen: "tcp://127.0.0.1:5555", "tcp://*:5555", "tcp://127.0.0.1:*" (any free
+  // port, read back and logged), "ipc:///tmp/taxi.sock".
+  std::string bind = "tcp://127.0.0.1:5555";
+  std::chrono::milliseconds heartbeat_interval = kDefaultHeartbeatInterval;
+  int heartbeat_liveness = kDefaultHeartbeatLiveness;
+  // Seconds between checkpoints while training (one is always written at the end);
+  // 0: only at the end. No checkpoint at all without TrainOptions::checkpoint.
+  double checkpoint_interval_seconds = 60.0;
+  // Resume from TrainOptions::checkpoint when the file exists.
+  bool resume = false;
+  // One JSON line per evaluation; empty: beside the checkpoint (<checkpoint>.metrics.jsonl),
+  // or none without a checkpoint.
+  std::string metrics;
+  // CURVE: the learner's key pair file and the file of allowed worker public keys
+  // (taxi keygen writes both kinds). Empty: plain TCP.
+  std::string curve_key;
+  std::string curve_allowed;
+  // After stopping, how long the learner keeps answering Stop to late workers.
+  std::chrono::milliseconds drain{300};
+  // Workers the run was launched with (reported; 0 when unknown).
+  int launched_workers = 0;
+  // Seconds between progress lines on stderr (at evaluations); 0: none.
+  double progress_seconds = 1.0;
+  // a2c: how long a synchronous step waits for the live workers' gradients after the
+  // first one came; a worker that has not pushed by then is left out of that step (and
+  // counted), so one silent or slow peer cannot freeze the updates.
+  std::chrono::milliseconds a2c_step_deadline{1000};
+
+  Status Validate() const;
+};
+
+// Adds --bind, --heartbeat-ms, --heartbeat-liveness, --checkpoint-interval, --resume,
+// --metrics, --curve-key, --curve-allowed, --workers, --progress-interval and
+// --a2c-deadline-ms.
+void AddLearnerOptions(CLI::App* app, LearnerOptions* options);
+
+}  // namespace taxirl

@@ -1,0 +1,49 @@
+// FakeNetwork: an in-memory network behind the transport seam (common/transport.h), with
+// fault switches (drop, corrupt, delay), so the learner's and the worker's logic are
+// tested without sockets. Test support only: it is not linked into any program.
+//
+// Thread safety: FakeNetwork and the transports it makes may live on different threads;
+// each transport object is used by one thread at a time, as the seam says.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "common/transport.h"
+
+namespace taxirl {
+
+// The in-memory network. One server per network; any number of clients.
+class FakeNetwork {
+ public:
+  // Fault switches, applied to every frame in either direction from the next one on.
+  struct Faults {
+    double drop_probability = 0.0;       // the frame vanishes
+    double corrupt_probability = 0.0;    // one byte of the frame is flipped
+    std::chrono::milliseconds delay{0};  // the frame is delivered this much later
+    uint64_t seed = 1;                   // of the stream that decides drops and corruptions
+  };
+
+  FakeNetwork();
+  ~FakeNetwork();
+  FakeNetwork(const FakeNetwork&) = delete;
+  FakeNetwork& operator=(const FakeNetwork&) = delete;
+
+  void set_faults(const Faults& faults);
+  int64_t dropped_frames() const;
+  int64_t corrupted_frames() const;
+
+  // The server end; at most one at a time per network.
+  std::unique_ptr<ServerTransport> Bind(const std::string& endpoint = "fake://learner");
+  // A new client end, with a new PeerId.
+  std::unique_ptr<ClientTransport> Connect();
+
+  struct State;  // shared with the transports, which may outlive the network
+
+ private:
+  std::shared_ptr<State> state_;
+};
+
+}  // namespace taxirl

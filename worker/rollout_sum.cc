@@ -1,0 +1,17 @@
+#include "worker/rollout_sum.h"
+
+namespace taxirl {
+
+void SumRollouts(const RolloutRule& rule, std::span<const float> weights, int rollouts,
+                 RolloutGradient* scratch, RolloutGradient* out) {
+  rule(weights, out);
+  for (int r = 1; r < rollouts; ++r) {
+    rule(weights, scratch);
+    out->gradient += scratch->gradient;
+    out->env_steps += scratch->env_steps;
+    out->episodes_finished += scratch->episodes_finished;
+    out->episode_return_sum += scratch->episode_return_sum;
+  }
+}
+
+}  // namespace taxirl
