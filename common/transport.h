@@ -63,6 +63,10 @@ class FrameBytes {
   std::string_view view_;
 };
 
+// Whether more frames of the same message follow a frame being sent. A message of several
+// frames arrives at once: the Ack and the weights behind it cost the worker one wake-up.
+enum class SendMore { kNo, kYes };
+
 struct ServerMessage {
   PeerId peer;
   FrameBytes payload;  // the first payload frame
@@ -83,13 +87,16 @@ class ServerTransport {
   virtual Result<std::optional<ServerMessage>> Receive(std::chrono::milliseconds timeout) = 0;
 
   // Queues `payload` for `peer`. A peer that has gone away is not an error: its messages
-  // are dropped, as a ROUTER does.
-  virtual Status Send(const PeerId& peer, std::string_view payload) = 0;
+  // are dropped, as a ROUTER does. With SendMore::kYes the next frame sent to the same
+  // peer belongs to the same message (send it next, before any other peer's).
+  virtual Status Send(const PeerId& peer, std::string_view payload,
+                      SendMore more = SendMore::kNo) = 0;
 
   // Queues the shared `frame` for `peer` without copying it where the transport can (the
   // buffer is kept alive until sent); the same frame may go to any number of peers.
-  virtual Status SendShared(const PeerId& peer, const std::shared_ptr<const std::string>& frame) {
-    return Send(peer, *frame);
+  virtual Status SendShared(const PeerId& peer, const std::shared_ptr<const std::string>& frame,
+                            SendMore more = SendMore::kNo) {
+    return Send(peer, *frame, more);
   }
 
   // CURVE handshakes refused because the client key was not on the allowed list.
@@ -101,6 +108,8 @@ class ClientTransport {
  public:
   virtual ~ClientTransport() = default;
 
+  // Waits up to `timeout` for the next frame. The frames of a message of several are
+  // handed out one per call, in order (the later ones without waiting).
   virtual Result<std::optional<FrameBytes>> Receive(std::chrono::milliseconds timeout) = 0;
 
   // Queues `payload` for the server; fails with kUnavailable when the queue is full.

@@ -115,29 +115,28 @@ class ZmqServer final : public ServerTransport {
     }
   }
 
-  Status Send(const PeerId& peer, std::string_view payload) override {
+  Status Send(const PeerId& peer, std::string_view payload, SendMore more) override {
     try {
       // Without ROUTER_MANDATORY a frame for a vanished peer is dropped, as promised.
-      if (!router_.send(zmq::buffer(peer), zmq::send_flags::sndmore | zmq::send_flags::dontwait)) {
-        return Status::Ok();
-      }
-      if (!router_.send(zmq::buffer(payload), zmq::send_flags::dontwait)) return Status::Ok();
+      if (!SendPeer(peer)) return Status::Ok();
+      continuing_ = more == SendMore::kYes;
+      if (!router_.send(zmq::buffer(payload), Flags(more))) return Status::Ok();
     } catch (const zmq::error_t& error) {
       return ZmqFailure("send on " + endpoint_, error);
     }
     return Status::Ok();
   }
 
-  Status SendShared(const PeerId& peer, const std::shared_ptr<const std::string>& frame) override {
+  Status SendShared(const PeerId& peer, const std::shared_ptr<const std::string>& frame,
+                    SendMore more) override {
     try {
-      if (!router_.send(zmq::buffer(peer), zmq::send_flags::sndmore | zmq::send_flags::dontwait)) {
-        return Status::Ok();
-      }
+      if (!SendPeer(peer)) return Status::Ok();
+      continuing_ = more == SendMore::kYes;
       // The message holds its own reference to the frame until libzmq has sent it.
       auto* reference = new std::shared_ptr<const std::string>(frame);
       zmq::message_t message(const_cast<char*>(frame->data()), frame->size(), &ReleaseShared,
                              reference);
-      if (!router_.send(message, zmq::send_flags::dontwait)) return Status::Ok();
+      if (!router_.send(message, Flags(more))) return Status::Ok();
     } catch (const zmq::error_t& error) {
       return ZmqFailure("send on " + endpoint_, error);
     }
@@ -147,6 +146,18 @@ class ZmqServer final : public ServerTransport {
   int64_t denied_handshakes() const override { return denied_; }
 
  private:
+  static zmq::send_flags Flags(SendMore more) {
+    return more == SendMore::kYes ? zmq::send_flags::sndmore | zmq::send_flags::dontwait
+                                  : zmq::send_flags::dontwait;
+  }
+
+  // The routing frame, unless the previous frame said more of its message follows.
+  bool SendPeer(const PeerId& peer) {
+    if (continuing_) return true;
+    return router_.send(zmq::buffer(peer), zmq::send_flags::sndmore | zmq::send_flags::dontwait)
+        .has_value();
+  }
+
   // One message if one is queued: [routing id][payload][extra frames...].
   std::optional<ServerMessage> TryReceive() {
     zmq::message_t identity;
@@ -201,6 +212,7 @@ class ZmqServer final : public ServerTransport {
   zmq::socket_t router_;
   std::string endpoint_;
   int64_t denied_ = 0;
+  bool continuing_ = false;  // the last frame sent said more of its message follows
 };
 
 class ZmqClient final : public ClientTransport {
@@ -241,7 +253,7 @@ class ZmqClient final : public ClientTransport {
         if (!(items[0].revents & ZMQ_POLLIN)) return std::optional<FrameBytes>();
         if (!dealer_.recv(payload, zmq::recv_flags::dontwait)) return std::optional<FrameBytes>();
       }
-      DrainMore(dealer_);
+      // The next frame of a message of several comes with the next call, at once.
       return std::optional<FrameBytes>(TakeMessage(&payload));
     } catch (const zmq::error_t& error) {
       return ZmqFailure("receive from " + endpoint_, error);

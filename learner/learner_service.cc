@@ -20,9 +20,11 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// After an exact check taking t, the next one waits at least this many t: the checks
-// take at most about a tenth of the learner's time, however fast the pushes come.
-constexpr int kEvaluationSpacing = 9;
+// The exact checks may take at most this share of the learner's time since the first
+// registration, beyond a first allowance: when they have, the next waits (more updates
+// pass between checks), however fast the pushes come.
+constexpr double kMaxEvaluationShare = 0.1;
+constexpr double kEvaluationAllowanceSeconds = 0.02;
 
 // User and system CPU of this process, every thread (ZeroMQ's I/O thread included).
 double ProcessCpuSeconds() {
@@ -361,7 +363,8 @@ void LearnerService::AnswerPushes() {
     ack->set_version(static_cast<uint64_t>(version));
     ack->set_weights_follow(weights);
     EncodeEnvelope(&out_, &frame_);
-    SendFrame(worker->second.peer, frame_);
+    // The weights go in the Ack's message: one wake-up for the worker, no copy here.
+    SendFrame(worker->second.peer, frame_, weights ? SendMore::kYes : SendMore::kNo);
     if (weights) {
       if (Status status = transport_->SendShared(worker->second.peer, WeightsFrame());
           !status.ok()) {
@@ -392,8 +395,8 @@ void LearnerService::Reply(const PeerId& peer, wire::Envelope* envelope) {
   SendFrame(peer, frame_);
 }
 
-void LearnerService::SendFrame(const PeerId& peer, std::string_view frame) {
-  if (Status status = transport_->Send(peer, frame); !status.ok()) {
+void LearnerService::SendFrame(const PeerId& peer, std::string_view frame, SendMore more) {
+  if (Status status = transport_->Send(peer, frame, more); !status.ok()) {
     spdlog::warn(fmt::runtime("learner: {}"), status.message());
   }
 }
@@ -492,17 +495,17 @@ void LearnerService::Periodic() {
 bool LearnerService::EvaluationDue(int64_t updates, Clock::time_point now) const {
   if (updates_at_last_eval_ < 0) return updates > 0;
   if (updates - updates_at_last_eval_ < eval_interval_updates_) return false;
-  // The exact check never takes more than about 1 / (1 + kEvaluationSpacing) of the time.
-  return now >= next_evaluation_allowed_;
+  std::lock_guard<std::mutex> lock(stats_mutex_);
+  const double live = started_ ? SecondsBetween(*started_, now) : 0.0;
+  return stats_.evaluation_seconds <= kEvaluationAllowanceSeconds + kMaxEvaluationShare * live;
 }
 
 void LearnerService::TimedEvaluate() {
   const auto begin = Clock::now();
   Evaluate();
-  const auto end = Clock::now();
-  next_evaluation_allowed_ = end + kEvaluationSpacing * (end - begin);
+  const double seconds = SecondsBetween(begin, Clock::now());
   std::lock_guard<std::mutex> lock(stats_mutex_);
-  stats_.evaluation_seconds += SecondsBetween(begin, end);
+  stats_.evaluation_seconds += seconds;
 }
 
 void LearnerService::Evaluate() {

@@ -4,7 +4,7 @@
 // counters) with a ServerTransport (common/transport.h) and speaks proto/taxirl.proto:
 //   - Register -> RegisterReply (the game, the network shape, the learning-rule options);
 //   - WeightsRequest -> WeightsReply;
-//   - GradientPush -> Ack, followed by a WeightsReply when the worker's copy (the push's
+//   - GradientPush -> Ack, followed in the same message by a WeightsReply when the worker's copy (the push's
 //     held_version) is more than max_weights_lag versions old. a3c and vpg apply each
 //     accepted gradient at once; a2c collects one gradient from every live worker (or
 //     those that came before the step's deadline), then applies their mean and answers
@@ -20,8 +20,8 @@
 // weights are encoded once per version and sent to every worker that needs them without
 // a copy (ServerTransport::SendShared).
 // Every eval_interval updates (divided by rollouts_per_push, so the exact check comes
-// after as many env steps as in-process training), and never taking more than about a
-// tenth of the learner's time, it scores the global greedy policy exactly, writes one line
+// after as many env steps as in-process training), as long as the checks so far have taken
+// at most a tenth of the learner's time, it scores the global greedy policy exactly, writes one line
 // of the metrics file and checks the stop criteria (solved, max steps, max seconds); an
 // interrupt (SIGINT/SIGTERM through the flag given to Run) stops it too. When it stops it
 // tells every worker to stop and saves the checkpoint.
@@ -139,7 +139,7 @@ class LearnerService {
   const std::shared_ptr<const std::string>& WeightsFrame();
   void SendStop(const PeerId& peer);
   void Reply(const PeerId& peer, wire::Envelope* envelope);
-  void SendFrame(const PeerId& peer, std::string_view frame);
+  void SendFrame(const PeerId& peer, std::string_view frame, SendMore more = SendMore::kNo);
   void CountMalformed(const PeerId& peer, wire::Error::Code code, const std::string& why);
   // The worker a frame claims to come from, if it is registered at that peer.
   Worker* FindWorker(const std::string& worker_id, const PeerId& peer);
@@ -181,7 +181,6 @@ class LearnerService {
 
   bool finished_ = false;  // mirrors stats_.finished for this thread, without the lock
   Clock::time_point last_checkpoint_;
-  Clock::time_point next_evaluation_allowed_{};
   int64_t updates_at_last_eval_ = -1;
   int64_t episodes_at_last_eval_ = 0;
   double returns_at_last_eval_ = 0.0;

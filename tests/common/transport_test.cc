@@ -3,6 +3,7 @@
 #include "common/transport.h"
 
 #include <gtest/gtest.h>
+#include <memory>
 #include <sys/stat.h>
 
 #include <chrono>
@@ -11,6 +12,8 @@
 #include <fstream>
 #include <string>
 #include <zmq.hpp>
+
+#include "tests/testing/fake_network.h"
 
 namespace taxirl {
 namespace {
@@ -22,13 +25,14 @@ constexpr milliseconds kWait{2000};  // a deadline for what must arrive, never a
 std::optional<ServerMessage> ReceiveOne(ServerTransport* server, milliseconds timeout = kWait) {
   auto received = server->Receive(timeout);
   EXPECT_TRUE(received.ok()) << received.status().message();
-  return received.ok() ? *received : std::nullopt;
+  return received.ok() ? std::move(*received) : std::nullopt;
 }
 
 std::optional<std::string> ReceiveOne(ClientTransport* client, milliseconds timeout = kWait) {
   auto received = client->Receive(timeout);
   EXPECT_TRUE(received.ok()) << received.status().message();
-  return received.ok() ? *received : std::nullopt;
+  if (!received.ok() || !received->has_value()) return std::nullopt;
+  return std::string((*received)->view());
 }
 
 std::filesystem::path TempDir(const std::string& name) {
@@ -53,6 +57,20 @@ TEST(FakeTransport, FramesTravelBothWaysToTheRightPeer) {
   ASSERT_TRUE(server->Send(second->peer, "to b").ok());
   EXPECT_EQ(ReceiveOne(b.get()), "to b");
   EXPECT_EQ(ReceiveOne(a.get(), milliseconds(0)), std::nullopt);
+}
+
+TEST(FakeTransport, SharedFramesReachEveryPeerInOrder) {
+  FakeNetwork network;
+  auto server = network.Bind();
+  auto a = network.Connect();
+  ASSERT_TRUE(a->Send("hi").ok());
+  auto hello = ReceiveOne(server.get());
+  ASSERT_TRUE(hello);
+  auto shared = std::make_shared<const std::string>("weights");
+  ASSERT_TRUE(server->Send(hello->peer, "ack", SendMore::kYes).ok());
+  ASSERT_TRUE(server->SendShared(hello->peer, shared).ok());
+  EXPECT_EQ(ReceiveOne(a.get()), "ack");
+  EXPECT_EQ(ReceiveOne(a.get()), "weights");
 }
 
 TEST(FakeTransport, NothingWaitingIsAnEmptyOptionalNotAnError) {
@@ -168,6 +186,29 @@ TEST(ZmqTransport, MultipartAndEmptyMessagesAreReportedAsSuch) {
   ASSERT_TRUE(empty);
   EXPECT_EQ(empty->num_frames, 1);
   EXPECT_TRUE(empty->payload.empty());
+}
+
+TEST(ZmqTransport, SharedFrameOfAMessageOfTwoArrivesAsTwoFramesWithTheSameBytes) {
+  auto server = BindZmqServer("tcp://127.0.0.1:*");
+  ASSERT_TRUE(server.ok());
+  auto a = ConnectZmqClient((*server)->endpoint());
+  auto b = ConnectZmqClient((*server)->endpoint());
+  ASSERT_TRUE(a.ok() && b.ok());
+  ASSERT_TRUE((*a)->Send("hello a").ok());
+  auto from_a = ReceiveOne(server->get());
+  ASSERT_TRUE((*b)->Send("hello b").ok());
+  auto from_b = ReceiveOne(server->get());
+  ASSERT_TRUE(from_a && from_b);
+  auto shared = std::make_shared<const std::string>(std::string(100'000, 'w') + "end");
+  for (const PeerId& peer : {from_a->peer, from_b->peer}) {
+    ASSERT_TRUE((*server)->Send(peer, "head", SendMore::kYes).ok());
+    ASSERT_TRUE((*server)->SendShared(peer, shared).ok());
+  }
+  for (ClientTransport* client : {a->get(), b->get()}) {
+    EXPECT_EQ(ReceiveOne(client), "head");
+    // The second frame of the message is there at once.
+    EXPECT_EQ(ReceiveOne(client, milliseconds(0)), *shared);
+  }
 }
 
 TEST(ZmqTransport, ClientReconnectsToARestartedServer) {

@@ -1,6 +1,8 @@
 // The learner's logic through the fake transport: registration, weights, accepted, stale,
 // wrong-size and non-finite gradients, malformed frames, liveness, a2c's synchronous step
-// and the stop. The service is driven one frame at a time, so nothing here races.
+// (its deadline, a worker forgotten mid-step), the batch of pushes that arrived together,
+// when weights are sent and the stop. The service is driven one Serve() at a time from the
+// test's thread, so nothing here races.
 
 #include "learner/learner_service.h"
 
@@ -11,8 +13,11 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <utility>
+#include <vector>
 
 #include "common/wire_codec.h"
+#include "tests/testing/fake_network.h"
 
 namespace taxirl {
 namespace {
@@ -76,12 +81,14 @@ class LearnerServiceTest : public ::testing::Test {
     return weights ? weights->weights_reply().version() : 0;
   }
 
+  // A push computed from `version` by a worker that holds the same version.
   wire::Envelope Push(const std::string& id, uint64_t version, const Eigen::VectorXf& gradient,
                       int64_t steps = 20) {
     wire::Envelope envelope;
     wire::GradientPush* push = envelope.mutable_gradient_push();
     push->set_worker_id(id);
     push->set_version(version);
+    push->set_held_version(version);
     push->set_want_weights(true);
     EncodeGradient(options_.network_shape(), gradient, GradientEncoding::kDense, push);
     push->mutable_counters()->set_env_steps(steps);
@@ -92,6 +99,61 @@ class LearnerServiceTest : public ::testing::Test {
 
   Eigen::VectorXf SomeGradient() const {
     return Eigen::VectorXf::Constant(options_.network_shape().num_parameters(), 0.01f);
+  }
+
+  // A gradient of its own for each k, so that order and means show in the weights.
+  Eigen::VectorXf GradientNumber(int k) const {
+    const int64_t n = options_.network_shape().num_parameters();
+    Eigen::VectorXf gradient(n);
+    for (int64_t i = 0; i < n; ++i) gradient[i] = 0.01f * static_cast<float>((i * (k + 3)) % 7 - 3);
+    return gradient;
+  }
+
+  // Serves until `client` has a frame other than a heartbeat; its bytes, undecoded.
+  std::optional<std::string> NextFrame(ClientTransport* client) {
+    const auto end = std::chrono::steady_clock::now() + kDeadline;
+    while (std::chrono::steady_clock::now() < end) {
+      EXPECT_TRUE(service_->Serve(milliseconds(0)).ok());
+      auto frame = client->Receive(milliseconds(1));
+      EXPECT_TRUE(frame.ok());
+      if (!frame.ok() || !frame->has_value()) continue;
+      wire::Envelope envelope;
+      EXPECT_TRUE(DecodeEnvelope(**frame, &envelope).ok());
+      if (envelope.has_heartbeat()) continue;
+      return std::string((*frame)->view());
+    }
+    return std::nullopt;
+  }
+
+  // The weights a ParameterServer of the same options has after applying `gradients`
+  // one by one, each computed from `version`: the reference the service must match.
+  Eigen::VectorXf AppliedOneByOne(const std::vector<RolloutGradient>& gradients, int64_t version) {
+    ParameterServer reference(ParameterServerOptions::From(options_));
+    for (const RolloutGradient& gradient : gradients) {
+      EXPECT_TRUE(reference.Apply(gradient, version).accepted());
+    }
+    Eigen::VectorXf weights;
+    reference.CopyWeights(&weights);
+    return weights;
+  }
+
+  static RolloutGradient Rollout(const Eigen::VectorXf& gradient, int64_t steps = 20) {
+    RolloutGradient rollout;
+    rollout.gradient = gradient;
+    rollout.env_steps = steps;
+    rollout.episodes_finished = 1;
+    rollout.episode_return_sum = -20.0;
+    return rollout;
+  }
+
+  // Largest |a - b| relative to max(1, |b|): one rounding path against another.
+  static double MaxRelativeDifference(const Eigen::VectorXf& a, const Eigen::VectorXf& b) {
+    double worst = 0.0;
+    for (int64_t i = 0; i < a.size(); ++i) {
+      worst = std::max(worst, std::abs(double{a[i]} - double{b[i]}) /
+                                  std::max(1.0, std::abs(double{b[i]})));
+    }
+    return worst;
   }
 
   FakeNetwork network_;
@@ -143,11 +205,13 @@ TEST_F(LearnerServiceTest, AcceptedGradientIsAppliedAtOnceAndFreshWeightsComeBac
   ASSERT_TRUE(ack && ack->has_ack());
   EXPECT_EQ(ack->ack().verdict(), wire::Ack::VERDICT_APPLIED);
   EXPECT_EQ(ack->ack().version(), 1u);
-  ASSERT_TRUE(ack->ack().has_weights());
-  EXPECT_EQ(ack->ack().weights().version(), 1u);
+  EXPECT_TRUE(ack->ack().weights_follow());
+  auto fresh = Next(client.get());
+  ASSERT_TRUE(fresh && fresh->has_weights_reply());
+  EXPECT_EQ(fresh->weights_reply().version(), 1u);
   Eigen::VectorXf weights;
   ASSERT_TRUE(
-      DecodeWeights(ack->ack().weights(), options_.network_shape().num_parameters(), &weights)
+      DecodeWeights(fresh->weights_reply(), options_.network_shape().num_parameters(), &weights)
           .ok());
   Eigen::VectorXf global;
   service_->server().CopyWeights(&global);
@@ -168,6 +232,7 @@ TEST_F(LearnerServiceTest, StaleGradientIsRejectedAndCounted) {
   const uint64_t version_b = Register(b.get(), "b");
   Send(a.get(), Push("a", version_a, SomeGradient()));
   ASSERT_EQ(Next(a.get())->ack().verdict(), wire::Ack::VERDICT_APPLIED);
+  ASSERT_TRUE(Next(a.get())->has_weights_reply());
   // b computed from version 0; the global model is at 1: one update too old.
   Send(b.get(), Push("b", version_b, SomeGradient()));
   auto ack = Next(b.get());
@@ -175,7 +240,10 @@ TEST_F(LearnerServiceTest, StaleGradientIsRejectedAndCounted) {
   EXPECT_EQ(ack->ack().verdict(), wire::Ack::VERDICT_STALE);
   EXPECT_FALSE(ack->ack().reason().empty());
   EXPECT_EQ(ack->ack().version(), 1u);
-  EXPECT_EQ(ack->ack().weights().version(), 1u);  // b gets fresh weights to go on with
+  EXPECT_TRUE(ack->ack().weights_follow());  // b gets fresh weights to go on with
+  auto fresh = Next(b.get());
+  ASSERT_TRUE(fresh && fresh->has_weights_reply());
+  EXPECT_EQ(fresh->weights_reply().version(), 1u);
   const LearnerStats stats = service_->stats();
   EXPECT_EQ(stats.rejected_stale, 1);
   EXPECT_EQ(stats.version, 1);
@@ -265,7 +333,10 @@ TEST_F(LearnerServiceTest, CorruptedFramesFromTheNetworkNeverBreakTheService) {
   auto client = network_.Connect();
   Register(client.get(), "w1");
   network_.set_faults({.corrupt_probability = 1.0, .seed = 11});
-  for (int i = 0; i < 50; ++i) Send(client.get(), Push("w1", 0, SomeGradient()));
+  // Without weights asked for, each push is answered by exactly one frame.
+  wire::Envelope push = Push("w1", 0, SomeGradient());
+  push.mutable_gradient_push()->set_want_weights(false);
+  for (int i = 0; i < 50; ++i) Send(client.get(), push);
   for (int i = 0; i < 200; ++i) ASSERT_TRUE(service_->Serve(milliseconds(0)).ok());
   network_.set_faults({});
   const LearnerStats stats = service_->stats();
@@ -411,6 +482,8 @@ TEST_F(LearnerServiceTest, CheckpointOnFinishAndResumeRestoreTheRun) {
     auto ack = Next(client.get());
     ASSERT_TRUE(ack && ack->has_ack());
     ASSERT_EQ(ack->ack().verdict(), wire::Ack::VERDICT_APPLIED);
+    ASSERT_TRUE(ack->ack().weights_follow());
+    ASSERT_TRUE(Next(client.get())->has_weights_reply());
   }
   ASSERT_TRUE(service_->Finish("test").ok());
   ASSERT_TRUE(service_->stats().checkpoint_error.empty());
@@ -443,6 +516,174 @@ TEST_F(LearnerServiceTest, CheckpointOnFinishAndResumeRestoreTheRun) {
   auto refused = LearnerService::Create(wider, learner, third.Bind());
   EXPECT_FALSE(refused.ok());
   std::filesystem::remove_all(folder);
+}
+
+// Same-precision float arithmetic in the same order gives the same bits; the tolerance
+// covers a compiler fusing or reordering the two paths differently (a few ulps of ~1).
+constexpr double kSamePathTolerance = 1e-6;
+
+TEST_F(LearnerServiceTest, PushesThatArrivedTogetherAreAppliedInOnePassInArrivalOrder) {
+  Start(SmallClassic());
+  std::vector<std::unique_ptr<ClientTransport>> clients;
+  for (int k = 0; k < 3; ++k) {
+    clients.push_back(network_.Connect());
+    Register(clients.back().get(), "w" + std::to_string(k));
+  }
+  for (int k = 0; k < 3; ++k) {
+    Send(clients[k].get(), Push("w" + std::to_string(k), 0, GradientNumber(k)));
+  }
+  // One Serve() takes the three queued pushes as one batch.
+  ASSERT_TRUE(service_->Serve(milliseconds(0)).ok());
+  EXPECT_EQ(service_->stats().updates, 3);
+  Eigen::VectorXf served;
+  service_->server().CopyWeights(&served);
+  const Eigen::VectorXf reference =
+      AppliedOneByOne({Rollout(GradientNumber(0)), Rollout(GradientNumber(1)),
+                       Rollout(GradientNumber(2))},
+                      0);
+  EXPECT_LT(MaxRelativeDifference(served, reference), kSamePathTolerance);
+  // Every push of the batch is answered at the batch's version, weights behind each Ack.
+  for (int k = 0; k < 3; ++k) {
+    auto ack = Next(clients[k].get());
+    ASSERT_TRUE(ack && ack->has_ack());
+    EXPECT_EQ(ack->ack().verdict(), wire::Ack::VERDICT_APPLIED);
+    EXPECT_EQ(ack->ack().version(), 3u);
+    EXPECT_TRUE(ack->ack().weights_follow());
+    auto weights = Next(clients[k].get());
+    ASSERT_TRUE(weights && weights->has_weights_reply());
+    EXPECT_EQ(weights->weights_reply().version(), 3u);
+  }
+}
+
+TEST_F(LearnerServiceTest, SharedWeightFrameIsTheSameBytesAsAFreshEncoding) {
+  Start(SmallClassic());
+  auto a = network_.Connect();
+  auto b = network_.Connect();
+  Register(a.get(), "a");
+  Register(b.get(), "b");
+  Send(a.get(), Push("a", 0, SomeGradient()));
+  Send(b.get(), Push("b", 0, SomeGradient()));
+  ASSERT_TRUE(service_->Serve(milliseconds(0)).ok());
+  Eigen::VectorXf global;
+  const int64_t version = service_->server().CopyWeights(&global);
+  ASSERT_EQ(version, 2);
+  wire::Envelope fresh;
+  EncodeWeights(global, static_cast<uint64_t>(version), fresh.mutable_weights_reply());
+  const std::string expected = EncodeEnvelope(&fresh);
+  for (ClientTransport* client : {a.get(), b.get()}) {
+    auto ack = NextFrame(client);
+    ASSERT_TRUE(ack);
+    auto weights = NextFrame(client);
+    ASSERT_TRUE(weights);
+    EXPECT_EQ(*weights, expected);
+  }
+  EXPECT_EQ(*EncodeWeightsFrame(global, static_cast<uint64_t>(version)), expected);
+}
+
+TEST_F(LearnerServiceTest, WeightsAreSentWhenAndOnlyWhenTheWorkersCopyIsOlderThanAllowed) {
+  TrainOptions options = SmallClassic();
+  options.max_weights_lag = 2;
+  Start(options);
+  auto client = network_.Connect();
+  Register(client.get(), "w1");
+  // The worker holds version 0 throughout; after push k the learner is at version k.
+  for (uint64_t k = 1; k <= 4; ++k) {
+    wire::Envelope push = Push("w1", k - 1, SomeGradient());
+    push.mutable_gradient_push()->set_held_version(0);
+    Send(client.get(), push);
+    auto ack = Next(client.get());
+    ASSERT_TRUE(ack && ack->has_ack());
+    ASSERT_EQ(ack->ack().version(), k);
+    const bool older_than_allowed = k > 2;
+    EXPECT_EQ(ack->ack().weights_follow(), older_than_allowed) << "push " << k;
+    if (older_than_allowed) {
+      auto weights = Next(client.get());
+      ASSERT_TRUE(weights && weights->has_weights_reply());
+      EXPECT_EQ(weights->weights_reply().version(), k);
+    }
+  }
+  // A worker that does not want them gets none, however old its copy.
+  wire::Envelope push = Push("w1", 4, SomeGradient());
+  push.mutable_gradient_push()->set_held_version(0);
+  push.mutable_gradient_push()->set_want_weights(false);
+  Send(client.get(), push);
+  auto ack = Next(client.get());
+  ASSERT_TRUE(ack && ack->has_ack());
+  EXPECT_FALSE(ack->ack().weights_follow());
+  // Nothing else came: the next frame is the answer to a stats request.
+  wire::Envelope request;
+  request.mutable_stats_request();
+  Send(client.get(), request);
+  auto reply = Next(client.get());
+  ASSERT_TRUE(reply);
+  EXPECT_TRUE(reply->has_stats_reply());
+}
+
+TEST_F(LearnerServiceTest, A2cStepIsTheMeanOfTheWorkersThatRemainAfterOneIsForgotten) {
+  TrainOptions options = SmallClassic();
+  options.algorithm = Algorithm::kA2c;
+  LearnerOptions learner;
+  learner.heartbeat_interval = milliseconds(10);
+  learner.heartbeat_liveness = 3;
+  learner.a2c_step_deadline = std::chrono::hours(1);  // only the forgetting ends this step
+  Start(options, learner);
+  auto a = network_.Connect();
+  auto b = network_.Connect();
+  auto c = network_.Connect();
+  Register(a.get(), "a");
+  Register(b.get(), "b");
+  Register(c.get(), "c");
+  // c pushes, then a; then c falls silent while a and b heartbeat, until c is forgotten.
+  Send(c.get(), Push("c", 0, GradientNumber(2), 10));
+  Send(a.get(), Push("a", 0, GradientNumber(0), 10));
+  const auto end = std::chrono::steady_clock::now() + kDeadline;
+  while (service_->stats().workers_alive > 2 && std::chrono::steady_clock::now() < end) {
+    for (auto [client, id] : {std::pair{a.get(), "a"}, std::pair{b.get(), "b"}}) {
+      wire::Envelope heartbeat;
+      heartbeat.mutable_heartbeat()->set_worker_id(id);
+      Send(client, heartbeat);
+    }
+    ASSERT_TRUE(service_->Serve(milliseconds(2)).ok());
+  }
+  ASSERT_EQ(service_->stats().workers_alive, 2);
+  EXPECT_EQ(service_->stats().version, 0);  // still waiting for b
+  Send(b.get(), Push("b", 0, GradientNumber(1), 10));
+  auto ack = Next(b.get());
+  ASSERT_TRUE(ack && ack->has_ack());
+  EXPECT_EQ(ack->ack().verdict(), wire::Ack::VERDICT_APPLIED);
+  EXPECT_EQ(service_->stats().version, 1);
+  // Naive: the mean of a's and b's gradients, applied once.
+  const Eigen::VectorXf mean = (GradientNumber(0) + GradientNumber(1)) / 2.0f;
+  Eigen::VectorXf served;
+  service_->server().CopyWeights(&served);
+  EXPECT_LT(MaxRelativeDifference(served, AppliedOneByOne({Rollout(mean, 30)}, 0)),
+            kSamePathTolerance);
+  EXPECT_EQ(service_->stats().env_steps, 30);  // c's steps were received: still counted
+}
+
+TEST_F(LearnerServiceTest, A2cStepLeavesOutALiveWorkerThatMissesTheDeadline) {
+  TrainOptions options = SmallClassic();
+  options.algorithm = Algorithm::kA2c;
+  LearnerOptions learner;
+  learner.a2c_step_deadline = milliseconds(30);
+  learner.heartbeat_liveness = 1000;  // b stays alive for the whole test, silent
+  Start(options, learner);
+  auto a = network_.Connect();
+  auto b = network_.Connect();
+  Register(a.get(), "a");
+  Register(b.get(), "b");
+  Send(a.get(), Push("a", 0, GradientNumber(0)));
+  auto ack = Next(a.get());
+  ASSERT_TRUE(ack && ack->has_ack());
+  EXPECT_EQ(ack->ack().verdict(), wire::Ack::VERDICT_APPLIED);
+  const LearnerStats stats = service_->stats();
+  EXPECT_EQ(stats.workers_alive, 2);
+  EXPECT_EQ(stats.version, 1);
+  EXPECT_EQ(stats.a2c_left_out, 1);
+  Eigen::VectorXf served;
+  service_->server().CopyWeights(&served);
+  EXPECT_LT(MaxRelativeDifference(served, AppliedOneByOne({Rollout(GradientNumber(0))}, 0)),
+            kSamePathTolerance);
 }
 
 TEST_F(LearnerServiceTest, ReportHasTheSpecKeys) {

@@ -91,7 +91,8 @@ class FakeServer final : public ServerTransport {
         ServerMessage{std::move(frame->peer), FrameBytes(std::move(frame->payload)), 1});
   }
 
-  Status Send(const PeerId& peer, std::string_view payload) override {
+  // Frames of one message are queued one after the other: the order is what counts here.
+  Status Send(const PeerId& peer, std::string_view payload, SendMore /*more*/) override {
     std::lock_guard<std::mutex> lock(state_->mutex);
     if (!state_->connected.count(peer)) return Status::Ok();  // gone: dropped, as a ROUTER
     state_->Post(&state_->to_client[peer], peer, payload);

@@ -1,0 +1,245 @@
+// WorkerService in this process over the fake transport: a scripted learner in the test's
+// thread answers it frame by frame (what the worker sends, and when), and a real
+// LearnerService in the test's thread trains with it. The worker runs on a thread of its
+// own; every wait has a deadline and the thread is always joined.
+
+#include "worker/worker_service.h"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <chrono>
+#include <optional>
+#include <thread>
+
+#include "common/wire_codec.h"
+#include "learner/learner_service.h"
+#include "tests/testing/fake_network.h"
+
+namespace taxirl {
+namespace {
+
+using std::chrono::milliseconds;
+constexpr milliseconds kDeadline{5000};
+
+WorkerOptions Worker(Overlap overlap = Overlap::kOn) {
+  WorkerOptions options;
+  options.id = "w";
+  options.overlap = overlap;
+  return options;
+}
+
+TrainOptions SmallClassic() {
+  TrainOptions options;
+  options.game.game = Game::kClassic;
+  options.hidden = {16};
+  options.max_steps = 0;
+  return options;
+}
+
+// Runs a WorkerService on its own thread; joined (after an interrupt) however the test ends.
+class WorkerThread {
+ public:
+  WorkerThread(FakeNetwork* network, WorkerOptions options) {
+    auto service = WorkerService::Create(options, network->Connect());
+    EXPECT_TRUE(service.ok()) << service.status().message();
+    if (!service.ok()) return;
+    service_ = std::move(*service);
+    thread_ = std::thread([this] {
+      auto stats = service_->Run(&interrupted_);
+      if (stats.ok()) stats_ = *stats;
+      done_.store(true);
+    });
+  }
+  ~WorkerThread() { Join(); }
+
+  // Waits for the worker to return by itself (up to the deadline), then joins it.
+  std::optional<WorkerStats> Join() {
+    const auto end = std::chrono::steady_clock::now() + kDeadline;
+    while (!done_.load() && std::chrono::steady_clock::now() < end) {
+      std::this_thread::sleep_for(milliseconds(1));
+    }
+    EXPECT_TRUE(done_.load()) << "the worker did not return in time";
+    interrupted_.store(true);
+    if (thread_.joinable()) thread_.join();
+    return stats_;
+  }
+
+ private:
+  std::unique_ptr<WorkerService> service_;
+  std::atomic<bool> interrupted_{false};
+  std::atomic<bool> done_{false};
+  std::optional<WorkerStats> stats_;
+  std::thread thread_;
+};
+
+// The learner's side, played by the test.
+class ScriptedLearner {
+ public:
+  explicit ScriptedLearner(FakeNetwork* network) : server_(network->Bind()) {}
+
+  // The next message other than a heartbeat, within `wait`.
+  std::optional<wire::Envelope> Next(milliseconds wait = kDeadline) {
+    const auto end = std::chrono::steady_clock::now() + wait;
+    while (std::chrono::steady_clock::now() < end) {
+      auto received = server_->Receive(milliseconds(1));
+      EXPECT_TRUE(received.ok());
+      if (!received.ok() || !received->has_value()) continue;
+      peer_ = (*received)->peer;
+      wire::Envelope envelope;
+      EXPECT_TRUE(DecodeEnvelope((*received)->payload, &envelope).ok());
+      if (envelope.has_heartbeat()) continue;
+      return envelope;
+    }
+    return std::nullopt;
+  }
+
+  void Send(wire::Envelope envelope) {
+    ASSERT_TRUE(server_->Send(peer_, EncodeEnvelope(&envelope)).ok());
+  }
+
+  // Answers Register and WeightsRequest with the options and version-0 weights.
+  void Welcome(const TrainOptions& options) {
+    auto request = Next();
+    ASSERT_TRUE(request && request->has_register_());
+    wire::Envelope reply;
+    wire::RegisterReply* r = reply.mutable_register_reply();
+    GameToWire(options.game, r->mutable_game());
+    ShapeToWire(options.network_shape(), r->mutable_shape());
+    TrainOptionsToWire(options, r->mutable_train_options());
+    r->set_heartbeat_interval_ms(250);
+    r->set_heartbeat_liveness(4);
+    r->set_max_staleness(static_cast<uint32_t>(options.max_staleness));
+    Send(reply);
+    auto pull = Next();
+    ASSERT_TRUE(pull && pull->has_weights_request());
+    SendWeights(options, 0);
+  }
+
+  void SendWeights(const TrainOptions& options, uint64_t version) {
+    ActorCriticNet net(options.network_shape(), 1);
+    net.Initialize(3);
+    wire::Envelope weights;
+    EncodeWeights(net.parameters(), version, weights.mutable_weights_reply());
+    Send(weights);
+  }
+
+  void SendAck(wire::Ack::Verdict verdict, uint64_t version, bool weights_follow) {
+    wire::Envelope ack;
+    ack.mutable_ack()->set_verdict(verdict);
+    ack.mutable_ack()->set_version(version);
+    ack.mutable_ack()->set_weights_follow(weights_follow);
+    Send(ack);
+  }
+
+ private:
+  std::unique_ptr<ServerTransport> server_;
+  PeerId peer_;
+};
+
+TEST(WorkerServiceTest, OverlappedPushCarriesTheVersionItWasComputedFromAndOneIsInFlight) {
+  FakeNetwork network;
+  ScriptedLearner learner(&network);
+  const TrainOptions options = SmallClassic();
+  WorkerThread worker(&network, Worker());
+  learner.Welcome(options);
+
+  auto first = learner.Next();
+  ASSERT_TRUE(first && first->has_gradient_push());
+  EXPECT_EQ(first->gradient_push().version(), 0u);
+  EXPECT_EQ(first->gradient_push().held_version(), 0u);
+  EXPECT_TRUE(first->gradient_push().want_weights());
+  // One push in flight: no second push before its Ack, however long the learner takes.
+  EXPECT_EQ(learner.Next(milliseconds(100)), std::nullopt);
+
+  learner.SendAck(wire::Ack::VERDICT_APPLIED, 7, /*weights_follow=*/true);
+  learner.SendWeights(options, 7);
+  // The second push was computed while the first was in flight, from version 0; the
+  // worker holds version 7 by the time it sends it.
+  auto second = learner.Next();
+  ASSERT_TRUE(second && second->has_gradient_push());
+  EXPECT_EQ(second->gradient_push().version(), 0u);
+  EXPECT_EQ(second->gradient_push().held_version(), 7u);
+
+  learner.SendAck(wire::Ack::VERDICT_STALE, 9, /*weights_follow=*/false);
+  // The third was computed after the second left, from the weights of version 7.
+  auto third = learner.Next();
+  ASSERT_TRUE(third && third->has_gradient_push());
+  EXPECT_EQ(third->gradient_push().version(), 7u);
+  EXPECT_EQ(third->gradient_push().held_version(), 7u);
+
+  wire::Envelope stop;
+  stop.mutable_stop()->set_reason("solved");
+  learner.Send(stop);
+  const std::optional<WorkerStats> stats = worker.Join();
+  ASSERT_TRUE(stats);
+  EXPECT_EQ(stats->stop_reason, "solved");
+  EXPECT_EQ(stats->pushes, 3);
+  EXPECT_EQ(stats->applied, 1);
+  EXPECT_EQ(stats->rejected_stale, 1);
+  EXPECT_EQ(stats->weights_received, 2);  // the first pull and the one after the first Ack
+  EXPECT_EQ(stats->staleness_sum, (7 - 0) + (9 - 0));
+}
+
+TEST(WorkerServiceTest, WithoutOverlapEachPushIsComputedFromTheWeightsItHolds) {
+  FakeNetwork network;
+  ScriptedLearner learner(&network);
+  const TrainOptions options = SmallClassic();
+  WorkerThread worker(&network, Worker(Overlap::kOff));
+  learner.Welcome(options);
+  ASSERT_TRUE(learner.Next());
+  learner.SendAck(wire::Ack::VERDICT_APPLIED, 4, /*weights_follow=*/true);
+  learner.SendWeights(options, 4);
+  auto second = learner.Next();
+  ASSERT_TRUE(second && second->has_gradient_push());
+  EXPECT_EQ(second->gradient_push().version(), 4u);
+  EXPECT_EQ(second->gradient_push().held_version(), 4u);
+  wire::Envelope stop;
+  stop.mutable_stop()->set_reason("solved");
+  learner.Send(stop);
+  ASSERT_TRUE(worker.Join());
+}
+
+// A real learner with max_staleness 0: an overlapped push is always one version behind
+// the push before it, so every other push is too stale and rejected, counted the same on
+// both sides; without overlap none is.
+TEST(WorkerServiceTest, OverlappedPushesAreRejectedWhenTooStaleAndCountedOnBothSides) {
+  for (Overlap overlap : {Overlap::kOn, Overlap::kOff}) {
+    FakeNetwork network;
+    TrainOptions options = SmallClassic();
+    options.max_staleness = 0;
+    options.max_steps = 2000;
+    options.stop_when_solved = StopWhenSolved::kNo;
+    LearnerOptions learner_options;
+    learner_options.bind = "fake://learner";
+    learner_options.drain = milliseconds(50);
+    auto learner = LearnerService::Create(options, learner_options, network.Bind());
+    ASSERT_TRUE(learner.ok()) << learner.status().message();
+    WorkerThread worker(&network, Worker(overlap));
+    bool done = false;
+    const auto end = std::chrono::steady_clock::now() + kDeadline;
+    while (!done && std::chrono::steady_clock::now() < end) {
+      auto served = (*learner)->Serve(milliseconds(1));
+      ASSERT_TRUE(served.ok());
+      done = *served;
+    }
+    ASSERT_TRUE(done);
+    ASSERT_TRUE((*learner)->Finish("test").ok());
+    const LearnerStats learned = (*learner)->stats();
+    const std::optional<WorkerStats> stats = worker.Join();
+    ASSERT_TRUE(stats);
+    EXPECT_EQ(stats->rejected_stale, learned.rejected_stale);
+    if (overlap == Overlap::kOn) {
+      // Push 1 from version 0 applied, push 2 (also from 0) stale, push 3 from 1 applied...
+      EXPECT_GT(learned.rejected_stale, 0);
+      EXPECT_NEAR(static_cast<double>(learned.rejected_stale),
+                  static_cast<double>(learned.updates), 1.0);
+    } else {
+      EXPECT_EQ(learned.rejected_stale, 0);
+      EXPECT_GT(learned.updates, 0);
+    }
+  }
+}
+
+}  // namespace
+}  // namespace taxirl
