@@ -1,24 +1,31 @@
 #!/usr/bin/env bash
-# End-to-end distributed A3C (issue 5): seconds and env steps until solved, steps/s and the
-# share of time workers wait on the learner, for each game and worker count over seeds.
+# End to end (issues 5 and 10): seconds and env steps until solved, steps/s, the share of
+# time workers wait on the learner, and the CPU the run cost, for each game, worker count
+# and rollouts per push, over seeds; "0 workers" is `taxi train --in-process`.
 #
-#   bench/e2e_bench.sh [BUILD_DIR] [SEEDS] [GAMES] [WORKER_COUNTS]
-#   bench/e2e_bench.sh build 5 "classic three" "1 2 4"
+#   bench/e2e_bench.sh [BUILD_DIR] [SEEDS] [GAMES] [WORKER_COUNTS] [ROLLOUTS_PER_PUSH]
+#   bench/e2e_bench.sh build 5 "classic three" "0 1 2 4" "1 8 32"
 #
-# Each run is one taxi-learner and N taxi-worker processes on a private ipc:// endpoint,
-# as `taxi train --workers N` starts them, with the default options; worker k of seed s
-# gets seed 1000*s+k. "seconds" is the learner's: from the first worker's registration to
-# the solved exact check, exact checks included. Prints one JSON object per run, then one
-# summary object per (game, workers) with medians and the worst case.
+# Each distributed run is one taxi-learner and N taxi-worker processes on a private ipc://
+# endpoint, as `taxi train --workers N` starts them, with the default options but
+# --rollouts-per-push; worker k of seed s gets seed 1000*s+k. "seconds" is the learner's:
+# from the first worker's registration to the solved exact check, exact checks included
+# (in-process: from the start of training). "cpu_seconds" is user+system CPU of every
+# process of the run (getrusage through /usr/bin/time), the figure to trust on a loaded
+# machine; "learner_us_per_push" is the learner's own CPU per push (its log). Prints one
+# JSON object per run, then one summary object per (game, workers, rollouts) with medians.
 set -euo pipefail
 
 BUILD_DIR=${1:-build}
 SEEDS=${2:-5}
 GAMES=${3:-"classic three"}
-WORKER_COUNTS=${4:-"1 2 4"}
+WORKER_COUNTS=${4:-"0 1 2 4"}
+ROLLOUTS=${5:-"default"}
 LEARNER="$BUILD_DIR/learner/taxi-learner"
 WORKER="$BUILD_DIR/worker/taxi-worker"
-[[ -x $LEARNER && -x $WORKER ]] || { echo "e2e_bench: build taxi-learner and taxi-worker in $BUILD_DIR first" >&2; exit 2; }
+TAXI="$BUILD_DIR/deploy/taxi"
+[[ -x $LEARNER && -x $WORKER && -x $TAXI ]] || { echo "e2e_bench: build taxi, taxi-learner and taxi-worker in $BUILD_DIR first" >&2; exit 2; }
+[[ -x /usr/bin/time ]] || { echo "e2e_bench: needs /usr/bin/time (apt-get install time)" >&2; exit 2; }
 
 FOLDER=$(mktemp -d /tmp/taxirl-e2e-XXXXXX)
 PIDS=()
@@ -30,52 +37,77 @@ cleanup() {
 trap cleanup EXIT
 
 RUNS="$FOLDER/runs.jsonl"
+TIME_FORMAT="%U %S"
 for game in $GAMES; do
   for workers in $WORKER_COUNTS; do
-    for seed in $(seq 1 "$SEEDS"); do
-      endpoint="ipc://$FOLDER/l.sock"
-      PIDS=()
-      "$LEARNER" --quiet --log-level warn --progress-interval 0 --json --bind "$endpoint" \
-        --game "$game" --seed "$seed" --max-steps 5000000 --max-seconds 120 \
-        --workers "$workers" > "$FOLDER/learner.json" 2> "$FOLDER/learner.err" &
-      learner=$!
-      PIDS+=("$learner")
-      for k in $(seq 1 "$workers"); do
-        "$WORKER" --quiet --log-level warn --json --connect "$endpoint" --id "w$k" \
-          --seed $((1000 * seed + k)) --give-up-after 30 > "$FOLDER/w$k.json" 2> "$FOLDER/w$k.err" &
-        PIDS+=("$!")
+    for rollouts in $ROLLOUTS; do
+      rollout_args=()
+      [[ $rollouts != default ]] && rollout_args=(--rollouts-per-push "$rollouts")
+      for seed in $(seq 1 "$SEEDS"); do
+        rm -f "$FOLDER"/*.time "$FOLDER"/*.json "$FOLDER"/*.err
+        if [[ $workers == 0 ]]; then
+          /usr/bin/time -o "$FOLDER/learner.time" -f "$TIME_FORMAT" \
+            "$TAXI" train --in-process --json --game "$game" --seed "$seed" --max-steps 5000000 \
+            --max-seconds 120 > "$FOLDER/learner.json" 2> "$FOLDER/learner.err" || true
+        else
+          endpoint="ipc://$FOLDER/l.sock"
+          PIDS=()
+          /usr/bin/time -o "$FOLDER/learner.time" -f "$TIME_FORMAT" \
+            "$LEARNER" --quiet --log-level info --progress-interval 0 --json --bind "$endpoint" \
+            --game "$game" --seed "$seed" --max-steps 5000000 --max-seconds 120 \
+            --workers "$workers" "${rollout_args[@]}" > "$FOLDER/learner.json" 2> "$FOLDER/learner.err" &
+          PIDS+=("$!")
+          for k in $(seq 1 "$workers"); do
+            /usr/bin/time -o "$FOLDER/w$k.time" -f "$TIME_FORMAT" \
+              "$WORKER" --quiet --log-level warn --json --connect "$endpoint" --id "w$k" \
+              --seed $((1000 * seed + k)) --give-up-after 30 > "$FOLDER/w$k.json" 2> "$FOLDER/w$k.err" &
+            PIDS+=("$!")
+          done
+          wait "${PIDS[@]}" || true
+        fi
+        python3 - "$FOLDER" "$workers" "$game" "$seed" "$rollouts" >> "$RUNS" <<'PY'
+import glob, json, re, sys
+folder, workers, game, seed, rollouts = sys.argv[1], int(sys.argv[2]), sys.argv[3], int(sys.argv[4]), sys.argv[5]
+learner = json.loads(open(f"{folder}/learner.json").read().strip().splitlines()[-1])
+cpu = sum(sum(map(float, open(t).read().split()[-2:])) for t in glob.glob(f"{folder}/*.time"))
+run = {"game": game, "workers": workers, "rollouts_per_push": rollouts, "seed": seed,
+       "solved": learner["solved"], "seconds": learner["seconds"], "env_steps": learner["env_steps"],
+       "updates": learner["updates"], "steps_per_second": learner["steps_per_second"],
+       "cpu_seconds": round(cpu, 3), "cpu_us_per_step": round(1e6 * cpu / max(learner["env_steps"], 1), 3)}
+if workers > 0:
+    ws = [json.loads(open(f"{folder}/w{k}.json").read().strip().splitlines()[-1]) for k in range(1, workers + 1)]
+    run["worker_waiting_share"] = round(sum(w["seconds_waiting"] for w in ws) / max(sum(w["seconds"] for w in ws), 1e-9), 3)
+    run["rejected_stale"] = learner["rejected_stale"]
+    cost = re.search(r"([0-9.]+) us CPU per push; exact checks [0-9.]+ s \(([0-9.]+)%", open(f"{folder}/learner.err").read())
+    if cost:
+        run["learner_us_per_push"] = float(cost.group(1))
+        run["exact_check_share"] = float(cost.group(2)) / 100
+print(json.dumps(run))
+PY
+        tail -1 "$RUNS"
       done
-      wait "${PIDS[@]}" || true
-      python3 - "$FOLDER" "$workers" "$game" "$seed" >> "$RUNS" <<'EOF'
-import json, sys
-folder, workers, game, seed = sys.argv[1], int(sys.argv[2]), sys.argv[3], int(sys.argv[4])
-learner = json.load(open(f"{folder}/learner.json"))
-ws = [json.loads(open(f"{folder}/w{k}.json").read().strip().splitlines()[-1]) for k in range(1, workers + 1)]
-waiting = sum(w["seconds_waiting"] for w in ws) / max(sum(w["seconds"] for w in ws), 1e-9)
-print(json.dumps({"game": game, "workers": workers, "seed": seed, "solved": learner["solved"],
-                  "seconds": learner["seconds"], "env_steps": learner["env_steps"],
-                  "updates": learner["updates"], "steps_per_second": learner["steps_per_second"],
-                  "rejected_stale": learner["rejected_stale"], "gap": learner["gap"],
-                  "worker_waiting_share": round(waiting, 3)}))
-EOF
-      tail -1 "$RUNS"
     done
   done
 done
 
-python3 - "$RUNS" <<'EOF'
+python3 - "$RUNS" <<'PY'
 import json, statistics, sys
 runs = [json.loads(line) for line in open(sys.argv[1])]
 groups = {}
 for run in runs:
-    groups.setdefault((run["game"], run["workers"]), []).append(run)
-for (game, workers), group in groups.items():
-    seconds = [r["seconds"] for r in group]
-    print(json.dumps({"summary": True, "game": game, "workers": workers, "runs": len(group),
-                      "solved": sum(r["solved"] for r in group),
-                      "median_seconds": round(statistics.median(seconds), 3),
-                      "max_seconds": round(max(seconds), 3),
-                      "median_env_steps": int(statistics.median(r["env_steps"] for r in group)),
-                      "median_steps_per_second": int(statistics.median(r["steps_per_second"] for r in group)),
-                      "median_worker_waiting_share": round(statistics.median(r["worker_waiting_share"] for r in group), 3)}))
-EOF
+    groups.setdefault((run["game"], run["workers"], run["rollouts_per_push"]), []).append(run)
+def median(group, key):
+    values = [r[key] for r in group if key in r]
+    return statistics.median(values) if values else None
+for (game, workers, rollouts), group in groups.items():
+    print(json.dumps({"summary": True, "game": game, "workers": workers, "rollouts_per_push": rollouts,
+                      "runs": len(group), "solved": sum(r["solved"] for r in group),
+                      "median_seconds": round(median(group, "seconds"), 3),
+                      "max_seconds": round(max(r["seconds"] for r in group), 3),
+                      "median_env_steps": int(median(group, "env_steps")),
+                      "median_steps_per_second": int(median(group, "steps_per_second")),
+                      "median_cpu_us_per_step": median(group, "cpu_us_per_step"),
+                      "median_learner_us_per_push": median(group, "learner_us_per_push"),
+                      "median_exact_check_share": median(group, "exact_check_share"),
+                      "median_worker_waiting_share": median(group, "worker_waiting_share")}))
+PY

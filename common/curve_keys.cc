@@ -56,7 +56,6 @@ Result<std::vector<std::pair<std::string, std::string>>> ReadKeyLines(const std:
   return lines;
 }
 
-
 }  // namespace
 
 Result<CurveKeyPair> GenerateCurveKeyPair() {

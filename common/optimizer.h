@@ -71,7 +71,7 @@ inline constexpr double kDefaultLearningRate = 1.4e-3;
 struct LearningRateSchedule {
   ScheduleKind kind = ScheduleKind::kConstant;
   double base = kDefaultLearningRate;  // the rate at step 0
-  int64_t decay_steps = 0;  // kLinear: the rate falls linearly to 0 at this many steps
+  int64_t decay_steps = 0;             // kLinear: the rate falls linearly to 0 at this many steps
 
   double At(int64_t env_steps) const;
   Status Validate() const;

@@ -103,7 +103,8 @@ Status TrainOptions::Validate() const {
                     std::to_string(rollouts_per_push));
   }
   if (max_weights_lag < 0 || max_weights_lag > max_staleness) {
-    return Required("max-weights-lag", "in [0, max-staleness = " + std::to_string(max_staleness) + "]",
+    return Required("max-weights-lag",
+                    "in [0, max-staleness = " + std::to_string(max_staleness) + "]",
                     std::to_string(max_weights_lag));
   }
   return Status::Ok();

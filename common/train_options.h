@@ -85,10 +85,11 @@ struct TrainOptions {
   // --- The distributed learner (issue 5) ---
   int max_staleness = 16;  // a gradient from more than this many versions ago is rejected
   // a3c, vpg: rollouts a worker sums into one gradient push, all from the same weights.
-  // More work per push amortises the round trip (issue 10: the sweep behind the default
-  // is in bench/RESULTS.md); 1 is the paper's one push per rollout. In-process training
-  // ignores it. a2c keeps one rollout per push (its step is the mean over workers).
-  int rollouts_per_push = 1;
+  // More work per push amortises the round trip: 16 took the least CPU to solve both games
+  // with 2 workers (issue 10's sweep of 1, 4, 16, 64 in bench/RESULTS.md); 1 is the
+  // paper's one push per rollout. In-process training ignores it; a2c keeps one rollout
+  // per push (its step is the mean over the workers).
+  int rollouts_per_push = 16;
   // The learner sends fresh weights with an Ack only when the worker's copy is more than
   // this many versions behind; 0: whenever there are newer ones.
   int max_weights_lag = 0;

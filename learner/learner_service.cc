@@ -1,7 +1,6 @@
 #include "learner/learner_service.h"
 
 #include <spdlog/spdlog.h>
-
 #include <sys/resource.h>
 
 #include <algorithm>
@@ -275,7 +274,10 @@ void LearnerService::HandleGradient(const PeerId& peer, const wire::GradientPush
     std::lock_guard<std::mutex> lock(stats_mutex_);
     ++stats_.pushes;
   }
-  Answer answer{push.worker_id(), wire::Ack::VERDICT_APPLIED, {}, push.want_weights(),
+  Answer answer{push.worker_id(),
+                wire::Ack::VERDICT_APPLIED,
+                {},
+                push.want_weights(),
                 static_cast<int64_t>(push.held_version())};
   Status status = CheckCounters(push.counters());
   if (status.ok()) status = DecodeGradient(shape_, push, &update_.gradient);
@@ -304,7 +306,10 @@ void LearnerService::HandleGradient(const PeerId& peer, const wire::GradientPush
 void LearnerService::HandleA2cGradient(const wire::GradientPush& push) {
   const int64_t version = server_->version();
   const int64_t age = version - static_cast<int64_t>(push.version());
-  Answer answer{push.worker_id(), wire::Ack::VERDICT_APPLIED, {}, push.want_weights(),
+  Answer answer{push.worker_id(),
+                wire::Ack::VERDICT_APPLIED,
+                {},
+                push.want_weights(),
                 static_cast<int64_t>(push.held_version())};
   if (age > options_.max_staleness || age < 0) {
     // Hand it to the server anyway, so that the rejection is counted where all are.

@@ -4,12 +4,12 @@
 // counters) with a ServerTransport (common/transport.h) and speaks proto/taxirl.proto:
 //   - Register -> RegisterReply (the game, the network shape, the learning-rule options);
 //   - WeightsRequest -> WeightsReply;
-//   - GradientPush -> Ack, followed in the same message by a WeightsReply when the worker's copy (the push's
-//     held_version) is more than max_weights_lag versions old. a3c and vpg apply each
-//     accepted gradient at once; a2c collects one gradient from every live worker (or
-//     those that came before the step's deadline), then applies their mean and answers
-//     them all (learner/a2c_step.h). A gradient older than max_staleness versions is
-//     rejected and counted, as are gradients of the wrong size or not finite;
+//   - GradientPush -> Ack, followed in the same message by a WeightsReply when the
+//     worker's copy (the push's held_version) is more than max_weights_lag versions old. a3c and
+//     vpg apply each accepted gradient at once; a2c collects one gradient from every live worker
+//     (or those that came before the step's deadline), then applies their mean and answers them all
+//     (learner/a2c_step.h). A gradient older than max_staleness versions is rejected and counted,
+//     as are gradients of the wrong size or not finite;
 //   - Heartbeat both ways (Paranoid Pirate): a worker silent for
 //     heartbeat_interval * heartbeat_liveness is forgotten;
 //   - StatsRequest -> StatsReply, for anyone (taxi status, the launcher's progress line);
@@ -21,8 +21,8 @@
 // a copy (ServerTransport::SendShared).
 // Every eval_interval updates (divided by rollouts_per_push, so the exact check comes
 // after as many env steps as in-process training), as long as the checks so far have taken
-// at most a tenth of the learner's time, it scores the global greedy policy exactly, writes one line
-// of the metrics file and checks the stop criteria (solved, max steps, max seconds); an
+// at most a tenth of the learner's time, it scores the global greedy policy exactly, writes one
+// line of the metrics file and checks the stop criteria (solved, max steps, max seconds); an
 // interrupt (SIGINT/SIGTERM through the flag given to Run) stops it too. When it stops it
 // tells every worker to stop and saves the checkpoint.
 //
@@ -69,11 +69,11 @@ struct LearnerStats {
   double sampled_return = 0.0;  // mean return of the episodes since the last evaluation
   PolicyScore score;            // of the last evaluation
   bool finished = false;
-  std::string stop_reason;       // "solved", "max-steps", "max-seconds", "interrupted"
-  std::string checkpoint_error;  // why the final checkpoint could not be written, if so
-  int64_t pushes = 0;              // gradient pushes received from registered workers
-  int64_t a2c_left_out = 0;        // a2c: live workers left out of a step by its deadline
-  double evaluation_seconds = 0.0; // spent in the exact checks
+  std::string stop_reason;          // "solved", "max-steps", "max-seconds", "interrupted"
+  std::string checkpoint_error;     // why the final checkpoint could not be written, if so
+  int64_t pushes = 0;               // gradient pushes received from registered workers
+  int64_t a2c_left_out = 0;         // a2c: live workers left out of a step by its deadline
+  double evaluation_seconds = 0.0;  // spent in the exact checks
 };
 
 class LearnerService {
@@ -190,7 +190,7 @@ class LearnerService {
   std::ofstream metrics_;
 
   mutable std::mutex stats_mutex_;
-  LearnerStats stats_;                 // guarded by stats_mutex_
+  LearnerStats stats_;                        // guarded by stats_mutex_
   std::optional<Clock::time_point> started_;  // guarded by stats_mutex_
   // When a stop criterion first held: the run's seconds end there, not after the drain.
   std::optional<Clock::time_point> stopped_;  // guarded by stats_mutex_

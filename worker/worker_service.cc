@@ -181,8 +181,8 @@ Status WorkerService::TakeWeights(const wire::WeightsReply& reply) {
 void WorkerService::Rollout() {
   // a2c's step is the mean over workers of one rollout each.
   const int rollouts = train_->algorithm == Algorithm::kA2c ? 1 : train_->rollouts_per_push;
-  SumRollouts(rule_, std::span<const float>(weights_.data(), weights_.size()), rollouts,
-              &scratch_, &gradient_);
+  SumRollouts(rule_, std::span<const float>(weights_.data(), weights_.size()), rollouts, &scratch_,
+              &gradient_);
   computed_from_ = version_;
 }
 
@@ -293,7 +293,8 @@ Result<WorkerStats> WorkerService::Run(const std::atomic<bool>* interrupted) {
       continue;
     }
     const wire::Ack& ack = in_.ack();
-    stats_.staleness_sum += static_cast<int64_t>(ack.version()) - static_cast<int64_t>(pushed_version);
+    stats_.staleness_sum +=
+        static_cast<int64_t>(ack.version()) - static_cast<int64_t>(pushed_version);
     switch (ack.verdict()) {
       case wire::Ack::VERDICT_APPLIED:
         ++stats_.applied;
@@ -309,8 +310,7 @@ Result<WorkerStats> WorkerService::Run(const std::atomic<bool>* interrupted) {
     // Right behind the Ack; a lost connection is found again at the next push's Ack.
     const auto weights_waiting = Clock::now();
     wait = Await(wire::Envelope::kWeightsReply, interrupted);
-    stats_.seconds_waiting +=
-        std::chrono::duration<double>(Clock::now() - weights_waiting).count();
+    stats_.seconds_waiting += std::chrono::duration<double>(Clock::now() - weights_waiting).count();
     if (!wait.ok()) return wait.status();
     if (*wait == Wait::kStop) return finish("stopped");
     if (*wait == Wait::kInterrupted) return finish("interrupted");

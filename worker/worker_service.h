@@ -8,9 +8,9 @@
 // follow the acknowledgement when the learner sends them. With overlap on (a3c and vpg)
 // the worker computes its next rollout while its push is in flight: one push outstanding
 // at a time, so the next push is computed from weights one round trip older, and its
-// version says so (the learner counts and bounds the staleness). Liveness follows the Paranoid Pirate pattern: the worker sends
-// a heartbeat when it has sent nothing for a heartbeat interval, takes any frame from the
-// learner as a sign of life, and when the learner has been silent for
+// version says so (the learner counts and bounds the staleness). Liveness follows the Paranoid
+// Pirate pattern: the worker sends a heartbeat when it has sent nothing for a heartbeat interval,
+// takes any frame from the learner as a sign of life, and when the learner has been silent for
 // heartbeat_interval * liveness it drops the connection, waits (back-off doubling from
 // kInitialReconnectDelay to kMaxReconnectDelay), reconnects and registers again. It
 // returns when the learner says training is over (Stop) or when interrupted.
@@ -128,8 +128,8 @@ class WorkerService {
   RolloutRule rule_;
 
   Eigen::VectorXf weights_;
-  uint64_t version_ = 0;        // of weights_
-  RolloutGradient gradient_;    // the next push's, computed from computed_from_
+  uint64_t version_ = 0;      // of weights_
+  RolloutGradient gradient_;  // the next push's, computed from computed_from_
   RolloutGradient scratch_;
   uint64_t computed_from_ = 0;
   wire::Envelope in_;

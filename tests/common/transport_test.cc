@@ -3,13 +3,13 @@
 #include "common/transport.h"
 
 #include <gtest/gtest.h>
-#include <memory>
 #include <sys/stat.h>
 
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <string>
 #include <zmq.hpp>
 

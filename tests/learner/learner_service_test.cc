@@ -150,8 +150,8 @@ class LearnerServiceTest : public ::testing::Test {
   static double MaxRelativeDifference(const Eigen::VectorXf& a, const Eigen::VectorXf& b) {
     double worst = 0.0;
     for (int64_t i = 0; i < a.size(); ++i) {
-      worst = std::max(worst, std::abs(double{a[i]} - double{b[i]}) /
-                                  std::max(1.0, std::abs(double{b[i]})));
+      worst = std::max(
+          worst, std::abs(double{a[i]} - double{b[i]}) / std::max(1.0, std::abs(double{b[i]})));
     }
     return worst;
   }
@@ -537,10 +537,8 @@ TEST_F(LearnerServiceTest, PushesThatArrivedTogetherAreAppliedInOnePassInArrival
   EXPECT_EQ(service_->stats().updates, 3);
   Eigen::VectorXf served;
   service_->server().CopyWeights(&served);
-  const Eigen::VectorXf reference =
-      AppliedOneByOne({Rollout(GradientNumber(0)), Rollout(GradientNumber(1)),
-                       Rollout(GradientNumber(2))},
-                      0);
+  const Eigen::VectorXf reference = AppliedOneByOne(
+      {Rollout(GradientNumber(0)), Rollout(GradientNumber(1)), Rollout(GradientNumber(2))}, 0);
   EXPECT_LT(MaxRelativeDifference(served, reference), kSamePathTolerance);
   // Every push of the batch is answered at the batch's version, weights behind each Ack.
   for (int k = 0; k < 3; ++k) {

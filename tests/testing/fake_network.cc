@@ -14,7 +14,6 @@
 
 namespace taxirl {
 
-
 struct FakeNetwork::State {
   struct Frame {
     std::chrono::steady_clock::time_point due;

@@ -232,8 +232,8 @@ TEST(WorkerServiceTest, OverlappedPushesAreRejectedWhenTooStaleAndCountedOnBothS
     if (overlap == Overlap::kOn) {
       // Push 1 from version 0 applied, push 2 (also from 0) stale, push 3 from 1 applied...
       EXPECT_GT(learned.rejected_stale, 0);
-      EXPECT_NEAR(static_cast<double>(learned.rejected_stale),
-                  static_cast<double>(learned.updates), 1.0);
+      EXPECT_NEAR(static_cast<double>(learned.rejected_stale), static_cast<double>(learned.updates),
+                  1.0);
     } else {
       EXPECT_EQ(learned.rejected_stale, 0);
       EXPECT_GT(learned.updates, 0);
