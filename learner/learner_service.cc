@@ -240,7 +240,10 @@ void LearnerService::HandleRegister(const PeerId& peer, const wire::Register& re
   const auto now = Clock::now();
   const bool known = workers_.count(request.worker_id()) > 0;
   // A worker registering again (a new connection) starts its a2c step afresh.
-  if (known) a2c_step_.Forget(request.worker_id());
+  if (known) {
+    a2c_step_.Forget(request.worker_id());
+    a2c_answers_.erase(request.worker_id());
+  }
   workers_[request.worker_id()] = Worker{peer, now, now, request.seed()};
   {
     std::lock_guard<std::mutex> lock(stats_mutex_);
