@@ -232,25 +232,17 @@ void MaskedSoftmax(const float* logits, ActionMask mask, float* probabilities) {
 }
 
 int GreedyAction(const float* logits, ActionMask mask) {
-  int best = -1;
+  float best = -std::numeric_limits<float>::infinity();
+  int allowed = 0;
   for (int a = 0; a < kNumActions; ++a) {
-    if (mask.allows(a) && (best < 0 || logits[a] > logits[best])) best = a;
+    if (!mask.allows(a)) continue;
+    best = std::max(best, logits[a]);
+    ++allowed;
   }
-  if (best < 0) Fail("GreedyAction: the mask allows no action");
-  return best;
-}
-
-int SampleAction(const float* probabilities, Rng* rng) {
-  const float u = static_cast<float>(rng->UniformDouble());
-  float cumulative = 0.0f;
-  int last_possible = 0;
-  for (int a = 0; a < kNumActions; ++a) {
-    if (probabilities[a] <= 0.0f) continue;
-    cumulative += probabilities[a];
-    last_possible = a;
-    if (u < cumulative) return a;
-  }
-  return last_possible;  // u fell in the rounding gap below 1
+  if (allowed == 0) Fail("GreedyAction: the mask allows no action");
+  int action = 0;
+  while (!mask.allows(action) || !TiesWithBest(logits[action], best)) ++action;
+  return action;
 }
 
 ActionMask PolicyMask(int state, Masking masking) {

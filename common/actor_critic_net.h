@@ -24,6 +24,7 @@
 #include <string_view>
 #include <vector>
 
+#include "common/action_choice.h"
 #include "common/observation.h"
 #include "common/random.h"
 #include "common/status.h"
@@ -125,8 +126,6 @@ class ActorCriticNet {
 void MaskedSoftmax(const float* logits, ActionMask mask, float* probabilities);
 // The allowed action with the largest logit, the lowest index on ties.
 int GreedyAction(const float* logits, ActionMask mask);
-// An action drawn from `probabilities` (kNumActions entries summing to 1).
-int SampleAction(const float* probabilities, Rng* rng);
 // The mask the policy uses in `state`: the game's ActionMask, or all actions when off.
 ActionMask PolicyMask(int state, Masking masking);
 

@@ -67,8 +67,7 @@ constexpr double kQTolerance = 1e-12;
 constexpr int kEllWidth = 4;
 
 bool IsOptimalAction(const double* q_row, int action) {
-  const double best = *std::max_element(q_row, q_row + kNumActions);
-  return q_row[action] >= best - kTieTolerance * std::max(1.0, std::abs(best));
+  return TiesWithBest(q_row[action], *std::max_element(q_row, q_row + kNumActions));
 }
 
 }  // namespace

@@ -35,7 +35,7 @@ Result<TdControlResult> RunExpectedSarsa(const ExactScorer& scorer,
       const double* next_row = &result.q[next.state * kNumActions];
       double sum = 0.0;
       for (int a = 0; a < kNumActions; ++a) sum += next_row[a];
-      next_value = epsilon * sum / kNumActions + (1.0 - epsilon) * next_row[ArgmaxAction(next_row)];
+      next_value = epsilon * sum / kNumActions + (1.0 - epsilon) * next_row[GreedyAction(next_row)];
     }
     q_row[action] += alpha * (next.reward + gamma * next_value - q_row[action]);
 

@@ -6,26 +6,17 @@
 #include <limits>
 #include <string>
 
+#include "learner/option_checks.h"
 #include "learner/policy_evaluation.h"
 
 namespace taxirl {
 
 Status PolicyIterationOptions::Validate() const {
-  if (!(gamma > 0.0 && gamma <= 1.0)) {
-    return Status::InvalidArgument("gamma: required a number in (0, 1], got " +
-                                   std::to_string(gamma));
-  }
-  if (!(tolerance >= 0.0)) {
-    return Status::InvalidArgument("tolerance: required a number >= 0, got " +
-                                   std::to_string(tolerance));
-  }
-  if (max_iterations < 1) {
-    return Status::InvalidArgument("max iterations: required at least 1, got " +
-                                   std::to_string(max_iterations));
-  }
-  if (max_evaluation_sweeps < 1) {
-    return Status::InvalidArgument("max evaluation sweeps: required at least 1, got " +
-                                   std::to_string(max_evaluation_sweeps));
+  if (Status s = CheckGamma(gamma); !s.ok()) return s;
+  if (Status s = CheckTolerance(tolerance); !s.ok()) return s;
+  if (Status s = CheckAtLeast("max iterations", max_iterations, 1); !s.ok()) return s;
+  if (Status s = CheckAtLeast("max evaluation sweeps", max_evaluation_sweeps, 1); !s.ok()) {
+    return s;
   }
   return Status::Ok();
 }
@@ -110,8 +101,7 @@ Result<PolicyIterationResult> RunPolicyIteration(const BellmanModel& model,
       double q[kNumActions];
       for (int a = 0; a < kNumActions; ++a) q[a] = model.Backup(s, a, gamma, result.values.data());
       const int greedy = GreedyAction(q);
-      const double margin = kTieTolerance * std::max(1.0, std::abs(q[result.policy[s]]));
-      if (q[greedy] > q[result.policy[s]] + margin) {
+      if (!TiesWithBest(q[result.policy[s]], q[greedy])) {
         result.policy[s] = greedy;
         stable = false;
       }

@@ -30,7 +30,7 @@ Result<TdControlResult> RunQLearning(const ExactScorer& scorer, const TdControlO
     double next_value = 0.0;  // V(terminal) = 0
     if (!next.terminated) {
       const double* next_row = &result.q[next.state * kNumActions];
-      next_value = next_row[ArgmaxAction(next_row)];
+      next_value = next_row[GreedyAction(next_row)];
     }
     q_row[action] += alpha * (next.reward + gamma * next_value - q_row[action]);
 

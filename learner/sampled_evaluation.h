@@ -11,6 +11,7 @@
 #include <span>
 #include <vector>
 
+#include "common/action_choice.h"
 #include "common/status.h"
 #include "common/taxi_world.h"
 #include "learner/schedule.h"
@@ -71,16 +72,5 @@ struct EvaluationError {
 };
 EvaluationError ErrorAgainst(const SampledEvaluationResult& estimate,
                              std::span<const double> exact_values);
-
-// Draws an action from a row of probabilities (the last action absorbs rounding).
-inline int SampleAction(const double* probabilities, Rng* rng) {
-  double u = rng->UniformDouble();
-  int action = 0;
-  while (action < kNumActions - 1 && u >= probabilities[action]) {
-    u -= probabilities[action];
-    ++action;
-  }
-  return action;
-}
 
 }  // namespace taxirl

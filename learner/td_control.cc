@@ -4,6 +4,8 @@
 #include <limits>
 #include <string>
 
+#include "learner/option_checks.h"
+
 namespace taxirl {
 namespace {
 
@@ -16,23 +18,11 @@ int64_t NowNanoseconds() {
 }  // namespace
 
 Status TdControlOptions::Validate() const {
-  if (!(gamma > 0.0 && gamma <= 1.0)) {
-    return Status::InvalidArgument("gamma: required a number in (0, 1], got " +
-                                   std::to_string(gamma));
-  }
-  if (Status s = alpha.Validate("alpha", 0.0, 1.0); !s.ok()) return s;
-  if (alpha.initial == 0.0) {
-    return Status::InvalidArgument("alpha: required a number in (0, 1], got 0");
-  }
+  if (Status s = CheckGamma(gamma); !s.ok()) return s;
+  if (Status s = CheckStepSize("alpha", alpha); !s.ok()) return s;
   if (Status s = epsilon.Validate("epsilon", 0.0, 1.0); !s.ok()) return s;
-  if (max_steps < 1) {
-    return Status::InvalidArgument("max steps: required at least 1, got " +
-                                   std::to_string(max_steps));
-  }
-  if (check_interval < 1) {
-    return Status::InvalidArgument("check interval: required at least 1 step, got " +
-                                   std::to_string(check_interval));
-  }
+  if (Status s = CheckAtLeast("max steps", max_steps, 1); !s.ok()) return s;
+  if (Status s = CheckAtLeast("check interval", check_interval, 1); !s.ok()) return s;
   return Status::Ok();
 }
 
@@ -50,7 +40,7 @@ double ControlProgress::Elapsed() const { return (NowNanoseconds() - start_ns_) 
 
 bool ControlProgress::Check(int64_t env_steps) {
   for (size_t s = 0; s < policy_.size(); ++s)
-    policy_[s] = ArgmaxAction(&result_->q[s * kNumActions]);
+    policy_[s] = GreedyAction(&result_->q[s * kNumActions]);
   const PolicyScore score = scorer_.ScoreDeterministic(policy_);
   ++result_->checks;
   result_->best_gap = std::min(result_->best_gap, score.gap);
@@ -65,7 +55,7 @@ bool ControlProgress::Check(int64_t env_steps) {
 void ControlProgress::Finish(int64_t env_steps) {
   result_->env_steps = env_steps;
   for (size_t s = 0; s < policy_.size(); ++s)
-    policy_[s] = ArgmaxAction(&result_->q[s * kNumActions]);
+    policy_[s] = GreedyAction(&result_->q[s * kNumActions]);
   result_->policy = policy_;
   result_->final_score = scorer_.ScoreDeterministic(policy_);
   result_->best_gap = std::min(result_->best_gap, result_->final_score.gap);

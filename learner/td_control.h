@@ -12,6 +12,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "common/action_choice.h"
 #include "common/status.h"
 #include "common/taxi_world.h"
 #include "learner/exact_score.h"
@@ -60,21 +61,12 @@ Result<TdControlResult> RunSarsa(const ExactScorer& scorer, const TdControlOptio
 Result<TdControlResult> RunExpectedSarsa(const ExactScorer& scorer,
                                          const TdControlOptions& options);
 
-// The greedy action of a learned Q row: the first maximum (lowest index on ties).
-inline int ArgmaxAction(const double* q_row) {
-  int best = 0;
-  for (int a = 1; a < kNumActions; ++a) {
-    if (q_row[a] > q_row[best]) best = a;
-  }
-  return best;
-}
-
 // Epsilon-greedy: uniform over all actions with probability epsilon, else greedy.
 inline int EpsilonGreedyAction(const double* q_row, double epsilon, Rng* rng) {
   if (epsilon > 0.0 && rng->UniformDouble() < epsilon) {
     return static_cast<int>(rng->UniformInt(kNumActions));
   }
-  return ArgmaxAction(q_row);
+  return GreedyAction(q_row);
 }
 
 // The bookkeeping every control learner shares: the exact checks, the solved step and the
