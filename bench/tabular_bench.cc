@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <string>
 #include <vector>
 
 #include "learner/bellman_model.h"
@@ -27,11 +28,12 @@ GameConfig Game(int64_t index) {
 double UpdatesPerSweep(const TabularModel& model) { return model.num_outcomes(); }
 
 // Value iteration as `taxi solve` runs it: gamma 0.99, tolerance 1e-10, from V = 0, the
-// greedy policy and the residual included.
+// greedy policy and the residual included; the kernel this CPU prefers.
 void BM_ValueIteration(benchmark::State& state) {
   const TabularModel model = TabularModel::Build(Game(state.range(0)));
   const BellmanModel bellman = BellmanModel::Build(model);
   int iterations = 0;
+  state.SetLabel(std::string(GatherKernelName(PreferredGatherKernel())));
   for (auto _ : state) {
     Result<ValueIterationResult> result = RunValueIteration(bellman, {});
     iterations = result->iterations;
@@ -43,6 +45,28 @@ void BM_ValueIteration(benchmark::State& state) {
       benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
 }
 BENCHMARK(BM_ValueIteration)->Arg(0)->Arg(1)->ArgName("three")->Unit(benchmark::kMicrosecond);
+
+// The same with each gather kernel forced (range(1): 0 scalar, 1 AVX-512), to see which one
+// this CPU runs faster; PreferredGatherKernel() should name the winner.
+void BM_ValueIterationKernel(benchmark::State& state) {
+  const TabularModel model = TabularModel::Build(Game(state.range(0)));
+  const BellmanModel bellman = BellmanModel::Build(model);
+  ValueIterationOptions options;
+  options.gather = state.range(1) == 0 ? GatherKernel::kScalar : GatherKernel::kAvx512;
+  if (!GatherKernelAvailable(options.gather)) {
+    state.SkipWithError("this build has no AVX-512 kernel");
+    return;
+  }
+  state.SetLabel(std::string(GatherKernelName(options.gather)));
+  for (auto _ : state) {
+    Result<ValueIterationResult> result = RunValueIteration(bellman, options);
+    benchmark::DoNotOptimize(result->values.data());
+  }
+}
+BENCHMARK(BM_ValueIterationKernel)
+    ->ArgsProduct({{0, 1}, {0, 1}})
+    ->ArgNames({"three", "avx512"})
+    ->Unit(benchmark::kMicrosecond);
 
 // The floor: the same Jacobi sweeps over the raw TabularModel arrays (probability, reward,
 // terminal, next state per outcome), the same number of them, nothing else.

@@ -54,11 +54,32 @@ BellmanModel BellmanModel::Build(const TabularModel& model) {
   return bellman;
 }
 
+std::string_view GatherKernelName(GatherKernel kernel) {
+  return kernel == GatherKernel::kAvx512 ? "avx512" : "scalar";
+}
+
+bool GatherKernelAvailable(GatherKernel kernel) {
+#if defined(__AVX512F__)
+  constexpr bool kBuiltWithAvx512 = true;
+#else
+  constexpr bool kBuiltWithAvx512 = false;
+#endif
+  return kernel == GatherKernel::kScalar || kBuiltWithAvx512;
+}
+
+GatherKernel PreferredGatherKernel() {
+  static const GatherKernel preferred =
+      GatherKernelAvailable(GatherKernel::kAvx512) && __builtin_cpu_is("intel")
+          ? GatherKernel::kAvx512
+          : GatherKernel::kScalar;
+  return preferred;
+}
+
 void GatherMultiply(const double* probability, const int32_t* index, const double* values,
-                    int count, double* out) {
+                    int count, double* out, [[maybe_unused]] GatherKernel kernel) {
   int i = 0;
 #if defined(__AVX512F__)
-  for (; i + 8 <= count; i += 8) {
+  for (; kernel == GatherKernel::kAvx512 && i + 8 <= count; i += 8) {
     const __m256i at = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(index + i));
     const __m512d gathered = _mm512_i32gather_pd(at, values, sizeof(double));
     _mm512_storeu_pd(out + i, _mm512_mul_pd(_mm512_loadu_pd(probability + i), gathered));
@@ -68,10 +89,10 @@ void GatherMultiply(const double* probability, const int32_t* index, const doubl
 }
 
 void GatherMultiplyAdd(const double* probability, const int32_t* index, const double* values,
-                       int count, double* out) {
+                       int count, double* out, [[maybe_unused]] GatherKernel kernel) {
   int i = 0;
 #if defined(__AVX512F__)
-  for (; i + 8 <= count; i += 8) {
+  for (; kernel == GatherKernel::kAvx512 && i + 8 <= count; i += 8) {
     const __m256i at = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(index + i));
     const __m512d gathered = _mm512_i32gather_pd(at, values, sizeof(double));
     const __m512d product = _mm512_mul_pd(_mm512_loadu_pd(probability + i), gathered);
@@ -79,14 +100,6 @@ void GatherMultiplyAdd(const double* probability, const int32_t* index, const do
   }
 #endif
   for (; i < count; ++i) out[i] += probability[i] * values[index[i]];
-}
-
-int GreedyAction(const double* q_row) {
-  const double best = *std::max_element(q_row, q_row + kNumActions);
-  const double threshold = best - kTieTolerance * std::max(1.0, std::abs(best));
-  int action = 0;
-  while (q_row[action] < threshold) ++action;
-  return action;
 }
 
 std::vector<int> ExtractPolicy(const BellmanModel& model, double gamma,

@@ -10,8 +10,10 @@
 
 #include <cstdint>
 #include <span>
+#include <string_view>
 #include <vector>
 
+#include "common/action_choice.h"
 #include "common/tabular_model.h"
 
 namespace taxirl {
@@ -50,19 +52,23 @@ struct BellmanModel {
   }
 };
 
-// out[i] = probability[i] * values[index[i]] for i < count (a gather: AVX-512 where the
-// build has it).
+// How the sweeps' gathers run: AVX-512 gather instructions, or scalar loads (which the
+// compiler unrolls). Gathers won on the Intel Xeon the solvers were tuned on and lose ~20% on
+// AMD EPYC (bench/RESULTS.md, "Value iteration's gather kernel"), so the CPU picks at run time.
+enum class GatherKernel { kScalar, kAvx512 };
+std::string_view GatherKernelName(GatherKernel kernel);  // "scalar", "avx512"
+// Whether this build and this CPU can run `kernel` (kAvx512 needs an AVX-512 build).
+bool GatherKernelAvailable(GatherKernel kernel);
+// The faster kernel here: kAvx512 on an Intel CPU when available, kScalar otherwise. Fixed
+// for the process, so one machine always computes the same bits.
+GatherKernel PreferredGatherKernel();
+
+// out[i] = probability[i] * values[index[i]] for i < count: a gather.
 void GatherMultiply(const double* probability, const int32_t* index, const double* values,
-                    int count, double* out);
+                    int count, double* out, GatherKernel kernel = PreferredGatherKernel());
 // out[i] += probability[i] * values[index[i]] for i < count.
 void GatherMultiplyAdd(const double* probability, const int32_t* index, const double* values,
-                       int count, double* out);
-
-// Two Q-values closer than this (relative to max(1, |Q|)) are a tie: exact ties such as two
-// equally short routes differ by rounding only, and must not depend on it.
-inline constexpr double kTieTolerance = 1e-9;
-// The lowest action whose Q is within the tie tolerance of the row's maximum.
-int GreedyAction(const double* q_row);
+                       int count, double* out, GatherKernel kernel = PreferredGatherKernel());
 
 // The greedy policy of `values` (SPEC 5 policy extraction): argmax_a of the backup, ties
 // broken by the lowest action index. `values` has num_states entries.

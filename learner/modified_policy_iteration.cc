@@ -5,27 +5,16 @@
 #include <cmath>
 #include <string>
 
+#include "learner/option_checks.h"
 #include "learner/policy_evaluation.h"
 
 namespace taxirl {
 
 Status ModifiedPolicyIterationOptions::Validate() const {
-  if (!(gamma > 0.0 && gamma <= 1.0)) {
-    return Status::InvalidArgument("gamma: required a number in (0, 1], got " +
-                                   std::to_string(gamma));
-  }
-  if (!(tolerance >= 0.0)) {
-    return Status::InvalidArgument("tolerance: required a number >= 0, got " +
-                                   std::to_string(tolerance));
-  }
-  if (evaluation_sweeps < 0) {
-    return Status::InvalidArgument("evaluation sweeps: required a number >= 0, got " +
-                                   std::to_string(evaluation_sweeps));
-  }
-  if (max_iterations < 1) {
-    return Status::InvalidArgument("max iterations: required at least 1, got " +
-                                   std::to_string(max_iterations));
-  }
+  if (Status s = CheckGamma(gamma); !s.ok()) return s;
+  if (Status s = CheckTolerance(tolerance); !s.ok()) return s;
+  if (Status s = CheckAtLeast("evaluation sweeps", evaluation_sweeps, 0); !s.ok()) return s;
+  if (Status s = CheckAtLeast("max iterations", max_iterations, 1); !s.ok()) return s;
   return Status::Ok();
 }
 

@@ -3,39 +3,20 @@
 #include <cmath>
 #include <string>
 
+#include "learner/option_checks.h"
+
 namespace taxirl {
 
-namespace {
-
-Status ValidateGamma(double gamma) {
-  if (!(gamma > 0.0 && gamma <= 1.0)) {
-    return Status::InvalidArgument("gamma: required a number in (0, 1], got " +
-                                   std::to_string(gamma));
-  }
-  return Status::Ok();
-}
-
-}  // namespace
-
 Status DirectEvaluationOptions::Validate() const {
-  if (Status s = ValidateGamma(gamma); !s.ok()) return s;
-  if (episodes < 1) {
-    return Status::InvalidArgument("episodes: required at least 1, got " +
-                                   std::to_string(episodes));
-  }
+  if (Status s = CheckGamma(gamma); !s.ok()) return s;
+  if (Status s = CheckAtLeast("episodes", episodes, 1); !s.ok()) return s;
   return Status::Ok();
 }
 
 Status TdEvaluationOptions::Validate() const {
-  if (Status s = ValidateGamma(gamma); !s.ok()) return s;
-  if (Status s = alpha.Validate("alpha", 0.0, 1.0); !s.ok()) return s;
-  if (alpha.initial == 0.0) {
-    return Status::InvalidArgument("alpha: required a number in (0, 1], got 0");
-  }
-  if (max_steps < 1) {
-    return Status::InvalidArgument("max steps: required at least 1, got " +
-                                   std::to_string(max_steps));
-  }
+  if (Status s = CheckGamma(gamma); !s.ok()) return s;
+  if (Status s = CheckStepSize("alpha", alpha); !s.ok()) return s;
+  if (Status s = CheckAtLeast("max steps", max_steps, 1); !s.ok()) return s;
   return Status::Ok();
 }
 

@@ -7,27 +7,25 @@
 #include <limits>
 #include <string>
 
+#include "learner/option_checks.h"
+
 namespace taxirl {
 
 Status ValueIterationOptions::Validate() const {
-  if (!(gamma > 0.0 && gamma <= 1.0)) {
-    return Status::InvalidArgument("gamma: required a number in (0, 1], got " +
-                                   std::to_string(gamma));
-  }
-  if (!(tolerance >= 0.0)) {
-    return Status::InvalidArgument("tolerance: required a number >= 0, got " +
-                                   std::to_string(tolerance));
-  }
-  if (max_iterations < 1) {
-    return Status::InvalidArgument("max iterations: required at least 1, got " +
-                                   std::to_string(max_iterations));
+  if (Status s = CheckGamma(gamma); !s.ok()) return s;
+  if (Status s = CheckTolerance(tolerance); !s.ok()) return s;
+  if (Status s = CheckAtLeast("max iterations", max_iterations, 1); !s.ok()) return s;
+  if (!GatherKernelAvailable(gather)) {
+    return Status::InvalidArgument("gather: required a kernel this build has, got " +
+                                   std::string(GatherKernelName(gather)) +
+                                   " (an AVX-512 kernel needs -DTAXIRL_NATIVE=ON on such a CPU)");
   }
   return Status::Ok();
 }
 
 int SweepUntilConverged(const BellmanModel& model, double gamma, double tolerance,
                         int max_iterations, std::vector<double>* values,
-                        std::vector<double>* scratch, double* last_change) {
+                        std::vector<double>* scratch, double* last_change, GatherKernel gather) {
   const int n = model.num_states;
   const int pairs = n * kNumActions;
   const int extras = static_cast<int>(model.extra_pair.size());
@@ -46,7 +44,7 @@ int SweepUntilConverged(const BellmanModel& model, double gamma, double toleranc
   while (sweeps < max_iterations) {
     const double* v = values->data();
     double* v_next = scratch->data();
-    GatherMultiply(lead_probability, lead_next, v, pairs, e);
+    GatherMultiply(lead_probability, lead_next, v, pairs, e, gather);
     for (int k = 0; k < extras; ++k) e[extra_pair[k]] += extra_probability[k] * v[extra_next[k]];
     // The max over actions, across states in vector lanes.
     using Eigen::ArrayXd;
@@ -105,7 +103,7 @@ Result<ValueIterationResult> RunValueIteration(const BellmanModel& model,
   double change = 0.0;
   result.iterations =
       SweepUntilConverged(model, options.gamma, options.tolerance, options.max_iterations,
-                          &result.values, &scratch, &change);
+                          &result.values, &scratch, &change, options.gather);
   if (!(change < options.tolerance || change == 0.0)) {
     return Status::FailedPrecondition(
         "value iteration: required convergence to tolerance " + std::to_string(options.tolerance) +

@@ -20,6 +20,8 @@ struct ValueIterationOptions {
   double tolerance = 1e-10;
   // Give up (and fail) after this many sweeps; >= 1.
   int max_iterations = 100'000;
+  // How the sweeps gather V(s'); the same values either way, up to rounding.
+  GatherKernel gather = PreferredGatherKernel();
 
   Status Validate() const;
 };
@@ -42,6 +44,7 @@ Result<ValueIterationResult> RunValueIteration(const BellmanModel& model,
 // and sets *last_change. The loop the solvers and the exact scorer share.
 int SweepUntilConverged(const BellmanModel& model, double gamma, double tolerance,
                         int max_iterations, std::vector<double>* values,
-                        std::vector<double>* scratch, double* last_change);
+                        std::vector<double>* scratch, double* last_change,
+                        GatherKernel gather = PreferredGatherKernel());
 
 }  // namespace taxirl

@@ -219,5 +219,29 @@ TEST(ModelBasedSolversTest, OptionsRejectBadValuesNamingThem) {
   EXPECT_NE(mpi.Validate().message().find("evaluation sweeps"), std::string::npos);
 }
 
+TEST(ModelBasedSolversTest, EveryGatherKernelGivesTheSameValueIteration) {
+  ASSERT_TRUE(GatherKernelAvailable(PreferredGatherKernel()));
+  for (const Variant& v : Variants()) {
+    SCOPED_TRACE(v.name);
+    const BellmanModel model = BellmanModel::Build(TabularModel::Build(v.config));
+    ValueIterationOptions scalar_options;
+    scalar_options.gamma = v.gamma;
+    scalar_options.gather = GatherKernel::kScalar;
+    const Result<ValueIterationResult> scalar = RunValueIteration(model, scalar_options);
+    ASSERT_TRUE(scalar.ok()) << scalar.status().ToString();
+    ValueIterationOptions vector_options = scalar_options;
+    vector_options.gather = GatherKernel::kAvx512;
+    if (!GatherKernelAvailable(GatherKernel::kAvx512)) {
+      EXPECT_FALSE(vector_options.Validate().ok()) << "a build without AVX-512 refuses it";
+      continue;
+    }
+    const Result<ValueIterationResult> vectorised = RunValueIteration(model, vector_options);
+    ASSERT_TRUE(vectorised.ok()) << vectorised.status().ToString();
+    EXPECT_EQ(vectorised->policy, scalar->policy);
+    // Two code paths, compared to rounding as any two are: 1e-12 is ~100 ulps of |V| <= ~100.
+    EXPECT_LT(MaxDifference(vectorised->values, scalar->values), 1e-12);
+  }
+}
+
 }  // namespace
 }  // namespace taxirl
