@@ -25,6 +25,11 @@ build_and_test() {
 
 stage "dependencies"
 bash deploy/install-deps.sh
+# ccache (a dependency) keeps the compiled objects of earlier runs on this machine in one
+# folder; paths are taken relative to the checkout, so a fresh clone elsewhere hits too.
+# CMake reads the launcher from the environment for every build below, presets included.
+export CCACHE_DIR=${CCACHE_DIR:-/var/cache/taxirl-ccache} CCACHE_BASEDIR=$PWD
+export CMAKE_CXX_COMPILER_LAUNCHER=ccache CMAKE_C_COMPILER_LAUNCHER=ccache
 stage "format"
 bash tests/check-format.sh
 stage "native build and tests"
