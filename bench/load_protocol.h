@@ -21,6 +21,7 @@
 #include "common/wire_codec.h"
 #include "proto/taxirl.pb.h"
 #include "worker/actor_critic.h"
+#include "worker/rollout_sum.h"
 
 namespace taxirl::bench {
 
@@ -30,8 +31,9 @@ struct RecordedPush {
   int64_t env_steps = 0;
 };
 
-// `count` consecutive rollouts of the rule `options` describes (a3c: t_max steps of one
-// environment), from the initial weights of `seed`, encoded as taxi-worker encodes them.
+// `count` consecutive pushes of the rule `options` describes (a3c: rollouts_per_push
+// rollouts of t_max steps of one environment, summed by worker/rollout_sum.h), from the
+// initial weights of `seed`, encoded as taxi-worker encodes them.
 inline std::vector<RecordedPush> RecordRealPushes(const TrainOptions& options, int count,
                                                   uint64_t seed, GradientEncoding encoding) {
   const NetworkShape shape = options.network_shape();
@@ -39,10 +41,13 @@ inline std::vector<RecordedPush> RecordRealPushes(const TrainOptions& options, i
   ActorCriticNet net(shape, 1);
   net.Initialize(seed);
   std::vector<RecordedPush> pushes(static_cast<size_t>(count));
-  RolloutGradient rollout;
+  const RolloutRule one_rollout = [&rule](std::span<const float> weights, RolloutGradient* out) {
+    rule.ComputeGradient(weights, out);
+  };
+  RolloutGradient rollout, scratch;
   for (RecordedPush& recorded : pushes) {
-    rule.ComputeGradient(std::span<const float>(net.parameters().data(), net.num_parameters()),
-                         &rollout);
+    SumRollouts(one_rollout, std::span<const float>(net.parameters().data(), net.num_parameters()),
+                options.rollouts_per_push, &scratch, &rollout);
     wire::GradientPush* push = recorded.envelope.mutable_gradient_push();
     push->set_want_weights(true);
     EncodeGradient(shape, rollout.gradient, encoding, push);
@@ -76,6 +81,7 @@ inline void PushFrame(RecordedPush* recorded, const std::string& worker_id, uint
   wire::GradientPush* push = recorded->envelope.mutable_gradient_push();
   push->set_worker_id(worker_id);
   push->set_version(held_version);
+  push->set_held_version(held_version);
   EncodeEnvelope(&recorded->envelope, frame);
 }
 
@@ -104,8 +110,7 @@ inline LearnerReply ReadLearnerReply(std::string_view frame, wire::Envelope* scr
       reply.kind = LearnerReply::Kind::kAck;
       reply.applied = scratch->ack().verdict() == wire::Ack::VERDICT_APPLIED;
       reply.stale = scratch->ack().verdict() == wire::Ack::VERDICT_STALE;
-      reply.stop = scratch->ack().stop();
-      if (scratch->ack().has_weights()) reply.weights_version = scratch->ack().weights().version();
+      reply.weights_follow = scratch->ack().weights_follow();
       break;
     case wire::Envelope::kWeightsReply:
       reply.kind = LearnerReply::Kind::kWeights;
