@@ -28,7 +28,7 @@ def load_table(load):
           f"`{load['settings']['learner_args'].strip() or '(defaults)'}`.\n")
     w = load["worker"]
     print(f"Worker alone (CPU): rule {w['rule_cpu_us_per_push']:.2f} us per "
-          f"{w['env_steps_per_push']:.0f}-step push ({w['rule_steps_per_cpu_second']:,.0f} "
+          f"{w['env_steps_per_push']:.0f}-step rollout ({w['rule_steps_per_cpu_second']:,.0f} "
           f"steps per CPU second), encode {w['encode_cpu_us_per_push']:.2f} us, decode of a "
           f"weights reply {w['decode_weights_cpu_us']:.2f} us. Push frames "
           f"{load['model']['push_bytes_mean']:,.0f} B (mean of the recorded real pushes), "

@@ -90,12 +90,14 @@ def speedup_at(c, workers):
     return next(q["speedup"] for q in c["points"] if q["workers"] == workers)
 
 
-def here_prediction(p, workers, cores):
-    """Steps/s of N workers on this machine: the MVA throughput, capped by the CPU."""
-    think = p["c_us"] + p["o_us"] + p["L_us"]
+def here_prediction(p, workers, cores, rollouts, pipelined):
+    """Steps/s of N workers with the chosen defaults on this machine: the MVA throughput,
+    capped by the CPU."""
+    compute = rollouts * p["c_us"] + p["o_us"]
+    think = max(compute, p["L_us"]) if pipelined else compute + p["L_us"]
     x = mva(workers, p["S_us"] * 1e-6, think * 1e-6)[-1]
-    cpu_cap = cores / ((p["c_us"] + p["o_us"] + p["S_all_us"]) * 1e-6)
-    return min(x, cpu_cap) * p["steps_per_rollout"]
+    cpu_cap = cores / ((compute + p["S_all_us"]) * 1e-6)
+    return min(x, cpu_cap) * rollouts * p["steps_per_rollout"]
 
 
 def draw(svg, model, real):
@@ -192,12 +194,14 @@ def main():
         with open(args.real) as f:
             real = json.load(f)
         base = next(s for s in real["summary"] if s["workers"] == 1)["median_steps_per_second"]
-        base_model = here_prediction(p, 1, args.cores)
+        pipelined = args.default_overlap == "on"
+        here = lambda n: here_prediction(p, n, args.cores, rollouts, pipelined)
+        base_model = here(1)
         model["check_here"] = [
             {"workers": s["workers"], "measured_steps_per_second": s["median_steps_per_second"],
-             "model_steps_per_second": round(here_prediction(p, s["workers"], args.cores)),
+             "model_steps_per_second": round(here(s["workers"])),
              "measured_speedup": round(s["median_steps_per_second"] / base, 3),
-             "model_speedup": round(here_prediction(p, s["workers"], args.cores) / base_model, 3),
+             "model_speedup": round(here(s["workers"]) / base_model, 3),
              "measured_waiting_share": s["median_worker_waiting_share"]}
             for s in real["summary"]]
         model["real_load"] = real["machine"]
