@@ -1,7 +1,6 @@
 #include "learner/value_iteration.h"
 
 #include <Eigen/Core>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -104,10 +103,22 @@ Result<ValueIterationResult> RunValueIteration(const BellmanModel& model,
   result.values.assign(model.num_states, 0.0);
   std::vector<double> scratch;
   double change = 0.0;
-  result.iterations =
-      SweepUntilConverged(model, options.gamma, options.tolerance, options.max_iterations,
-                          &result.values, &scratch, &change);
-  if (!(change < options.tolerance || change == 0.0)) {
+  if (options.after_sweep) {
+    while (result.iterations < options.max_iterations) {
+      result.iterations += SweepUntilConverged(model, options.gamma, options.tolerance, 1,
+                                               &result.values, &scratch, &change);
+      options.after_sweep(result.iterations, result.values);
+      if (change < options.tolerance || change == 0.0) break;
+    }
+  } else {
+    result.iterations =
+        SweepUntilConverged(model, options.gamma, options.tolerance, options.max_iterations,
+                            &result.values, &scratch, &change);
+  }
+  result.converged = change < options.tolerance || change == 0.0;
+  const bool may_stop_at_cap =
+      options.at_cap == ValueIterationOptions::AtCap::kReturnValues && options.gamma < 1.0;
+  if (!result.converged && !may_stop_at_cap) {
     return Status::FailedPrecondition(
         "value iteration: required convergence to tolerance " + std::to_string(options.tolerance) +
         " within " + std::to_string(options.max_iterations) + " sweeps, got a last change of " +

@@ -4,6 +4,8 @@
 // greedily (ties -> lowest action index).
 #pragma once
 
+#include <functional>
+#include <span>
 #include <vector>
 
 #include "common/status.h"
@@ -18,8 +20,16 @@ struct ValueIterationOptions {
   // Stop when the largest change of a sweep is below this; >= 0. 1e-10 prints V* to many
   // digits. 0 means "until the values stop changing".
   double tolerance = 1e-10;
-  // Give up (and fail) after this many sweeps; >= 1.
+  // The sweep cap; >= 1. What reaching it means is `at_cap`.
   int max_iterations = 100'000;
+  // kFail: reaching the cap fails the run (the values may diverge). kReturnValues: the run
+  // returns V_k of the last sweep with converged = false (the note's truncated iteration);
+  // with gamma = 1 it still fails, as V_k may grow without bound.
+  enum class AtCap { kFail, kReturnValues };
+  AtCap at_cap = AtCap::kFail;
+  // Called after every sweep k = 1, 2, ... with V_k (for pictures of the iteration). It
+  // makes the sweeps go one at a time: the same values, a little slower.
+  std::function<void(int sweep, std::span<const double> values)> after_sweep;
 
   Status Validate() const;
 };
@@ -28,12 +38,13 @@ struct ValueIterationResult {
   std::vector<double> values;     // V, num_states entries
   std::vector<int> policy;        // greedy in V
   int iterations = 0;             // sweeps done
+  bool converged = true;          // false: stopped at the cap (AtCap::kReturnValues)
   double bellman_residual = 0.0;  // max_s |(T V)(s) - V(s)| of the returned V
   double seconds = 0.0;           // the sweeps and the extraction, not the model building
 };
 
 // Fails when the sweeps do not converge within max_iterations (gamma = 1 with a game whose
-// values diverge, or a cap too low).
+// values diverge, or a cap too low), unless at_cap says to return V_k.
 Result<ValueIterationResult> RunValueIteration(const BellmanModel& model,
                                                const ValueIterationOptions& options);
 
