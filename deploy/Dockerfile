@@ -27,11 +27,11 @@ RUN cmake -S /src -B /build -G Ninja -DCMAKE_BUILD_TYPE=Release \
  && strip /build/deploy/taxi /build/learner/taxi-learner /build/worker/taxi-worker
 
 FROM ${BASE_IMAGE} AS runtime
-# The shared libraries the three binaries link (ldd): ZeroMQ, protobuf, spdlog and its fmt.
-# libstdc++6, libgcc-s1 and libc6 are in the base image.
+# The shared libraries the three binaries link (ldd): ZeroMQ, protobuf, spdlog and its fmt,
+# cpp-httplib (the dashboard). libstdc++6, libgcc-s1 and libc6 are in the base image.
 RUN apt-get update \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
-      libzmq5 libprotobuf32 libspdlog1.10 libfmt9 \
+      libzmq5 libprotobuf32 libspdlog1.10 libfmt9 libcpp-httplib0.11 \
  && rm -rf /var/lib/apt/lists/* /var/cache/apt/* /var/log/apt/* /var/log/dpkg.log
 RUN groupadd --system --gid 10001 taxirl \
  && useradd --system --uid 10001 --gid taxirl --home-dir /var/lib/taxirl --create-home \
@@ -45,6 +45,8 @@ USER taxirl:taxirl
 # Checkpoints and metrics: a named volume (compose) or a PersistentVolumeClaim (k8s) here.
 WORKDIR /var/lib/taxirl
 EXPOSE 5555
+# The dashboard and /metrics, when TAXIRL_HTTP is set.
+EXPOSE 8080
 # Asks the learner over its own protocol; a worker container turns this off (compose) and
 # Kubernetes uses its own probes with the same command.
 HEALTHCHECK --interval=5s --timeout=4s --start-period=10s --retries=3 \

@@ -81,6 +81,14 @@ services:
       TAXIRL_JSON: ${TAXIRL_JSON:-}
       TAXIRL_LOG_LEVEL: ${TAXIRL_LOG_LEVEL:-}
       TAXIRL_QUIET: ${TAXIRL_QUIET:-}
+      # The live dashboard and /metrics: off unless set. Inside the container it must listen
+      # on 0.0.0.0:8080 for the port below to reach it, which the learner allows only with
+      # TAXIRL_HTTP_PUBLIC=true and its CURVE keys on.
+      TAXIRL_HTTP: ${TAXIRL_HTTP:-}
+      TAXIRL_HTTP_PUBLIC: ${TAXIRL_HTTP_PUBLIC:-}
+    # The dashboard on the host's loopback only: http://127.0.0.1:8080/.
+    ports:
+      - "127.0.0.1:${TAXIRL_HTTP_HOST_PORT:-8080}:8080"
     volumes:
       - taxirl-runs:/var/lib/taxirl
     # A finished run (exit 0) stays finished; a crash restarts and resumes from the

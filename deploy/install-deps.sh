@@ -6,10 +6,13 @@ packages=(
   cmake ninja-build g++ pkg-config
   libzmq3-dev cppzmq-dev libprotobuf-dev protobuf-compiler libeigen3-dev
   libspdlog-dev libcli11-dev libgtest-dev libgmock-dev googletest libbenchmark-dev
+  nlohmann-json3-dev libcpp-httplib-dev libjs-chart.js
   "$@"
 )
 # The deploy tests' tools (tests/deploy); TAXIRL_DEPS=build (the image's build stage) skips them.
 [ "${TAXIRL_DEPS:-all}" = build ] || packages+=(docker-compose yamllint python3-kubernetes)
+# The dashboard's tests: a real browser and Prometheus's own checker (promtool).
+[ "${TAXIRL_DEPS:-all}" = build ] || packages+=(chromium prometheus)
 
 missing=()
 for package in "${packages[@]}"; do

@@ -291,11 +291,14 @@ void LearnerService::HandleRegister(const PeerId& peer, const wire::Register& re
 }
 
 void LearnerService::HandleGradient(const PeerId& peer, const wire::GradientPush& push) {
-  if (FindWorker(push.worker_id(), peer) == nullptr) {
+  Worker* worker = FindWorker(push.worker_id(), peer);
+  if (worker == nullptr) {
     return CountMalformed(peer, wire::Error::ERROR_NOT_REGISTERED,
                           "gradient from unregistered worker '" + push.worker_id() + "'");
   }
+  ++worker->pushes;
   Status status = CheckCounters(push.counters());
+  if (status.ok()) worker->env_steps += push.counters().env_steps();
   if (status.ok()) status = DecodeGradient(shape_, push, &update_.gradient);
   if (!status.ok()) {
     {
@@ -356,6 +359,9 @@ void LearnerService::MaybeStepA2c() {
 
 void LearnerService::SendAck(const PeerId& peer, wire::Ack::Verdict verdict,
                              const std::string& reason, bool want_weights) {
+  if (verdict != wire::Ack::VERDICT_APPLIED) {
+    for (auto& [id, worker] : workers_) worker.rejected += worker.peer == peer;
+  }
   out_.Clear();
   wire::Ack* ack = out_.mutable_ack();
   ack->set_verdict(verdict);
@@ -436,6 +442,7 @@ void LearnerService::Periodic() {
     }
     if (options_.algorithm == Algorithm::kA2c) MaybeStepA2c();
   }
+  PublishWorkers(now);
   for (auto& [id, worker] : workers_) {
     if (now - worker.last_sent >= learner_.heartbeat_interval) {
       out_.Clear();
@@ -527,7 +534,12 @@ Status LearnerService::WriteCheckpoint() {
   const Checkpoint checkpoint =
       MakeCheckpoint(options_, std::move(state.weights), std::move(state.optimizer_state),
                      state.optimizer_steps, state.version, counters);
-  return SaveCheckpoint(checkpoint, options_.checkpoint);
+  Status saved = SaveCheckpoint(checkpoint, options_.checkpoint);
+  if (saved.ok()) {
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    stats_.last_checkpoint = std::chrono::system_clock::now();
+  }
+  return saved;
 }
 
 Status LearnerService::Resume() {
@@ -591,6 +603,28 @@ Status LearnerService::Finish(const std::string& reason) {
     }
   }
   return Status::Ok();
+}
+
+void LearnerService::PublishWorkers(Clock::time_point now) {
+  constexpr std::chrono::seconds kWorkersPublishPeriod{1};
+  const double seconds = SecondsBetween(workers_published_, now);
+  if (now - workers_published_ < kWorkersPublishPeriod) return;
+  workers_published_ = now;
+  std::vector<WorkerActivity> table;
+  for (auto& [id, worker] : workers_) {
+    const int64_t steps = worker.env_steps - worker.env_steps_published;
+    worker.env_steps_published = worker.env_steps;
+    table.push_back(WorkerActivity{id, worker.seed, worker.pushes, worker.rejected,
+                                   worker.env_steps, static_cast<double>(steps) / seconds,
+                                   worker.last_heard});
+  }
+  std::lock_guard<std::mutex> lock(workers_mutex_);
+  published_workers_ = std::move(table);
+}
+
+std::vector<WorkerActivity> LearnerService::workers() const {
+  std::lock_guard<std::mutex> lock(workers_mutex_);
+  return published_workers_;
 }
 
 LearnerStats LearnerService::stats() const {

@@ -35,6 +35,7 @@
 #include <optional>
 #include <ostream>
 #include <string>
+#include <vector>
 
 #include "common/status.h"
 #include "common/train_options.h"
@@ -100,6 +101,20 @@ struct LearnerStats {
   bool finished = false;
   std::string stop_reason;       // "solved", "max-steps", "max-seconds", "interrupted"
   std::string checkpoint_error;  // why the final checkpoint could not be written, if so
+  // When the last checkpoint was written; unset before the first.
+  std::optional<std::chrono::system_clock::time_point> last_checkpoint;
+};
+
+// One registered worker as the learner sees it (the dashboard's table). Counters start
+// at its registration.
+struct WorkerActivity {
+  std::string id;
+  uint64_t seed = 0;
+  int64_t pushes = 0;    // gradients received
+  int64_t rejected = 0;  // of them: stale, invalid, duplicate
+  int64_t env_steps = 0;
+  double steps_per_second = 0.0;  // over the last publication interval
+  std::chrono::steady_clock::time_point last_heard;
 };
 
 class LearnerService {
@@ -128,6 +143,9 @@ class LearnerService {
   Status Finish(const std::string& reason);
 
   LearnerStats stats() const;
+  // The registered workers, as published by the serving thread about once a second (a
+  // copy; may lag by that much). Thread-safe.
+  std::vector<WorkerActivity> workers() const;
 
  private:
   struct Worker {
@@ -135,6 +153,10 @@ class LearnerService {
     std::chrono::steady_clock::time_point last_heard;
     std::chrono::steady_clock::time_point last_sent;
     uint64_t seed = 0;
+    int64_t pushes = 0;
+    int64_t rejected = 0;
+    int64_t env_steps = 0;
+    int64_t env_steps_published = 0;  // env_steps at the last PublishWorkers
   };
   // A gradient waiting for the a2c step of its version.
   struct PendingGradient {
@@ -161,6 +183,8 @@ class LearnerService {
   // The worker a frame claims to come from, if it is registered at that peer.
   Worker* FindWorker(const std::string& worker_id, const PeerId& peer);
   void Periodic();
+  // Copies the workers table for workers(), at most once per kWorkersPublishPeriod.
+  void PublishWorkers(std::chrono::steady_clock::time_point now);
   void Evaluate();
   Status WriteCheckpoint();
   Status Resume();
@@ -195,6 +219,10 @@ class LearnerService {
   double seconds_before_resume_ = 0.0;
   double last_progress_seconds_ = -1e9;
   std::ofstream metrics_;
+
+  std::chrono::steady_clock::time_point workers_published_{};
+  mutable std::mutex workers_mutex_;  // guards published_workers_
+  std::vector<WorkerActivity> published_workers_;
 
   mutable std::mutex stats_mutex_;  // guards stats_
   LearnerStats stats_;

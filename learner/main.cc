@@ -7,11 +7,13 @@
 #include <atomic>
 #include <cstdio>
 #include <iostream>
+#include <memory>
 
 #include "common/cli.h"
 #include "common/stop_signal.h"
 #include "common/train_options.h"
 #include "common/transport.h"
+#include "learner/dashboard.h"
 #include "learner/learner_service.h"
 
 int main(int argc, char** argv) {
@@ -22,6 +24,8 @@ int main(int argc, char** argv) {
   bool quiet = false;
   bool json = false;
   std::string log_level = "info";
+  std::string http;
+  bool http_public = false;
   TrainOptions options;
   LearnerOptions learner;
   cli::AddStandardOptions(&app, &quiet);
@@ -31,7 +35,26 @@ int main(int argc, char** argv) {
   app.add_option("--log-level", log_level, "Log level on stderr")
       ->check(CLI::IsMember({"debug", "info", "warn", "error"}))
       ->capture_default_str();
+  app.add_option("--http", http,
+                 "Serve the live dashboard, /metrics and /healthz at ADDRESS:PORT (loopback, "
+                 "e.g. 127.0.0.1:8080; port 0 picks a free one and logs it)");
+  app.add_flag("--http-public", http_public,
+               "Allow --http on a non-loopback address (needs --curve-key)");
   if (auto exit_code = cli::Parse(&app, argc, argv)) return *exit_code;
+  DashboardOptions dashboard_options;
+  if (!http.empty()) {
+    auto parsed = ParseHttpAddress(http);
+    Status status = parsed.status();
+    if (parsed.ok()) {
+      dashboard_options = *parsed;
+      if (http_public) dashboard_options.exposure = DashboardOptions::Exposure::kAnyAddress;
+      status = CheckDashboardExposure(dashboard_options, !learner.curve_key.empty());
+    }
+    if (!status.ok()) {
+      std::cerr << "taxi-learner: error: --" << status.message() << "\n";
+      return cli::kExitUsage;
+    }
+  }
   for (Status status : {options.Validate(), learner.Validate()}) {
     if (!status.ok()) {
       std::cerr << "taxi-learner: error: " << status.message() << "\n";
@@ -66,7 +89,19 @@ int main(int argc, char** argv) {
     std::cerr << "taxi-learner: error: " << service.status().message() << "\n";
     return cli::kExitFailure;
   }
+  std::unique_ptr<Dashboard> dashboard;
+  if (!http.empty()) {
+    auto started = Dashboard::Start(dashboard_options, **service, cli::EffectiveOptions(app));
+    if (!started.ok()) {
+      std::cerr << "taxi-learner: error: " << started.status().message() << "\n";
+      return cli::kExitFailure;
+    }
+    dashboard = std::move(*started);
+    // On stderr whatever the log level: the tests and the launcher's user read the port here.
+    std::fprintf(stderr, "taxi-learner: dashboard at %s\n", dashboard->url().c_str());
+  }
   auto stats = (*service)->Run(stop_requested);
+  dashboard.reset();
   if (!stats.ok()) {
     std::cerr << "taxi-learner: error: " << stats.status().message() << "\n";
     return cli::kExitFailure;

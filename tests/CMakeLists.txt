@@ -14,8 +14,8 @@ file(GLOB TAXIRL_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/*_
 foreach(source ${TAXIRL_TEST_SOURCES})
   get_filename_component(name ${source} NAME_WE)
   add_executable(${name} ${source})
-  target_link_libraries(${name} PRIVATE ${TAXIRL_TEST_LIBRARIES} nlohmann_json::nlohmann_json GTest::gtest
-                                        GTest::gmock
+  target_link_libraries(${name} PRIVATE ${TAXIRL_TEST_LIBRARIES} nlohmann_json::nlohmann_json
+                                        PkgConfig::CPP_HTTPLIB GTest::gtest GTest::gmock
                                         GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     TAXIRL_BINARY_DIR="${CMAKE_BINARY_DIR}" TAXIRL_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -252,6 +252,8 @@ int RunDistributed(const TrainOptions& options, const LaunchOptions& launch) {
                                      "--workers",
                                      std::to_string(launch.workers)};
     if (launch.json) args.push_back("--json");
+    if (!launch.http.empty()) args.insert(args.end(), {"--http", launch.http});
+    if (launch.http_public) args.push_back("--http-public");
     auto pid = Spawn(learner_program, args);
     if (!pid.ok()) {
       std::cerr << "taxi train: " << pid.status().message() << "\n";

@@ -22,6 +22,9 @@ struct LaunchOptions {
   // Where taxi-learner and taxi-worker are; empty: beside the running `taxi` (installed
   // side by side) or in the build tree's learner/ and worker/ folders next to it.
   std::string program_dir;
+  // The learner's dashboard (its --http ADDRESS:PORT, --http-public); empty: none.
+  std::string http;
+  bool http_public = false;
 };
 
 // Trains `options` with a learner and launch.workers workers; returns the exit status

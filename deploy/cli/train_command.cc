@@ -169,8 +169,8 @@ int TrainInProcess(const TrainOptions& options, bool json) {
 }
 
 // Distributed training: a learner and `workers` worker processes on loopback (issue 5).
-int TrainDistributed(const TrainOptions& options, int workers, bool json) {
-  return launcher::RunDistributed(options, {.workers = workers, .json = json, .program_dir = {}});
+int TrainDistributed(const TrainOptions& options, launcher::LaunchOptions launch) {
+  return launcher::RunDistributed(options, launch);
 }
 
 }  // namespace
@@ -190,13 +190,26 @@ int Train(int argc, const char* const* argv) {
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   app.add_flag("--json", json, "End with one JSON object on stdout instead of the report");
+  launcher::LaunchOptions launch;
+  app.add_option("--http", launch.http,
+                 "Distributed: the learner serves its live dashboard at ADDRESS:PORT "
+                 "(loopback, e.g. 127.0.0.1:8080; port 0 picks a free one)");
+  app.add_flag("--http-public", launch.http_public,
+               "Allow --http on a non-loopback address (needs the learner's CURVE)");
   if (auto exit_code = cli::Parse(&app, argc, argv)) return *exit_code;
+  if (in_process && !launch.http.empty()) {
+    std::cerr << argv[0] << ": error: --http: the dashboard is served by the learner; required "
+              << "distributed training, got --in-process\n";
+    return cli::kExitUsage;
+  }
   if (Status status = options.Validate(); !status.ok()) {
     std::cerr << argv[0] << ": error: " << status.message() << "\n";
     return cli::kExitUsage;
   }
   cli::PrintEffectiveOptions(app, quiet);
-  if (!in_process) return TrainDistributed(options, workers, json);
+  launch.workers = workers;
+  launch.json = json;
+  if (!in_process) return TrainDistributed(options, launch);
   return TrainInProcess(options, json);
 }
 

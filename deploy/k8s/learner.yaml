@@ -33,6 +33,11 @@ spec:
       labels:
         app.kubernetes.io/name: taxirl
         app.kubernetes.io/component: learner
+      # Prometheus scrapes the learner's /metrics (served when TAXIRL_HTTP is set).
+      annotations:
+        prometheus.io/scrape: "true"
+        prometheus.io/port: "8080"
+        prometheus.io/path: /metrics
     spec:
       securityContext:
         runAsNonRoot: true
@@ -54,6 +59,9 @@ spec:
           ports:
             - name: taxirl
               containerPort: 5555
+              protocol: TCP
+            - name: http
+              containerPort: 8080
               protocol: TCP
           # The same health command as the image's HEALTHCHECK: the learner answers over
           # its own protocol.
@@ -107,8 +115,13 @@ spec:
       port: 5555
       targetPort: taxirl
       protocol: TCP
+    - name: http
+      port: 8080
+      targetPort: http
+      protocol: TCP
 ---
-# Only the workers may talk to the learner.
+# Only the workers may talk to the learner; its read-only dashboard and /metrics (port
+# http, when on) are open to the cluster's Prometheus.
 apiVersion: networking.k8s.io/v1
 kind: NetworkPolicy
 metadata:
@@ -130,4 +143,7 @@ spec:
               app.kubernetes.io/component: worker
       ports:
         - port: 5555
+          protocol: TCP
+    - ports:
+        - port: 8080
           protocol: TCP

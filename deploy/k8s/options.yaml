@@ -28,6 +28,11 @@ data:
   TAXIRL_MAX_STALENESS: ""
   TAXIRL_CHECKPOINT_INTERVAL: ""
   TAXIRL_JSON: ""
+  # The dashboard and /metrics (the pod's port http, scraped by Prometheus): the learner
+  # serves them on the pod's address only as 0.0.0.0:8080 with TAXIRL_HTTP_PUBLIC "true"
+  # and its CURVE keys; empty: off.
+  TAXIRL_HTTP: ""
+  TAXIRL_HTTP_PUBLIC: ""
   TAXIRL_LOG_LEVEL: ""
 ---
 apiVersion: v1
