@@ -2,6 +2,7 @@
 
 #include <arpa/inet.h>
 #include <httplib.h>
+#include <pthread.h>
 
 #include <charconv>
 #include <condition_variable>
@@ -178,6 +179,7 @@ struct Dashboard::State {
 };
 
 void Dashboard::State::Sample() {
+  pthread_setname_np(pthread_self(), "dashboard-curve");
   int64_t evaluations = 0;
   LearnerStats previous;
   std::unique_lock<std::mutex> lock(stop_mutex);
@@ -216,6 +218,12 @@ std::string Dashboard::State::Page() {
 
 void Dashboard::State::Route() {
   http.new_task_queue = [] { return new httplib::ThreadPool(kHttpThreads); };
+  // Named threads, so that top -H and the benchmark can tell the dashboard's CPU apart.
+  http.set_pre_routing_handler([](const httplib::Request&, httplib::Response&) {
+    thread_local const bool named = pthread_setname_np(pthread_self(), "dashboard-http") == 0;
+    (void)named;
+    return httplib::Server::HandlerResponse::Unhandled;
+  });
   http.set_default_headers({{"Cache-Control", "no-store"},
                             {"X-Content-Type-Options", "nosniff"},
                             {"Content-Security-Policy",

@@ -46,9 +46,28 @@ void WriteStateFields(std::ostream& out, int s) {
 }  // namespace
 
 Result<std::vector<int>> ReadPolicyCsv(const std::string& path, int num_states) {
+  Result<PolicyTable> table = ReadPolicyTable(path, num_states);
+  if (!table.ok()) return table.status();
+  return std::move(table->actions);
+}
+
+Result<int> CountPolicyRows(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return Status::InvalidArgument("required a readable CSV file, got " + path);
+  std::string line;
+  int rows = 0;
+  while (std::getline(in, line)) {
+    rows += !line.empty() && line != "\r" && std::isdigit(static_cast<unsigned char>(line[0]));
+  }
+  return rows;
+}
+
+Result<PolicyTable> ReadPolicyTable(const std::string& path, int num_states) {
   std::ifstream in(path);
   if (!in) return Status::InvalidArgument("required a readable CSV file, got " + path);
   std::vector<int> actions(num_states, -1);
+  std::vector<double> values;
+  std::optional<size_t> value_column;
   std::string line;
   int line_number = 0;
   size_t state_column = 0;
@@ -66,12 +85,14 @@ Result<std::vector<int>> ReadPolicyCsv(const std::string& path, int num_states) 
       for (size_t i = 0; i < fields.size(); ++i) {
         if (fields[i] == "state") found_state = i;
         if (fields[i] == "action") found_action = i;
+        if (fields[i] == "value") value_column = i;
       }
       if (!found_state || !found_action) {
         return bad("required a header with columns state and action, got '" + line + "'");
       }
       state_column = *found_state;
       action_column = *found_action;
+      if (value_column) values.assign(num_states, 0.0);
       continue;
     }
     if (fields.size() <= std::max(state_column, action_column)) {
@@ -88,6 +109,14 @@ Result<std::vector<int>> ReadPolicyCsv(const std::string& path, int num_states) 
     }
     if (actions[state] != -1) return bad("state " + std::to_string(state) + " given twice");
     actions[state] = action;
+    if (value_column) {
+      const std::string& text = *value_column < fields.size() ? fields[*value_column] : "";
+      const auto [end, error] =
+          std::from_chars(text.data(), text.data() + text.size(), values[state]);
+      if (text.empty() || error != std::errc() || end != text.data() + text.size()) {
+        return bad("required a number in column value, got '" + text + "'");
+      }
+    }
   }
   const auto given = std::count_if(actions.begin(), actions.end(), [](int a) { return a != -1; });
   if (given != num_states) {
@@ -95,7 +124,7 @@ Result<std::vector<int>> ReadPolicyCsv(const std::string& path, int num_states) 
                                    std::to_string(num_states) + " states, got " +
                                    std::to_string(given));
   }
-  return actions;
+  return PolicyTable{std::move(actions), std::move(values)};
 }
 
 Status WriteStateTableCsv(const std::string& path, std::span<const double> values,

@@ -26,6 +26,16 @@ inline constexpr char kQTableHeader[] =
 // unreadable or malformed file ("PATH, line 3: required an action in [0, 5], got 'seven'").
 Result<std::vector<int>> ReadPolicyCsv(const std::string& path, int num_states);
 
+// The actions and, when the header has a `value` column (a `--out` file), the values.
+struct PolicyTable {
+  std::vector<int> actions;
+  std::vector<double> values;  // empty without a value column
+};
+Result<PolicyTable> ReadPolicyTable(const std::string& path, int num_states);
+
+// The states a policy file lists (its data lines), to tell the game it was made for.
+Result<int> CountPolicyRows(const std::string& path);
+
 // `values` and `policy` have one entry per state. IoError when the file cannot be written.
 Status WriteStateTableCsv(const std::string& path, std::span<const double> values,
                           std::span<const int> policy);

@@ -4,7 +4,7 @@
 // and is put back on every way out: return, Q, end of input, and the signals that end a
 // program (SIGINT from Ctrl-C, SIGTERM, SIGHUP, SIGQUIT).
 #include <signal.h>
-#include <termios.h>
+#include <sys/ioctl.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -14,83 +14,20 @@
 #include <iostream>
 #include <optional>
 #include <string>
+#include <string_view>
 
 #include "common/cli.h"
 #include "common/render.h"
 #include "common/taxi_world.h"
 #include "deploy/cli/commands.h"
+#include "deploy/cli/raw_terminal.h"
 
 namespace taxirl::commands {
 namespace {
 
 constexpr const char* kHelpLine =
     "Move: arrows or w a s d   Pickup: p   Dropoff: D (shift-d) or o   New game: r   Quit: q";
-constexpr const char* kEnterScreen = "\x1b[?1049h\x1b[?25l";  // alternate screen, no cursor
-constexpr const char* kLeaveScreen = "\x1b[?25h\x1b[?1049l";
 constexpr const char* kClearScreen = "\x1b[H\x1b[J";
-constexpr int kEndSignals[] = {SIGINT, SIGTERM, SIGHUP, SIGQUIT};
-
-// The terminal as it was, for the signal handler: only async-signal-safe calls use it.
-struct termios g_saved_termios;
-volatile sig_atomic_t g_terminal_changed = 0;
-
-void RestoreTerminal() {
-  if (!g_terminal_changed) return;
-  tcsetattr(STDIN_FILENO, TCSAFLUSH, &g_saved_termios);
-  const ssize_t ignored = write(STDOUT_FILENO, kLeaveScreen, std::strlen(kLeaveScreen));
-  (void)ignored;
-  g_terminal_changed = 0;
-}
-
-void OnEndSignal(int signal_number) {
-  RestoreTerminal();
-  // Die of the same signal, so the parent sees why.
-  ::signal(signal_number, SIG_DFL);
-  ::raise(signal_number);
-}
-
-// Raw mode for the lifetime of the object; restores the terminal and the signal
-// dispositions when it goes, whichever way the function returns.
-class RawTerminal {
- public:
-  RawTerminal() {
-    tcgetattr(STDIN_FILENO, &g_saved_termios);
-    for (int signal_number : kEndSignals) {
-      struct sigaction action {};
-      action.sa_handler = OnEndSignal;
-      sigemptyset(&action.sa_mask);
-      sigaction(signal_number, &action, &old_actions_[Index(signal_number)]);
-    }
-    struct termios raw = g_saved_termios;
-    raw.c_lflag &= ~(ICANON | ECHO);
-    raw.c_iflag &= ~(IXON | ICRNL);
-    raw.c_cc[VMIN] = 1;
-    raw.c_cc[VTIME] = 0;
-    // Ctrl-Z would stop the game with the terminal still raw; Ctrl-C still quits.
-    raw.c_cc[VSUSP] = _POSIX_VDISABLE;
-    g_terminal_changed = 1;
-    tcsetattr(STDIN_FILENO, TCSAFLUSH, &raw);
-    const ssize_t ignored = write(STDOUT_FILENO, kEnterScreen, std::strlen(kEnterScreen));
-    (void)ignored;
-  }
-  ~RawTerminal() {
-    RestoreTerminal();
-    for (int signal_number : kEndSignals) {
-      sigaction(signal_number, &old_actions_[Index(signal_number)], nullptr);
-    }
-  }
-  RawTerminal(const RawTerminal&) = delete;
-  RawTerminal& operator=(const RawTerminal&) = delete;
-
- private:
-  static int Index(int signal_number) {
-    for (int i = 0; i < 4; ++i) {
-      if (kEndSignals[i] == signal_number) return i;
-    }
-    return 0;
-  }
-  struct sigaction old_actions_[4];
-};
 
 enum class Command { kNone, kMove, kPickup, kDropoff, kNewGame, kQuit };
 
@@ -177,6 +114,59 @@ std::string FormatScore(double value) {
   return buffer;
 }
 
+// A shorter help line for a narrow terminal.
+constexpr std::string_view kShortHelpLine = "wasd/arrows move  p pickup  D dropoff  r new  q quit";
+// The lines a frame takes: title, score, the map and status lines, help, event, message.
+constexpr unsigned kScreenLines = 16;
+
+volatile sig_atomic_t g_resized = 0;
+void OnResize(int) { g_resized = 1; }
+
+std::optional<winsize> TerminalSize() {
+  winsize size{};
+  if (ioctl(STDOUT_FILENO, TIOCGWINSZ, &size) != 0 || size.ws_row == 0) return std::nullopt;
+  return size;
+}
+
+std::string_view DirectionName(int move) {
+  switch (move) {
+    case kSouth:
+      return "south";
+    case kNorth:
+      return "north";
+    case kEast:
+      return "east";
+    default:
+      return "west";
+  }
+}
+
+// What a move did when it did not go as asked: a wall in the way, or a slip in the rain.
+std::string DescribeMove(const TaxiState& before, const TaxiState& after, int move, bool rainy) {
+  constexpr int kRowStep[] = {1, -1, 0, 0};
+  constexpr int kColStep[] = {0, 0, 1, -1};
+  const int row = before.row + kRowStep[move];
+  const int col = before.col + kColStep[move];
+  const bool open = row >= 0 && row < kGridSize && col >= 0 && col < kGridSize &&
+                    CanMove(before.row, before.col, move);
+  const bool went_as_asked =
+      after.row == (open ? row : before.row) && after.col == (open ? col : before.col);
+  if (went_as_asked) {
+    return open ? "" : "Bump! A wall is in the way " + std::string(DirectionName(move)) + ".";
+  }
+  if (!rainy) return "";
+  if (after.row == before.row && after.col == before.col) {
+    return "The taxi slipped in the rain and bumped into a wall.";
+  }
+  for (int slip = 0; slip < 4; ++slip) {
+    if (after.row == before.row + kRowStep[slip] && after.col == before.col + kColStep[slip]) {
+      return "The taxi slipped in the rain: it went " + std::string(DirectionName(slip)) +
+             " instead of " + std::string(DirectionName(move)) + ".";
+    }
+  }
+  return "The taxi slipped in the rain.";
+}
+
 // One game after another, until the player quits.
 class Session {
  public:
@@ -191,7 +181,13 @@ class Session {
     unsigned char buffer[64];
     for (;;) {
       const ssize_t n = read(STDIN_FILENO, buffer, sizeof(buffer));
-      if (n < 0 && errno == EINTR) continue;
+      if (n < 0 && errno == EINTR) {
+        if (g_resized) {
+          g_resized = 0;
+          Draw();
+        }
+        continue;
+      }
       if (n <= 0) return;  // the terminal went away
       for (ssize_t i = 0; i < n; ++i) {
         const Key key = decoder.Feed(buffer[i]);
@@ -212,6 +208,7 @@ class Session {
       case Command::kNewGame:
         world_.Reset();
         info_ = FrameInfo{};
+        event_.clear();
         over_message_.clear();
         ++games_;
         return true;
@@ -219,7 +216,11 @@ class Session {
       case Command::kPickup:
       case Command::kDropoff: {
         if (!over_message_.empty()) return false;  // the episode ended: r or q
+        const TaxiState before = DecodeState(world_.state());
         const StepResult r = world_.Step(key.action);
+        event_ = key.command == Command::kMove
+                     ? DescribeMove(before, DecodeState(r.state), key.action, config_.rainy())
+                     : "";
         info_.steps = world_.elapsed_steps();
         info_.last_action = key.action;
         info_.last_reward = r.reward;
@@ -243,12 +244,25 @@ class Session {
 
   void Draw() const {
     std::string screen = kClearScreen;
+    const std::optional<winsize> size = TerminalSize();
+    // The board needs its lines; a smaller terminal gets a message instead of a board that
+    // scrolls away.
+    if (size && (size->ws_row < kScreenLines || size->ws_col < kShortHelpLine.size())) {
+      screen += "The terminal is " + std::to_string(size->ws_col) + "x" +
+                std::to_string(size->ws_row) + "; taxi play needs " +
+                std::to_string(kShortHelpLine.size()) + "x" + std::to_string(kScreenLines) +
+                ".\nEnlarge it, or q to quit.\n";
+      WriteAll(screen);
+      return;
+    }
+    const bool wide = !size || size->ws_col >= std::string_view(kHelpLine).size();
     screen += "taxi play: " + config_.Describe() + "\n";
     screen += "Game " + std::to_string(games_) + " (seed " + std::to_string(seed_) + ")   Score " +
               FormatScore(info_.total_return) + "   Steps " + std::to_string(info_.steps) + " of " +
               std::to_string(config_.time_limit) + "\n";
     screen += RenderFrame(config_.game, world_.state(), info_, color_);
-    screen += std::string(kHelpLine) + "\n";
+    screen += std::string(wide ? kHelpLine : kShortHelpLine) + "\n";
+    screen += event_ + "\n";
     if (!over_message_.empty()) screen += over_message_ + "\n";
     WriteAll(screen);
   }
@@ -259,6 +273,7 @@ class Session {
   TaxiWorld world_;
   FrameInfo info_;
   std::string over_message_;  // non-empty once the episode has ended
+  std::string event_;         // what the last move did, when it is worth saying
   int games_ = 1;
   int finished_games_ = 0;
   double best_score_ = 0;
@@ -294,7 +309,13 @@ int Play(int argc, const char* const* argv) {
   Session session(game, seed, DetectColorMode(stdout));
   {
     RawTerminal terminal;
+    struct sigaction resize {
+    }, old_resize{};
+    resize.sa_handler = OnResize;  // no SA_RESTART: the key read returns to redraw
+    sigemptyset(&resize.sa_mask);
+    sigaction(SIGWINCH, &resize, &old_resize);
     session.Run();
+    sigaction(SIGWINCH, &old_resize, nullptr);
   }
   std::cout << "taxi play: " << session.games() << (session.games() == 1 ? " game" : " games");
   if (session.any_finished()) std::cout << ", best score " << FormatScore(session.best_score());

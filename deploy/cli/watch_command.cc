@@ -1,122 +1,238 @@
-// taxi watch: shows a saved agent driving, one step at a time. On a terminal each frame
-// replaces the last (in colour unless NO_COLOR); otherwise the frames follow each other as
-// plain text, so the output can be piped or read by a test.
+// taxi watch: shows an agent driving, one step at a time: the network of a checkpoint, or
+// a tabular policy from `taxi solve --out`. Beside the map: the policy's action
+// probabilities in the current state and its value V(s). `--rainy` lets a dry-trained
+// agent drive in the rain. On a terminal each frame replaces the last (in colour unless
+// NO_COLOR) and keys pause (space), step (n) and quit (q); otherwise the frames follow each
+// other as plain text, so the output can be piped or read by a test.
+#include <unistd.h>
+
 #include <chrono>
 #include <cstdio>
 #include <iostream>
-#include <span>
+#include <optional>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "common/actor_critic_net.h"
-#include "common/checkpoint.h"
 #include "common/cli.h"
 #include "common/random.h"
 #include "common/render.h"
 #include "common/taxi_world.h"
 #include "deploy/cli/commands.h"
+#include "deploy/cli/raw_terminal.h"
+#include "deploy/cli/watched_agent.h"
 
 namespace taxirl::commands {
 namespace {
 
-enum class WatchedPolicy { kGreedy, kStochastic };
-
 // The escape codes that move the cursor home and clear the screen.
 constexpr const char* kClearScreen = "\x1b[H\x1b[2J";
+constexpr const char* kKeysLine = "keys: space pause/go on, n one step (paused), q quit\n";
 
-}  // namespace
+// Where the agent's view of the state goes: beside the map on a terminal, below the frame
+// in plain output (so that the map's lines stay whole there).
+enum class PanelPlace { kBeside, kBelow };
 
-int Watch(int argc, const char* const* argv) {
-  CLI::App app("Show a saved agent driving the taxi, one step at a time.", argv[0]);
-  bool quiet = false;
-  std::string checkpoint_path;
+// The frame with the agent's view of the state: V(s) and the action probabilities.
+std::string WithPanel(const std::string& frame, const StateView& view, PanelPlace place) {
+  char line[64];
+  std::vector<std::string> panel;
+  if (view.value) {
+    std::snprintf(line, sizeof(line), "V(s) %.2f; the policy here:", *view.value);
+  } else {
+    std::snprintf(line, sizeof(line), "the policy here:");
+  }
+  panel.emplace_back(line);
+  for (int a = 0; a < kNumActions; ++a) {
+    std::snprintf(line, sizeof(line), "  %c %-8s %5.3f%s", ActionSymbol(a),
+                  std::string(ActionName(a)).c_str(), view.probabilities[a],
+                  a == view.greedy ? "  <- most likely" : "");
+    panel.emplace_back(line);
+  }
+  std::string out;
+  if (place == PanelPlace::kBelow) {
+    out = frame;
+    for (const std::string& text : panel) out += text + "\n";
+    return out;
+  }
+  size_t start = 0;
+  for (size_t k = 0; start < frame.size(); ++k) {
+    const size_t end = frame.find('\n', start);
+    out += frame.substr(start, end - start) + (k < panel.size() ? "    " + panel[k] : "") + "\n";
+    if (end == std::string::npos) break;
+    start = end + 1;
+  }
+  return out;
+}
+
+// Between frames on a terminal: waits out the delay, or while paused for a key. Returns
+// false when the user quits.
+bool WaitForNextStep(std::chrono::milliseconds delay, bool* paused) {
+  const auto deadline = std::chrono::steady_clock::now() + delay;
+  while (true) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+        deadline - std::chrono::steady_clock::now());
+    if (!*paused && left.count() <= 0) return true;
+    const std::optional<char> key = ReadKey(*paused ? std::chrono::milliseconds(-1) : left);
+    if (!key) {
+      if (!*paused) return true;
+      continue;
+    }
+    if (*key == 'q' || *key == 'Q') return false;
+    if (*key == ' ') {
+      *paused = !*paused;
+      if (*paused) std::cout << "paused: n one step, space go on, q quit\n" << std::flush;
+      if (!*paused) return true;
+    }
+    if ((*key == 'n' || *key == '.') && *paused) return true;
+  }
+}
+
+// Everything the command line sets.
+struct WatchFlags {
+  std::string checkpoint;
+  std::string policy;
+  std::optional<double> rainy;
   int episodes = 1;
   uint64_t seed = 1;
   int delay_ms = 300;
-  bool greedy_flag = false;
-  bool stochastic_flag = false;
-  cli::AddStandardOptions(&app, &quiet);
-  app.add_option("--checkpoint", checkpoint_path, "Checkpoint file written by taxi train")
-      ->required();
-  app.add_option("--episodes", episodes, "Episodes to show")
+  bool greedy = false;
+  bool stochastic = false;
+};
+
+void AddWatchOptions(CLI::App* app, WatchFlags* flags) {
+  CLI::Option* checkpoint =
+      app->add_option("--checkpoint", flags->checkpoint, "Checkpoint file written by taxi train");
+  CLI::Option* policy = app->add_option("--policy", flags->policy,
+                                        "Or a tabular policy: the CSV file of taxi solve --out");
+  checkpoint->excludes(policy);
+  app->add_option("--rainy", flags->rainy,
+                  "Drive in this rain (probability that a move goes as intended) instead of the "
+                  "game's own")
+      ->check(CLI::Range(0.0, 1.0));
+  app->add_option("--episodes", flags->episodes, "Episodes to show")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
-  app.add_option("--seed", seed, "Seed of the start states (and of the stochastic policy)")
+  app->add_option("--seed", flags->seed, "Seed of the start states (and of the stochastic policy)")
       ->capture_default_str();
-  app.add_option("--delay-ms", delay_ms, "Pause after each frame, in milliseconds (0: none)")
+  app->add_option("--delay-ms", flags->delay_ms,
+                  "Pause after each frame, in milliseconds (0: none)")
       ->check(CLI::Range(0, 60'000))
       ->capture_default_str();
-  CLI::Option* greedy_option =
-      app.add_flag("--greedy", greedy_flag, "Take the most likely allowed action (the default)");
-  CLI::Option* stochastic_option = app.add_flag("--stochastic", stochastic_flag,
-                                                "Draw each action from the policy's probabilities");
-  greedy_option->excludes(stochastic_option);
-  if (auto exit_code = cli::Parse(&app, argc, argv)) return *exit_code;
-  cli::PrintEffectiveOptions(app, quiet);
-  const WatchedPolicy policy =
-      stochastic_flag ? WatchedPolicy::kStochastic : WatchedPolicy::kGreedy;
+  CLI::Option* greedy =
+      app->add_flag("--greedy", flags->greedy, "Take the most likely allowed action (the default)");
+  CLI::Option* stochastic = app->add_flag("--stochastic", flags->stochastic,
+                                          "Draw each action from the policy's probabilities");
+  greedy->excludes(stochastic);
+}
 
-  Result<Checkpoint> checkpoint = LoadCheckpoint(checkpoint_path);
-  if (!checkpoint.ok()) {
-    std::cerr << argv[0] << ": error: " << checkpoint.status().message() << "\n";
-    return cli::kExitFailure;
-  }
-  ActorCriticNet net(checkpoint->shape, 1);
-  net.SetParameters(std::span<const float>(checkpoint->weights.data(),
-                                           static_cast<size_t>(checkpoint->weights.size())));
-  const Game game = checkpoint->game.game;
-  const ColorMode color = DetectColorMode(stdout);
-  const std::chrono::milliseconds delay(delay_ms);
-  auto show = [&](const std::string& frame) {
-    std::cout << (color == ColorMode::kAnsi ? kClearScreen : "\n") << frame;
-    std::cout.flush();
-    if (delay_ms > 0) std::this_thread::sleep_for(delay);
-  };
+// Draws the frames of the episodes and, on a terminal, takes the keys.
+class Viewer {
+ public:
+  Viewer(const Watched& watched, const WatchFlags& flags)
+      : watched_(watched),
+        flags_(flags),
+        color_(DetectColorMode(stdout)),
+        interactive_(isatty(STDIN_FILENO) && isatty(STDOUT_FILENO)) {}
 
-  std::cout << "checkpoint " << checkpoint_path << ": " << AlgorithmName(checkpoint->algorithm)
-            << " on " << checkpoint->game.Describe() << ", " << checkpoint->shape.Describe() << ", "
-            << (policy == WatchedPolicy::kGreedy ? "greedy" : "stochastic") << " policy\n";
-  TaxiWorld world(checkpoint->game);
-  Rng action_rng(Rng::DeriveSeed(seed, 1));
-  double total_return = 0.0;
-  for (int episode = 0; episode < episodes; ++episode) {
-    Observation observation = episode == 0 ? world.Reset(seed) : world.Reset();
-    int state = observation.state;
+  // One episode from `start`; false when the user quit during it.
+  bool Episode(int number, TaxiWorld* world, int state, Rng* action_rng, double* episode_return) {
+    if (interactive_) terminal_.emplace();
     FrameInfo info;
     const std::string title =
-        "episode " + std::to_string(episode + 1) + " of " + std::to_string(episodes) + "\n";
-    show(title + RenderFrame(game, state, info, color));
+        "episode " + std::to_string(number) + " of " + std::to_string(flags_.episodes) + "\n";
+    StateView view = watched_.agent(state);
+    bool quit = !Show(title, state, info, view);
     bool terminated = false;
-    while (true) {
-      net.ForwardAt(0, state);
-      const ActionMask mask = PolicyMask(state, checkpoint->masking);
-      int action = 0;
-      if (policy == WatchedPolicy::kGreedy) {
-        action = GreedyAction(net.output(0), mask);
-      } else {
-        float probabilities[kNumActions];
-        MaskedSoftmax(net.output(0), mask, probabilities);
-        action = SampleAction(probabilities, &action_rng);
-      }
-      const StepResult step = world.Step(action);
+    while (!quit) {
+      const int action =
+          flags_.stochastic ? SampleAction(view.probabilities.data(), action_rng) : view.greedy;
+      const StepResult step = world->Step(action);
       state = step.state;
       ++info.steps;
       info.last_action = action;
       info.last_reward = step.reward;
       info.total_return += step.reward;
-      show(title + RenderFrame(game, state, info, color));
+      view = watched_.agent(state);
+      quit = !Show(title, state, info, view);
       if (step.terminated || step.truncated) {
         terminated = step.terminated;
         break;
       }
     }
-    total_return += info.total_return;
-    std::cout << "episode " << episode + 1 << ": return " << info.total_return << " in "
-              << info.steps << " steps, "
-              << (terminated ? "delivered" : "truncated by the time limit") << "\n";
+    terminal_.reset();  // the summary line stays on the normal screen
+    *episode_return = info.total_return;
+    std::cout << "episode " << number << ": return " << info.total_return << " in " << info.steps
+              << " steps, "
+              << (quit         ? "stopped"
+                  : terminated ? "delivered"
+                               : "truncated by the time limit")
+              << "\n";
+    return !quit;
   }
-  std::cout << "mean return over " << episodes << " episode" << (episodes == 1 ? "" : "s") << ": "
-            << total_return / episodes << "\n";
+
+ private:
+  bool Show(const std::string& title, int state, const FrameInfo& info, const StateView& view) {
+    std::cout << (color_ == ColorMode::kAnsi ? kClearScreen : "\n") << title
+              << WithPanel(RenderFrame(watched_.game.game, state, info, color_), view,
+                           interactive_ ? PanelPlace::kBeside : PanelPlace::kBelow)
+              << (interactive_ ? kKeysLine : "");
+    std::cout.flush();
+    const std::chrono::milliseconds delay(flags_.delay_ms);
+    if (interactive_) return WaitForNextStep(delay, &paused_);
+    if (delay.count() > 0) std::this_thread::sleep_for(delay);
+    return true;
+  }
+
+  const Watched& watched_;
+  const WatchFlags& flags_;
+  const ColorMode color_;
+  const bool interactive_;
+  std::optional<RawTerminal> terminal_;
+  bool paused_ = false;
+};
+
+}  // namespace
+
+int Watch(int argc, const char* const* argv) {
+  CLI::App app("Show an agent driving the taxi, one step at a time.", argv[0]);
+  bool quiet = false;
+  WatchFlags flags;
+  cli::AddStandardOptions(&app, &quiet);
+  AddWatchOptions(&app, &flags);
+  if (auto exit_code = cli::Parse(&app, argc, argv)) return *exit_code;
+  if (flags.checkpoint.empty() == flags.policy.empty()) {
+    std::cerr << argv[0] << ": error: --checkpoint, --policy: required one of them\n";
+    return cli::kExitUsage;
+  }
+  cli::PrintEffectiveOptions(app, quiet);
+
+  Result<Watched> watched =
+      flags.checkpoint.empty() ? FromPolicyCsv(flags.policy) : FromCheckpoint(flags.checkpoint);
+  if (!watched.ok()) {
+    std::cerr << argv[0] << ": error: " << watched.status().message() << "\n";
+    return flags.policy.empty() ? cli::kExitFailure : cli::kExitUsage;
+  }
+  if (flags.rainy) watched->game.move_success_probability = *flags.rainy;
+  std::cout << watched->description << " on " << watched->game.Describe() << ", "
+            << (flags.stochastic ? "stochastic" : "greedy") << " policy\n";
+
+  Viewer viewer(*watched, flags);
+  TaxiWorld world(watched->game);
+  Rng action_rng(Rng::DeriveSeed(flags.seed, 1));
+  double total_return = 0.0;
+  int shown = 0;
+  for (int episode = 0; episode < flags.episodes; ++episode) {
+    const int start = (episode == 0 ? world.Reset(flags.seed) : world.Reset()).state;
+    double episode_return = 0.0;
+    const bool go_on = viewer.Episode(episode + 1, &world, start, &action_rng, &episode_return);
+    total_return += episode_return;
+    ++shown;
+    if (!go_on) break;
+  }
+  std::cout << "mean return over " << shown << " episode" << (shown == 1 ? "" : "s") << ": "
+            << total_return / shown << "\n";
   std::cout.flush();
   return std::cout ? cli::kExitOk : cli::kExitFailure;
 }

@@ -1,0 +1,66 @@
+#include "deploy/cli/watched_agent.h"
+
+#include <memory>
+#include <span>
+
+#include "common/actor_critic_net.h"
+#include "common/checkpoint.h"
+#include "common/train_options.h"
+#include "learner/policy_csv.h"
+
+namespace taxirl::commands {
+
+Result<Watched> FromCheckpoint(const std::string& path) {
+  Result<Checkpoint> checkpoint = LoadCheckpoint(path);
+  if (!checkpoint.ok()) return checkpoint.status();
+  auto net = std::make_shared<ActorCriticNet>(checkpoint->shape, 1);
+  net->SetParameters(std::span<const float>(checkpoint->weights.data(),
+                                            static_cast<size_t>(checkpoint->weights.size())));
+  // The critic learns returns times the reward scale of the run.
+  double reward_scale = TrainOptions{}.reward_scale;
+  if (auto it = checkpoint->options.find("reward-scale"); it != checkpoint->options.end()) {
+    const double given = std::strtod(it->second.c_str(), nullptr);
+    if (given > 0) reward_scale = given;
+  }
+  const Masking masking = checkpoint->masking;
+  Watched watched;
+  watched.game = checkpoint->game;
+  watched.description = "checkpoint " + path + ": " +
+                        std::string(AlgorithmName(checkpoint->algorithm)) + ", " +
+                        checkpoint->shape.Describe();
+  watched.agent = [net, masking, reward_scale](int state) {
+    net->ForwardAt(0, state);
+    const ActionMask mask = PolicyMask(state, masking);
+    StateView view;
+    MaskedSoftmax(net->output(0), mask, view.probabilities.data());
+    view.greedy = GreedyAction(net->output(0), mask);
+    view.value = net->value(0) / reward_scale;
+    return view;
+  };
+  return watched;
+}
+
+Result<Watched> FromPolicyCsv(const std::string& path) {
+  Result<int> rows = CountPolicyRows(path);
+  if (!rows.ok()) return rows.status();
+  Watched watched;
+  if (*rows != kClassicStates && *rows != 3 * kClassicStates) {
+    return Status::InvalidArgument(path + ": required one row per state of a game (500: classic, " +
+                                   "1500: three), got " + std::to_string(*rows));
+  }
+  watched.game.game = *rows == kClassicStates ? Game::kClassic : Game::kThreePassengers;
+  Result<PolicyTable> table = ReadPolicyTable(path, *rows);
+  if (!table.ok()) return table.status();
+  auto policy = std::make_shared<PolicyTable>(std::move(*table));
+  watched.description = "tabular policy " + path;
+  watched.agent = [policy](int state) {
+    StateView view;
+    view.greedy = policy->actions[state];
+    view.probabilities[view.greedy] = 1.0f;
+    if (!policy->values.empty()) view.value = policy->values[state];
+    return view;
+  };
+  return watched;
+}
+
+}  // namespace taxirl::commands
