@@ -33,12 +33,13 @@ fail() {
 }
 
 # docker-compose with the test's project name and a clean environment: only the variables
-# of run_env reach the compose file (no deploy/.env, no TAXIRL_* of the shell). `use_env`
-# sets run_env and rebuilds the command.
+# of run_env reach the compose file (no deploy/.env, no TAXIRL_* of the shell), and the
+# dashboard's host port is a free one, not 8080. `use_env` sets run_env and rebuilds the
+# command.
 use_env() {
   run_env=("$@")
   compose=(env -i PATH="$PATH" HOME="${HOME:-/root}" ${DOCKER_HOST:+DOCKER_HOST="$DOCKER_HOST"}
-    TAXIRL_IMAGE="$image" "${run_env[@]}"
+    TAXIRL_IMAGE="$image" TAXIRL_HTTP_HOST_PORT= "${run_env[@]}"
     docker-compose --env-file "$work/empty.env" -p "$project" -f deploy/docker-compose.yml)
 }
 use_env

@@ -86,9 +86,10 @@ services:
       # TAXIRL_HTTP_PUBLIC=true and its CURVE keys on.
       TAXIRL_HTTP: ${TAXIRL_HTTP:-}
       TAXIRL_HTTP_PUBLIC: ${TAXIRL_HTTP_PUBLIC:-}
-    # The dashboard on the host's loopback only: http://127.0.0.1:8080/.
+    # The dashboard on the host's loopback only, http://127.0.0.1:8080/ (an empty
+    # TAXIRL_HTTP_HOST_PORT picks a free host port: docker-compose port learner 8080).
     ports:
-      - "127.0.0.1:${TAXIRL_HTTP_HOST_PORT:-8080}:8080"
+      - "127.0.0.1:${TAXIRL_HTTP_HOST_PORT-8080}:8080"
     volumes:
       - taxirl-runs:/var/lib/taxirl
     # A finished run (exit 0) stays finished; a crash restarts and resumes from the

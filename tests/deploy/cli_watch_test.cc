@@ -120,28 +120,37 @@ class OnTerminal {
     const auto deadline = Clock::now() + timeout;
     while (CountOf(output_, text) < count) {
       if (Clock::now() >= deadline) return false;
-      pollfd fd{master_, POLLIN, 0};
-      if (poll(&fd, 1, 50) <= 0) continue;
-      char buffer[4096];
-      const ssize_t n = read(master_, buffer, sizeof(buffer));
-      if (n <= 0) return CountOf(output_, text) >= count;  // the program closed the terminal
-      output_.append(buffer, n);
+      if (!ReadSome(50)) return CountOf(output_, text) >= count;  // the terminal closed
     }
     return true;
   }
-  // The exit status once it exits within `timeout`.
+  // The exit status once it exits within `timeout`, with everything it wrote read.
   std::optional<int> Exit(std::chrono::seconds timeout) {
     const auto deadline = Clock::now() + timeout;
     while (!status_ && Clock::now() < deadline) {
-      WaitFor("\x01never\x01", 1, std::chrono::seconds(0));  // drain what it writes
+      ReadSome(50);
       int status = 0;
       if (waitpid(pid_, &status, WNOHANG) == pid_) status_ = status;
+    }
+    while (status_ && ReadSome(50)) {
     }
     return status_;
   }
   const std::string& output() const { return output_; }
 
  private:
+  // Waits up to `ms` for output and appends it; false once the terminal is closed (EOF or
+  // EIO after the program exited) or nothing came in time after it exited.
+  bool ReadSome(int ms) {
+    pollfd fd{master_, POLLIN, 0};
+    if (poll(&fd, 1, ms) <= 0) return !status_;
+    char buffer[4096];
+    const ssize_t n = read(master_, buffer, sizeof(buffer));
+    if (n <= 0) return false;
+    output_.append(buffer, n);
+    return true;
+  }
+
   pid_t pid_ = -1;
   int master_ = -1;
   std::string output_;
