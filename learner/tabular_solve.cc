@@ -49,7 +49,7 @@ double OptimalActionShare(const ExactScorer& scorer, const std::vector<double>& 
   for (int s : scorer.reachable_states()) {
     const double* row = &optimal_q[s * kNumActions];
     const double best = *std::max_element(row, row + kNumActions);
-    optimal += row[policy[s]] >= best - kTieTolerance * std::max(1.0, std::abs(best));
+    optimal += TiesWithBest(row[policy[s]], best);
   }
   return static_cast<double>(optimal) / static_cast<double>(scorer.reachable_states().size());
 }

@@ -30,6 +30,8 @@ struct ValueIterationOptions {
   // Called after every sweep k = 1, 2, ... with V_k (for pictures of the iteration). It
   // makes the sweeps go one at a time: the same values, a little slower.
   std::function<void(int sweep, std::span<const double> values)> after_sweep;
+  // How the sweeps gather V(s'); the same values either way, up to rounding.
+  GatherKernel gather = PreferredGatherKernel();
 
   Status Validate() const;
 };
@@ -53,6 +55,7 @@ Result<ValueIterationResult> RunValueIteration(const BellmanModel& model,
 // and sets *last_change. The loop the solvers and the exact scorer share.
 int SweepUntilConverged(const BellmanModel& model, double gamma, double tolerance,
                         int max_iterations, std::vector<double>* values,
-                        std::vector<double>* scratch, double* last_change);
+                        std::vector<double>* scratch, double* last_change,
+                        GatherKernel gather = PreferredGatherKernel());
 
 }  // namespace taxirl
