@@ -23,6 +23,7 @@ COPY worker /src/worker
 COPY deploy /src/deploy
 RUN cmake -S /src -B /build -G Ninja -DCMAKE_BUILD_TYPE=Release \
       -DTAXIRL_NATIVE=${TAXIRL_NATIVE} -DTAXIRL_BUILD_TESTS=OFF -DTAXIRL_BUILD_BENCH=OFF \
+      -DTAXIRL_BUILD_PYTHON=OFF \
  && cmake --build /build --target taxi taxi-learner taxi-worker \
  && strip /build/deploy/taxi /build/learner/taxi-learner /build/worker/taxi-worker
 

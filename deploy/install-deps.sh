@@ -6,10 +6,13 @@ packages=(
   cmake ninja-build g++ pkg-config
   libzmq3-dev cppzmq-dev libprotobuf-dev protobuf-compiler libeigen3-dev
   libspdlog-dev libcli11-dev libgtest-dev libgmock-dev googletest libbenchmark-dev
+  pybind11-dev python3-dev python3-numpy
   "$@"
 )
-# The deploy tests' tools (tests/deploy); TAXIRL_DEPS=build (the image's build stage) skips them.
-[ "${TAXIRL_DEPS:-all}" = build ] || packages+=(docker-compose yamllint python3-kubernetes)
+# The Python module's test runner and the deploy tests' tools (tests/deploy);
+# TAXIRL_DEPS=build (the image's build stage) skips them.
+[ "${TAXIRL_DEPS:-all}" = build ] ||
+  packages+=(python3-pytest docker-compose yamllint python3-kubernetes)
 
 missing=()
 for package in "${packages[@]}"; do
