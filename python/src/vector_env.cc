@@ -1,5 +1,8 @@
 #include "python/src/vector_env.h"
 
+#include <array>
+#include <bit>
+#include <cstring>
 #include <string>
 
 namespace taxirl::python {
@@ -8,6 +11,20 @@ namespace {
 Encoding EncodingOf(ObservationType type) {
   return type == ObservationType::kOneHot ? Encoding::kOneHot : Encoding::kFeatures;
 }
+
+// The 0/1 bytes of every mask, so that writing one is a single 8-byte copy, not six shifts.
+constexpr std::array<uint64_t, 64> ComputeMaskBytes() {
+  std::array<uint64_t, 64> bytes{};
+  for (int bits = 0; bits < 64; ++bits) {
+    for (int a = 0; a < kNumActions; ++a) {
+      // Little-endian: byte a of the word is action a.
+      bytes[bits] |= static_cast<uint64_t>((bits >> a) & 1) << (8 * a);
+    }
+  }
+  return bytes;
+}
+constexpr auto kMaskBytes = ComputeMaskBytes();
+static_assert(std::endian::native == std::endian::little, "kMaskBytes assumes little-endian");
 
 }  // namespace
 
@@ -40,8 +57,8 @@ void VectorEnv::WriteObservation(int env, int state, ActionMask mask) {
     int8_t* row = &out_.dense_observations[static_cast<size_t>(env) * observation_size_];
     WriteDenseObservation(config().game, type_, state, &written_[env], row, &written_[env]);
   }
-  uint8_t* mask_row = &out_.action_masks[static_cast<size_t>(env) * kNumActions];
-  for (int a = 0; a < kNumActions; ++a) mask_row[a] = mask.allows(a);
+  std::memcpy(&out_.action_masks[static_cast<size_t>(env) * kNumActions], &kMaskBytes[mask.bits()],
+              kNumActions);
 }
 
 // A new episode: its first observation, reward 0, both flags false.
@@ -62,12 +79,17 @@ void VectorEnv::Reset() {
 }
 
 Status VectorEnv::Step(const int64_t* actions) {
+  // Checked first, without branches (so that it vectorises), and only then searched.
+  uint64_t out_of_range = 0;
   for (int env = 0; env < num_envs(); ++env) {
-    if (actions[env] < 0 || actions[env] >= kNumActions) [[unlikely]] {
-      return Status::InvalidArgument("actions[" + std::to_string(env) +
-                                     "]: required an action in [0, 6), got " +
-                                     std::to_string(actions[env]));
-    }
+    out_of_range |= static_cast<uint64_t>(actions[env]) >= kNumActions;
+  }
+  if (out_of_range) [[unlikely]] {
+    int env = 0;
+    while (actions[env] >= 0 && actions[env] < kNumActions) ++env;
+    return Status::InvalidArgument("actions[" + std::to_string(env) +
+                                   "]: required an action in [0, 6), got " +
+                                   std::to_string(actions[env]));
   }
   for (int env = 0; env < num_envs(); ++env) {
     if (needs_reset_[env]) [[unlikely]] {

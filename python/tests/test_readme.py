@@ -23,5 +23,6 @@ def test_the_readme_example_runs_and_scores_its_q_learning_exactly():
     report = ast.literal_eval(result.stdout.strip())
     assert set(report) >= {"score", "optimal_score", "gap", "optimal_action_share", "solved"}
     assert report["game"] == "three"
-    # One million steps of Q-learning get far above the random policy's -784.
-    assert report["score"] > 0.0, report
+    # One million steps of Q-learning (seeded throughout) come within 1 of the optimum 23.18;
+    # the random policy scores -784.
+    assert report["gap"] < 1.0, report
