@@ -33,7 +33,8 @@ target_include_directories(taxirl_engine_pic PUBLIC ${TAXIRL_SOURCE_ROOT})
 target_link_libraries(taxirl_engine_pic PUBLIC Eigen3::Eigen)
 
 set(TAXIRL_PYTHON_PACKAGE ${CMAKE_BINARY_DIR}/python/taxirl)
-pybind11_add_module(_taxirl src/module.cc)
+# NO_EXTRAS: no link-time optimisation; the engine it calls is compiled apart anyway.
+pybind11_add_module(_taxirl NO_EXTRAS src/module.cc)
 target_link_libraries(_taxirl PRIVATE taxirl_engine_pic)
 set_target_properties(_taxirl PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${TAXIRL_PYTHON_PACKAGE})
 

@@ -80,7 +80,9 @@ py::array_t<T, py::array::c_style> IntegerArray(const char* name, py::handle val
   if (!same) {
     std::string expected = "(";
     for (size_t i = 0; i < shape.size(); ++i) {
-      expected += std::to_string(shape[i]) + (shape.size() == 1 ? "," : i + 1 < shape.size() ? ", " : "");
+      expected += std::to_string(shape[i]) + (shape.size() == 1      ? ","
+                                              : i + 1 < shape.size() ? ", "
+                                                                     : "");
     }
     throw py::value_error(std::string(name) + ": required shape " + expected + "), got " +
                           ShapeText(array));
@@ -146,9 +148,8 @@ int ParseAction(py::handle action) {
   return static_cast<int>(*value);
 }
 
-GameConfig MakeConfig(const std::string& game, double move_success_probability,
-                      double step_reward, double delivery_reward, double illegal_reward,
-                      int time_limit) {
+GameConfig MakeConfig(const std::string& game, double move_success_probability, double step_reward,
+                      double delivery_reward, double illegal_reward, int time_limit) {
   GameConfig config;
   if (game == "classic") {
     config.game = Game::kClassic;
@@ -168,8 +169,8 @@ ObservationType ParseObservationType(const std::string& name) {
   if (name == "index") return ObservationType::kIndex;
   if (name == "onehot") return ObservationType::kOneHot;
   if (name == "features") return ObservationType::kFeatures;
-  throw py::value_error("obs_type: required \"index\", \"onehot\" or \"features\", got \"" +
-                        name + "\"");
+  throw py::value_error("obs_type: required \"index\", \"onehot\" or \"features\", got \"" + name +
+                        "\"");
 }
 
 // A read-only numpy view of `data` that keeps `owner` alive.
@@ -217,8 +218,9 @@ class Env {
     const int action = ParseAction(action_object);
     if (!started_) throw std::runtime_error("step: call reset() before the first step");
     if (episode_over_) {
-      throw std::runtime_error("step: the episode has ended (terminated or truncated); call "
-                               "reset() before stepping again");
+      throw std::runtime_error(
+          "step: the episode has ended (terminated or truncated); call "
+          "reset() before stepping again");
     }
     const int from = world_.state();
     const StepResult step = world_.Step(action);
@@ -329,10 +331,10 @@ class PyVectorEnv {
     std::memset(dense_.mutable_data(), 0, dense_.nbytes());
     std::fill(has_mask_.mutable_data(), has_mask_.mutable_data() + num_envs, true);
     observations_ = type == ObservationType::kIndex ? py::array(index_) : py::array(dense_);
-    for (py::array* array : {&observations_, static_cast<py::array*>(&rewards_),
-                             static_cast<py::array*>(&terminated_),
-                             static_cast<py::array*>(&truncated_), static_cast<py::array*>(&masks_),
-                             static_cast<py::array*>(&has_mask_)}) {
+    for (py::array* array :
+         {&observations_, static_cast<py::array*>(&rewards_), static_cast<py::array*>(&terminated_),
+          static_cast<py::array*>(&truncated_), static_cast<py::array*>(&masks_),
+          static_cast<py::array*>(&has_mask_)}) {
       py::detail::array_proxy(array->ptr())->flags &= ~py::detail::npy_api::NPY_ARRAY_WRITEABLE_;
     }
     info_["action_mask"] = masks_;
@@ -349,8 +351,8 @@ class PyVectorEnv {
       // A sequence: one seed per environment.
       const py::sequence seeds = py::reinterpret_borrow<py::sequence>(seed);
       if (static_cast<int>(seeds.size()) != n) {
-        throw py::value_error("seed: required an integer or " + std::to_string(n) +
-                              " seeds, got " + std::to_string(seeds.size()));
+        throw py::value_error("seed: required an integer or " + std::to_string(n) + " seeds, got " +
+                              std::to_string(seeds.size()));
       }
       std::vector<uint64_t> values(n);
       for (int i = 0; i < n; ++i) {
@@ -375,12 +377,12 @@ class PyVectorEnv {
   py::tuple Step(py::handle actions_object) {
     CheckOpen("step");
     if (!started_) throw std::runtime_error("step: call reset() before the first step");
-    const auto actions =
-        IntegerArray<int64_t>("actions", actions_object, {static_cast<py::ssize_t>(env_.num_envs())});
+    const auto actions = IntegerArray<int64_t>("actions", actions_object,
+                                               {static_cast<py::ssize_t>(env_.num_envs())});
     if (Status status = env_.Step(actions.data()); !status.ok()) Throw(status);
     if (!copy_) return py::make_tuple(observations_, rewards_, terminated_, truncated_, info_);
-    return py::make_tuple(Copy(observations_), Copy(rewards_), Copy(terminated_),
-                          Copy(truncated_), CopyInfo());
+    return py::make_tuple(Copy(observations_), Copy(rewards_), Copy(terminated_), Copy(truncated_),
+                          CopyInfo());
   }
 
   void Close() { closed_ = true; }
@@ -401,7 +403,8 @@ class PyVectorEnv {
   }
 
   static py::array Copy(const py::array& view) {
-    py::array copy(view.dtype(), std::vector<py::ssize_t>(view.shape(), view.shape() + view.ndim()));
+    py::array copy(view.dtype(),
+                   std::vector<py::ssize_t>(view.shape(), view.shape() + view.ndim()));
     std::memcpy(copy.mutable_data(), view.data(), view.nbytes());
     return copy;
   }
@@ -435,14 +438,14 @@ struct Model {
       : model(TabularModel::Build(config)), bellman(BellmanModel::Build(model)) {
     mask.resize(static_cast<size_t>(model.num_states) * kNumActions);
     for (int s = 0; s < model.num_states; ++s) {
-      for (int a = 0; a < kNumActions; ++a) mask[s * kNumActions + a] = model.action_mask[s].allows(a);
+      for (int a = 0; a < kNumActions; ++a)
+        mask[s * kNumActions + a] = model.action_mask[s].allows(a);
     }
   }
   TabularModel model;
   BellmanModel bellman;
   std::vector<uint8_t> mask;
 };
-
 
 py::dict SolverReport(const std::vector<double>& values, const std::vector<int>& policy,
                       int iterations, double residual, double seconds) {
@@ -487,8 +490,8 @@ class Scorer {
     for (int s = 0; s < n; ++s) {
       const int64_t a = actions.data()[s];
       if (a < 0 || a >= kNumActions) {
-        throw py::value_error("policy[" + std::to_string(s) + "]: required an action in [0, 6), got " +
-                              std::to_string(a));
+        throw py::value_error("policy[" + std::to_string(s) +
+                              "]: required an action in [0, 6), got " + std::to_string(a));
       }
       converted[s] = static_cast<int>(a);
     }
@@ -506,7 +509,8 @@ class Scorer {
       throw py::value_error("policy: required shape (" + std::to_string(n) + ", 6), got " +
                             ShapeText(array));
     }
-    const auto probabilities = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(array);
+    const auto probabilities =
+        py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(array);
     const double* p = probabilities.data();
     for (int s = 0; s < n; ++s) {
       double sum = 0.0;
@@ -524,7 +528,8 @@ class Scorer {
                               std::to_string(sum));
       }
     }
-    return ScoreReport(scorer_.ScoreStochastic(std::span<const double>(p, static_cast<size_t>(n) * kNumActions)));
+    return ScoreReport(
+        scorer_.ScoreStochastic(std::span<const double>(p, static_cast<size_t>(n) * kNumActions)));
   }
 
   const ExactScorer& scorer() const { return scorer_; }
@@ -539,7 +544,8 @@ class Scorer {
 PYBIND11_MODULE(_taxirl, m) {
   using namespace taxirl;
   using namespace taxirl::python;
-  m.doc() = "The taxirl engine (C++). Use the taxirl package: taxirl.make, taxirl.vector, taxirl.score.";
+  m.doc() =
+      "The taxirl engine (C++). Use the taxirl package: taxirl.make, taxirl.vector, taxirl.score.";
   m.attr("NUM_ACTIONS") = kNumActions;
   m.attr("SOLVED_GAP") = kSolvedGap;
 
@@ -547,12 +553,15 @@ PYBIND11_MODULE(_taxirl, m) {
       .def(py::init(&MakeConfig), py::arg("game"), py::arg("move_success_probability"),
            py::arg("step_reward"), py::arg("delivery_reward"), py::arg("illegal_reward"),
            py::arg("time_limit"))
-      .def_property_readonly("game", [](const GameConfig& c) { return std::string(GameName(c.game)); })
+      .def_property_readonly("game",
+                             [](const GameConfig& c) { return std::string(GameName(c.game)); })
       .def_property_readonly("move_success_probability",
                              [](const GameConfig& c) { return c.move_success_probability; })
       .def_property_readonly("step_reward", [](const GameConfig& c) { return c.rewards.step; })
-      .def_property_readonly("delivery_reward", [](const GameConfig& c) { return c.rewards.delivery; })
-      .def_property_readonly("illegal_reward", [](const GameConfig& c) { return c.rewards.illegal; })
+      .def_property_readonly("delivery_reward",
+                             [](const GameConfig& c) { return c.rewards.delivery; })
+      .def_property_readonly("illegal_reward",
+                             [](const GameConfig& c) { return c.rewards.illegal; })
       .def_property_readonly("time_limit", [](const GameConfig& c) { return c.time_limit; })
       .def_property_readonly("num_states", &GameConfig::num_states)
       .def("describe", &GameConfig::Describe)
@@ -573,16 +582,19 @@ PYBIND11_MODULE(_taxirl, m) {
       .def_property_readonly("config", &Env::config);
 
   py::class_<PyVectorEnv>(m, "VectorEnv", "N games stepped in C++ per call (next-step auto-reset).")
-      .def(py::init([](const GameConfig& config, int num_envs, const std::string& obs_type, bool copy) {
-             if (num_envs < 1) {
-               throw py::value_error("num_envs: required at least 1, got " + std::to_string(num_envs));
-             }
-             return std::make_unique<PyVectorEnv>(config, ParseObservationType(obs_type), num_envs,
-                                                  copy);
-           }),
+      .def(py::init(
+               [](const GameConfig& config, int num_envs, const std::string& obs_type, bool copy) {
+                 if (num_envs < 1) {
+                   throw py::value_error("num_envs: required at least 1, got " +
+                                         std::to_string(num_envs));
+                 }
+                 return std::make_unique<PyVectorEnv>(config, ParseObservationType(obs_type),
+                                                      num_envs, copy);
+               }),
            py::arg("config"), py::arg("num_envs"), py::arg("obs_type") = "index",
            py::arg("copy") = true)
-      .def("reset", &PyVectorEnv::Reset, py::arg("seed") = py::none(), py::arg("options") = py::none())
+      .def("reset", &PyVectorEnv::Reset, py::arg("seed") = py::none(),
+           py::arg("options") = py::none())
       .def("step", &PyVectorEnv::Step, py::arg("actions"))
       .def("close", &PyVectorEnv::Close)
       .def_property_readonly("closed", &PyVectorEnv::closed)
@@ -591,39 +603,53 @@ PYBIND11_MODULE(_taxirl, m) {
       .def_property_readonly("config", &PyVectorEnv::config)
       .def_property_readonly("states", &PyVectorEnv::states);
 
-  py::class_<Model, std::shared_ptr<Model>>(m, "Model",
-                                            "The full model of a game as read-only numpy arrays (CSR).")
+  py::class_<Model, std::shared_ptr<Model>>(
+      m, "Model", "The full model of a game as read-only numpy arrays (CSR).")
       .def(py::init<const GameConfig&>(), py::arg("config"))
       .def_property_readonly("config", [](const Model& self) { return self.model.config; })
       .def_property_readonly("num_states", [](const Model& self) { return self.model.num_states; })
       .def_property_readonly("num_actions", [](const Model&) { return kNumActions; })
-      .def_property_readonly("offsets", [](py::object self) {
-        const Model& model = self.cast<const Model&>();
-        return View(model.model.first_outcome.data(), {static_cast<py::ssize_t>(model.model.first_outcome.size())}, self);
-      })
-      .def_property_readonly("probabilities", [](py::object self) {
-        const Model& model = self.cast<const Model&>();
-        return View(model.model.probability.data(), {model.model.num_outcomes()}, self);
-      })
-      .def_property_readonly("next_states", [](py::object self) {
-        const Model& model = self.cast<const Model&>();
-        return View(model.model.next_state.data(), {model.model.num_outcomes()}, self);
-      })
-      .def_property_readonly("rewards", [](py::object self) {
-        const Model& model = self.cast<const Model&>();
-        return View(model.model.reward.data(), {model.model.num_outcomes()}, self);
-      })
-      .def_property_readonly("terminals", [](py::object self) {
-        const Model& model = self.cast<const Model&>();
-        return View(model.model.terminal.data(), {model.model.num_outcomes()}, self, py::dtype("bool"));
-      })
-      .def_property_readonly("start_probabilities", [](py::object self) {
-        const Model& model = self.cast<const Model&>();
-        return View(model.model.start_probability.data(), {model.model.num_states}, self);
-      })
+      .def_property_readonly(
+          "offsets",
+          [](py::object self) {
+            const Model& model = self.cast<const Model&>();
+            return View(model.model.first_outcome.data(),
+                        {static_cast<py::ssize_t>(model.model.first_outcome.size())}, self);
+          })
+      .def_property_readonly("probabilities",
+                             [](py::object self) {
+                               const Model& model = self.cast<const Model&>();
+                               return View(model.model.probability.data(),
+                                           {model.model.num_outcomes()}, self);
+                             })
+      .def_property_readonly("next_states",
+                             [](py::object self) {
+                               const Model& model = self.cast<const Model&>();
+                               return View(model.model.next_state.data(),
+                                           {model.model.num_outcomes()}, self);
+                             })
+      .def_property_readonly("rewards",
+                             [](py::object self) {
+                               const Model& model = self.cast<const Model&>();
+                               return View(model.model.reward.data(), {model.model.num_outcomes()},
+                                           self);
+                             })
+      .def_property_readonly("terminals",
+                             [](py::object self) {
+                               const Model& model = self.cast<const Model&>();
+                               return View(model.model.terminal.data(),
+                                           {model.model.num_outcomes()}, self, py::dtype("bool"));
+                             })
+      .def_property_readonly("start_probabilities",
+                             [](py::object self) {
+                               const Model& model = self.cast<const Model&>();
+                               return View(model.model.start_probability.data(),
+                                           {model.model.num_states}, self);
+                             })
       .def_property_readonly("action_masks", [](py::object self) {
         const Model& model = self.cast<const Model&>();
-        return View(model.mask.data(), {model.model.num_states, kNumActions}, self, py::dtype("bool"));
+        return View(model.mask.data(), {model.model.num_states, kNumActions}, self,
+                    py::dtype("bool"));
       });
 
   m.def(
@@ -658,25 +684,32 @@ PYBIND11_MODULE(_taxirl, m) {
         options.max_evaluation_sweeps = max_evaluation_sweeps;
         if (Status s = options.Validate(); !s.ok()) Throw(s);
         const PolicyIterationResult r = Unwrap(RunPolicyIteration(model.bellman, options));
-        py::dict report = SolverReport(r.values, r.policy, r.iterations, r.bellman_residual, r.seconds);
+        py::dict report =
+            SolverReport(r.values, r.policy, r.iterations, r.bellman_residual, r.seconds);
         report["evaluation_sweeps"] = r.evaluation_sweeps;
         return report;
       },
       py::arg("model"), py::arg("gamma"), py::arg("evaluation"), py::arg("tolerance"),
       py::arg("max_iterations"), py::arg("max_evaluation_sweeps"));
 
-  py::class_<Scorer, std::shared_ptr<Scorer>>(m, "Scorer", "The exact scorer of SPEC 4 for one game and gamma.")
+  py::class_<Scorer, std::shared_ptr<Scorer>>(m, "Scorer",
+                                              "The exact scorer of SPEC 4 for one game and gamma.")
       .def(py::init(&Scorer::Make), py::arg("config"), py::arg("gamma"))
       .def("score_deterministic", &Scorer::ScoreDeterministic, py::arg("policy"))
       .def("score_stochastic", &Scorer::ScoreStochastic, py::arg("policy"))
-      .def_property_readonly("optimal_score", [](const Scorer& s) { return s.scorer().optimal_score(); })
-      .def_property_readonly("num_states", [](const Scorer& s) { return s.scorer().model().num_states; })
-      .def_property_readonly("optimal_q", [](const Scorer& s) {
-        const std::vector<double>& q = s.scorer().optimal_q();
-        py::array_t<double> out({static_cast<py::ssize_t>(q.size() / kNumActions), py::ssize_t{kNumActions}});
-        std::memcpy(out.mutable_data(), q.data(), q.size() * sizeof(double));
-        return out;
-      })
+      .def_property_readonly("optimal_score",
+                             [](const Scorer& s) { return s.scorer().optimal_score(); })
+      .def_property_readonly("num_states",
+                             [](const Scorer& s) { return s.scorer().model().num_states; })
+      .def_property_readonly(
+          "optimal_q",
+          [](const Scorer& s) {
+            const std::vector<double>& q = s.scorer().optimal_q();
+            py::array_t<double> out(
+                {static_cast<py::ssize_t>(q.size() / kNumActions), py::ssize_t{kNumActions}});
+            std::memcpy(out.mutable_data(), q.data(), q.size() * sizeof(double));
+            return out;
+          })
       .def_property_readonly("reachable_states", [](const Scorer& s) {
         const std::vector<int>& r = s.scorer().reachable_states();
         py::array_t<int64_t> out(r.size());

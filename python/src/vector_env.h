@@ -36,12 +36,12 @@ void WriteDenseObservation(Game game, ObservationType type, int state,
 // Where Reset() and Step() write, num_envs rows each; owned by the caller, and alive as long
 // as the VectorEnv.
 struct VectorBuffers {
-  int64_t* index_observations;   // the state index per environment (every type)
-  int8_t* dense_observations;    // num_envs x ObservationSize() 0/1 units; null for kIndex
+  int64_t* index_observations;  // the state index per environment (every type)
+  int8_t* dense_observations;   // num_envs x ObservationSize() 0/1 units; null for kIndex
   double* rewards;
-  uint8_t* terminated;           // 0/1 bytes: numpy's bool layout
+  uint8_t* terminated;  // 0/1 bytes: numpy's bool layout
   uint8_t* truncated;
-  uint8_t* action_masks;         // num_envs x kNumActions 0/1 bytes (SPEC 1's action mask)
+  uint8_t* action_masks;  // num_envs x kNumActions 0/1 bytes (SPEC 1's action mask)
 };
 
 class VectorEnv {

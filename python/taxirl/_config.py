@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import numbers
-from typing import Optional, Union
+from typing import Union
 
 from . import _taxirl
 
