@@ -6,10 +6,11 @@
 - single: TaxiEnv.step in a Python loop (reset at every episode end), the way a Gymnasium
   program drives Taxi-v3; random actions drawn in numpy beforehand.
 - vector: VectorEnv.step with num_envs 1, 16, 256, random actions drawn in numpy, in blocks
-  of 1024 calls (one numpy call per block) and, for comparison, one numpy call per step;
-  copy=False (the engine's buffers) and copy=True (new arrays, Gymnasium's default).
+  of 1024 calls (one numpy call per block) and, with 256 environments, also one numpy call
+  per step; copy=False (the engine's buffers) and copy=True (new arrays, Gymnasium's default).
 - with --env-bench, the C++ simulator's own rate (bench/env_bench) in the same run.
-CPU time (time.process_time) is the number to compare on a machine others load.
+CPU time (time.process_time) is the number to compare on a machine others load; each
+figure is the best of --repeat runs (the least disturbed).
 """
 import argparse
 import json
@@ -24,11 +25,18 @@ import taxirl
 GYMNASIUM_TAXI_V3 = (120_000, 180_000)  # steps/s measured earlier on this machine
 
 
+REPEAT = 3
+
+
 def timed(run, steps):
-    wall, cpu = time.perf_counter(), time.process_time()
-    run()
-    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
-    return {"steps": steps, "cpu_steps_per_s": steps / cpu, "wall_steps_per_s": steps / wall}
+    best = {"steps": steps, "cpu_steps_per_s": 0.0, "wall_steps_per_s": 0.0}
+    for _ in range(REPEAT):
+        wall, cpu = time.perf_counter(), time.process_time()
+        run()
+        wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+        best["cpu_steps_per_s"] = max(best["cpu_steps_per_s"], steps / cpu)
+        best["wall_steps_per_s"] = max(best["wall_steps_per_s"], steps / wall)
+    return best
 
 
 def single(game, steps):
@@ -73,34 +81,43 @@ def vector(game, num_envs, steps, copy, draw_per_call):
 def env_bench(path):
     output = subprocess.run(
         [path, "--benchmark_filter=Simulator/(classic|three)$", "--benchmark_format=json",
-         "--benchmark_min_time=0.5"], capture_output=True, text=True, check=True).stdout
-    return {b["name"]: b["items_per_second"] for b in json.loads(output)["benchmarks"]}
+         "--benchmark_min_time=0.5", f"--benchmark_repetitions={REPEAT}"],
+        capture_output=True, text=True, check=True).stdout
+    rates = {}
+    for b in json.loads(output)["benchmarks"]:
+        rates[b["run_name"]] = max(rates.get(b["run_name"], 0.0), b["items_per_second"])
+    for name, rate in rates.items():
+        print(f"C++ {name}: {rate / 1e6:.0f} M steps/s (CPU, best of {REPEAT})")
 
 
 def main():
+    global REPEAT
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--env-bench", help="path of bench/env_bench, for the C++ rate")
-    parser.add_argument("--steps", type=int, default=2_000_000)
+    parser.add_argument("--steps", type=int, default=1_000_000)
+    parser.add_argument("--repeat", type=int, default=REPEAT)
     args = parser.parse_args()
+    REPEAT = args.repeat
     print(f"load average {os.getloadavg()}")
     if args.env_bench:
-        for name, rate in env_bench(args.env_bench).items():
-            print(f"C++ {name}: {rate / 1e6:.0f} M steps/s (CPU)")
+        env_bench(args.env_bench)
     for game in ("classic", "three"):
-        r = single(game, args.steps // 2)
+        r = single(game, args.steps)
         print(f"{game} single env.step: {r['cpu_steps_per_s'] / 1e3:.0f} k steps/s CPU, "
               f"{r['wall_steps_per_s'] / 1e3:.0f} k wall; "
               f"x Gymnasium Taxi-v3 {r['cpu_steps_per_s'] / GYMNASIUM_TAXI_V3[1]:.1f}-"
               f"{r['cpu_steps_per_s'] / GYMNASIUM_TAXI_V3[0]:.1f}")
         for num_envs in (1, 16, 256):
             for copy in (False, True):
-                for per_call in (False, True):
+                for per_call in (False, True) if num_envs == 256 else (False,):
                     steps = args.steps * (8 if num_envs == 256 else 1)
                     r = vector(game, num_envs, steps, copy, per_call)
                     print(f"{game} vector num_envs={num_envs:3d} copy={copy!s:5} "
                           f"actions={'per call' if per_call else 'blocks  '}: "
                           f"{r['cpu_steps_per_s'] / 1e6:7.2f} M steps/s CPU, "
                           f"{r['wall_steps_per_s'] / 1e6:7.2f} M wall")
+    if args.env_bench:
+        env_bench(args.env_bench)
     print(f"load average {os.getloadavg()}")
 
 

@@ -47,13 +47,14 @@ std::string TypeName(py::handle value) {
   return py::str(py::type::handle_of(value).attr("__name__")).cast<std::string>();
 }
 
-std::string ShapeText(const py::array& array) {
+// A shape as Python prints a tuple: "()", "(3,)", "(4, 1)".
+std::string ShapeText(const py::ssize_t* dims, size_t count) {
   std::string text = "(";
-  for (py::ssize_t i = 0; i < array.ndim(); ++i) {
-    text += std::to_string(array.shape(i));
-    if (array.ndim() == 1 || i + 1 < array.ndim()) text += i + 1 < array.ndim() ? ", " : ",";
-  }
-  return text + ")";
+  for (size_t i = 0; i < count; ++i) text += (i > 0 ? ", " : "") + std::to_string(dims[i]);
+  return text + (count == 1 ? ",)" : ")");
+}
+std::string ShapeText(const py::array& array) {
+  return ShapeText(array.shape(), static_cast<size_t>(array.ndim()));
 }
 
 std::string DtypeText(const py::array& array) { return py::str(array.dtype()).cast<std::string>(); }
@@ -78,14 +79,8 @@ py::array_t<T, py::array::c_style> IntegerArray(const char* name, py::handle val
   bool same = array.ndim() == static_cast<py::ssize_t>(shape.size());
   for (size_t i = 0; same && i < shape.size(); ++i) same = array.shape(i) == shape[i];
   if (!same) {
-    std::string expected = "(";
-    for (size_t i = 0; i < shape.size(); ++i) {
-      expected += std::to_string(shape[i]) + (shape.size() == 1      ? ","
-                                              : i + 1 < shape.size() ? ", "
-                                                                     : "");
-    }
-    throw py::value_error(std::string(name) + ": required shape " + expected + "), got " +
-                          ShapeText(array));
+    throw py::value_error(std::string(name) + ": required shape " +
+                          ShapeText(shape.data(), shape.size()) + ", got " + ShapeText(array));
   }
   return py::array_t<T, py::array::c_style>::ensure(array);
 }
@@ -244,7 +239,6 @@ class Env {
   int state() const { return world_.state(); }
   int elapsed_steps() const { return world_.elapsed_steps(); }
   const GameConfig& config() const { return world_.config(); }
-  ObservationType observation_type() const { return type_; }
 
  private:
   void CheckOpen(const char* what) const {
@@ -390,7 +384,6 @@ class PyVectorEnv {
   int num_envs() const { return env_.num_envs(); }
   bool copy() const { return copy_; }
   const GameConfig& config() const { return env_.config(); }
-  ObservationType observation_type() const { return env_.observation_type(); }
   py::array_t<int64_t> states() const {
     py::array_t<int64_t> out(env_.num_envs());
     for (int i = 0; i < env_.num_envs(); ++i) out.mutable_data()[i] = env_.state(i);
@@ -412,7 +405,7 @@ class PyVectorEnv {
   py::dict CopyInfo() const {
     py::dict info;
     info["action_mask"] = Copy(masks_);
-    info["_action_mask"] = Copy(has_mask_);
+    info["_action_mask"] = has_mask_;  // all true, read-only: shared
     return info;
   }
 

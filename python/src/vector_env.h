@@ -50,7 +50,6 @@ class VectorEnv {
   VectorEnv(const GameConfig& config, ObservationType type, int num_envs, VectorBuffers buffers);
 
   int num_envs() const { return static_cast<int>(worlds_.size()); }
-  ObservationType observation_type() const { return type_; }
   int observation_size() const { return observation_size_; }
   const GameConfig& config() const { return worlds_.front().config(); }
 

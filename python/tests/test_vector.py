@@ -2,6 +2,8 @@
 vector(seed=s) plays as make() reset with seed s + i, with Gymnasium's next-step
 auto-reset (the step after an episode's end resets it: reward 0, flags false, action
 ignored); and its arrays' shapes, dtypes and copy semantics."""
+import gc
+
 import numpy as np
 import pytest
 
@@ -97,3 +99,13 @@ def test_reset_with_a_list_of_seeds():
     vec = taxirl.vector("three", 3)
     obs, _ = vec.reset(seed=[7, 8, 9])
     assert obs.tolist() == [taxirl.make("three").reset(seed=s)[0] for s in (7, 8, 9)]
+
+
+def test_buffers_kept_after_the_environment_is_gone_stay_valid():
+    vec = taxirl.vector("three", 64, seed=0, obs_type="onehot", copy=False)
+    obs, info = vec.reset()
+    expected = obs.copy()
+    del vec
+    gc.collect()
+    np.testing.assert_array_equal(obs, expected)
+    assert info["action_mask"].shape == (64, 6)
