@@ -565,10 +565,15 @@ PYBIND11_MODULE(_taxirl, m) {
              return Env(config, ParseObservationType(obs_type));
            }),
            py::arg("config"), py::arg("obs_type") = "index")
-      .def("reset", &Env::Reset, py::arg("seed") = py::none(), py::arg("options") = py::none())
-      .def("step", &Env::Step, py::arg("action"))
-      .def("render", &Env::Render)
-      .def("close", &Env::Close)
+      .def("reset", &Env::Reset, py::arg("seed") = py::none(), py::arg("options") = py::none(),
+           "reset(seed=None, options=None) -> (obs, info): a new episode; a seed reseeds, none "
+           "continues the stream (the first from entropy). options={'state': s} starts in s.")
+      .def("step", &Env::Step, py::arg("action"),
+           "step(action) -> (obs, reward, terminated, truncated, info), info = {'prob': p, "
+           "'action_mask': int8[6]}. ValueError for an action outside [0, 6), TypeError for a "
+           "non-integer, RuntimeError after the episode's end or close().")
+      .def("render", &Env::Render, "The terminal renderer's plain frame (common/render.h).")
+      .def("close", &Env::Close, "Ends the environment; later calls raise RuntimeError.")
       .def_property_readonly("closed", &Env::closed)
       .def_property_readonly("state", &Env::state)
       .def_property_readonly("elapsed_steps", &Env::elapsed_steps)
@@ -587,9 +592,13 @@ PYBIND11_MODULE(_taxirl, m) {
            py::arg("config"), py::arg("num_envs"), py::arg("obs_type") = "index",
            py::arg("copy") = true)
       .def("reset", &PyVectorEnv::Reset, py::arg("seed") = py::none(),
-           py::arg("options") = py::none())
-      .def("step", &PyVectorEnv::Step, py::arg("actions"))
-      .def("close", &PyVectorEnv::Close)
+           py::arg("options") = py::none(),
+           "reset(seed=None, options=None) -> (obs, info): every environment; seed s gives "
+           "environment i the seed s + i, a list one seed each, None continues the streams.")
+      .def("step", &PyVectorEnv::Step, py::arg("actions"),
+           "step(actions) -> (obs, rewards, terminated, truncated, info): actions an integer "
+           "array (num_envs,); next-step auto-reset; info['action_mask'] bool (num_envs, 6).")
+      .def("close", &PyVectorEnv::Close, "Ends the environment; later calls raise RuntimeError.")
       .def_property_readonly("closed", &PyVectorEnv::closed)
       .def_property_readonly("num_envs", &PyVectorEnv::num_envs)
       .def_property_readonly("copy", &PyVectorEnv::copy)
