@@ -301,38 +301,68 @@ class Env {
   FrameInfo frame_;
 };
 
+std::vector<py::ssize_t> DenseShape(const GameConfig& config, ObservationType type,
+                                    py::ssize_t num_envs) {
+  if (type == ObservationType::kIndex) return {0};
+  return {num_envs, ObservationSize(config.game, type)};
+}
+
+void MakeReadOnly(py::array& array) {
+  py::detail::array_proxy(array.ptr())->flags &= ~py::detail::npy_api::NPY_ARRAY_WRITEABLE_;
+}
+
+AutoresetMode ParseAutoresetMode(const std::string& name) {
+  if (name == "next_step") return AutoresetMode::kNextStep;
+  if (name == "same_step") return AutoresetMode::kSameStep;
+  throw py::value_error("autoreset_mode: required \"next_step\" or \"same_step\", got \"" + name +
+                        "\"");
+}
+
 // VectorEnv writing into numpy arrays, made once. With copy=False every call returns these
 // same read-only arrays, overwritten by the next call; they own their memory, so one kept
-// after the environment is gone stays valid.
+// after the environment is gone stays valid. In same-step mode info also holds
+// "final_obs" (the last observations, valid where "_final_obs" is true).
 class PyVectorEnv {
  public:
-  PyVectorEnv(const GameConfig& config, ObservationType type, int num_envs, bool copy)
+  PyVectorEnv(const GameConfig& config, ObservationType type, AutoresetMode mode, int num_envs,
+              bool copy)
       : index_(num_envs),
-        dense_(type == ObservationType::kIndex
-                   ? std::vector<py::ssize_t>{0}
-                   : std::vector<py::ssize_t>{num_envs, ObservationSize(config.game, type)}),
+        dense_(DenseShape(config, type, num_envs)),
         rewards_(num_envs),
         terminated_(num_envs),
         truncated_(num_envs),
         masks_(std::vector<py::ssize_t>{num_envs, kNumActions}),
         has_mask_(num_envs),
-        env_(config, type, num_envs,
+        final_index_(mode == AutoresetMode::kSameStep ? num_envs : 0),
+        final_dense_(DenseShape(config, type, mode == AutoresetMode::kSameStep ? num_envs : 0)),
+        has_final_(mode == AutoresetMode::kSameStep ? num_envs : 0),
+        env_(config, type, mode, num_envs,
              {index_.mutable_data(), dense_.mutable_data(), rewards_.mutable_data(),
               reinterpret_cast<uint8_t*>(terminated_.mutable_data()),
               reinterpret_cast<uint8_t*>(truncated_.mutable_data()),
-              reinterpret_cast<uint8_t*>(masks_.mutable_data())}),
-        copy_(copy) {
+              reinterpret_cast<uint8_t*>(masks_.mutable_data()), final_index_.mutable_data(),
+              final_dense_.mutable_data(), reinterpret_cast<uint8_t*>(has_final_.mutable_data())}),
+        copy_(copy),
+        same_step_(mode == AutoresetMode::kSameStep) {
     std::memset(dense_.mutable_data(), 0, dense_.nbytes());
+    std::memset(final_dense_.mutable_data(), 0, final_dense_.nbytes());
+    std::memset(final_index_.mutable_data(), 0, final_index_.nbytes());
+    std::memset(has_final_.mutable_data(), 0, has_final_.nbytes());
     std::fill(has_mask_.mutable_data(), has_mask_.mutable_data() + num_envs, true);
-    observations_ = type == ObservationType::kIndex ? py::array(index_) : py::array(dense_);
-    for (py::array* array :
-         {&observations_, static_cast<py::array*>(&rewards_), static_cast<py::array*>(&terminated_),
-          static_cast<py::array*>(&truncated_), static_cast<py::array*>(&masks_),
-          static_cast<py::array*>(&has_mask_)}) {
-      py::detail::array_proxy(array->ptr())->flags &= ~py::detail::npy_api::NPY_ARRAY_WRITEABLE_;
+    const bool index = type == ObservationType::kIndex;
+    observations_ = index ? py::array(index_) : py::array(dense_);
+    final_observations_ = index ? py::array(final_index_) : py::array(final_dense_);
+    for (py::array* array : std::initializer_list<py::array*>{&observations_, &final_observations_,
+                                                              &rewards_, &terminated_, &truncated_,
+                                                              &masks_, &has_mask_, &has_final_}) {
+      MakeReadOnly(*array);
     }
     info_["action_mask"] = masks_;
     info_["_action_mask"] = has_mask_;
+    if (same_step_) {
+      info_["final_obs"] = final_observations_;
+      info_["_final_obs"] = has_final_;
+    }
   }
 
   py::tuple Reset(py::handle seed, py::handle options) {
@@ -383,6 +413,7 @@ class PyVectorEnv {
   bool closed() const { return closed_; }
   int num_envs() const { return env_.num_envs(); }
   bool copy() const { return copy_; }
+  bool same_step() const { return same_step_; }
   const GameConfig& config() const { return env_.config(); }
   py::array_t<int64_t> states() const {
     py::array_t<int64_t> out(env_.num_envs());
@@ -406,6 +437,10 @@ class PyVectorEnv {
     py::dict info;
     info["action_mask"] = Copy(masks_);
     info["_action_mask"] = has_mask_;  // all true, read-only: shared
+    if (same_step_) {
+      info["final_obs"] = Copy(final_observations_);
+      info["_final_obs"] = Copy(has_final_);
+    }
     return info;
   }
 
@@ -417,11 +452,16 @@ class PyVectorEnv {
   py::array_t<bool> truncated_;
   py::array_t<bool> masks_;
   py::array_t<bool> has_mask_;
+  py::array_t<int64_t> final_index_;  // same-step mode only; empty otherwise
+  py::array_t<int8_t> final_dense_;
+  py::array_t<bool> has_final_;
   VectorEnv env_;
   bool copy_;
+  bool same_step_;
   bool started_ = false;
   bool closed_ = false;
-  py::array observations_;  // index_ or dense_
+  py::array observations_;        // index_ or dense_
+  py::array final_observations_;  // final_index_ or final_dense_
   py::dict info_;
 };
 
@@ -579,29 +619,33 @@ PYBIND11_MODULE(_taxirl, m) {
       .def_property_readonly("elapsed_steps", &Env::elapsed_steps)
       .def_property_readonly("config", &Env::config);
 
-  py::class_<PyVectorEnv>(m, "VectorEnv", "N games stepped in C++ per call (next-step auto-reset).")
-      .def(py::init(
-               [](const GameConfig& config, int num_envs, const std::string& obs_type, bool copy) {
-                 if (num_envs < 1) {
-                   throw py::value_error("num_envs: required at least 1, got " +
-                                         std::to_string(num_envs));
-                 }
-                 return std::make_unique<PyVectorEnv>(config, ParseObservationType(obs_type),
-                                                      num_envs, copy);
-               }),
+  py::class_<PyVectorEnv>(m, "VectorEnv", "N games stepped in C++ per call, with auto-reset.")
+      .def(py::init([](const GameConfig& config, int num_envs, const std::string& obs_type,
+                       const std::string& autoreset_mode, bool copy) {
+             if (num_envs < 1) {
+               throw py::value_error("num_envs: required at least 1, got " +
+                                     std::to_string(num_envs));
+             }
+             return std::make_unique<PyVectorEnv>(config, ParseObservationType(obs_type),
+                                                  ParseAutoresetMode(autoreset_mode), num_envs,
+                                                  copy);
+           }),
            py::arg("config"), py::arg("num_envs"), py::arg("obs_type") = "index",
-           py::arg("copy") = true)
+           py::arg("autoreset_mode") = "next_step", py::arg("copy") = true)
       .def("reset", &PyVectorEnv::Reset, py::arg("seed") = py::none(),
            py::arg("options") = py::none(),
            "reset(seed=None, options=None) -> (obs, info): every environment; seed s gives "
            "environment i the seed s + i, a list one seed each, None continues the streams.")
       .def("step", &PyVectorEnv::Step, py::arg("actions"),
            "step(actions) -> (obs, rewards, terminated, truncated, info): actions an integer "
-           "array (num_envs,); next-step auto-reset; info['action_mask'] bool (num_envs, 6).")
+           "array (num_envs,); info['action_mask'] bool (num_envs, 6).")
       .def("close", &PyVectorEnv::Close, "Ends the environment; later calls raise RuntimeError.")
       .def_property_readonly("closed", &PyVectorEnv::closed)
       .def_property_readonly("num_envs", &PyVectorEnv::num_envs)
       .def_property_readonly("copy", &PyVectorEnv::copy)
+      .def_property_readonly(
+          "autoreset_mode",
+          [](const PyVectorEnv& env) { return env.same_step() ? "same_step" : "next_step"; })
       .def_property_readonly("config", &PyVectorEnv::config)
       .def_property_readonly("states", &PyVectorEnv::states);
 

@@ -42,9 +42,10 @@ void WriteDenseObservation(Game game, ObservationType type, int state,
   for (int i = 0; i < written->size; ++i) out[written->active[i]] = 1;
 }
 
-VectorEnv::VectorEnv(const GameConfig& config, ObservationType type, int num_envs,
-                     VectorBuffers buffers)
+VectorEnv::VectorEnv(const GameConfig& config, ObservationType type, AutoresetMode mode,
+                     int num_envs, VectorBuffers buffers)
     : type_(type),
+      mode_(mode),
       observation_size_(ObservationSize(config.game, type)),
       worlds_(num_envs, TaxiWorld(config)),
       needs_reset_(num_envs, 0),
@@ -67,6 +68,7 @@ void VectorEnv::WriteReset(int env) {
   WriteObservation(env, obs.state, obs.action_mask);
   out_.rewards[env] = 0.0;
   out_.terminated[env] = out_.truncated[env] = needs_reset_[env] = 0;
+  if (mode_ == AutoresetMode::kSameStep) out_.has_final[env] = 0;
 }
 
 void VectorEnv::Reset(std::span<const uint64_t> seeds) {
@@ -101,7 +103,22 @@ Status VectorEnv::Step(const int64_t* actions) {
     out_.rewards[env] = step.reward;
     out_.terminated[env] = step.terminated;
     out_.truncated[env] = step.truncated;
-    needs_reset_[env] = step.terminated | step.truncated;
+    const bool ended = step.terminated | step.truncated;
+    if (mode_ == AutoresetMode::kNextStep) {
+      needs_reset_[env] = ended;
+      continue;
+    }
+    out_.has_final[env] = ended;
+    if (ended) [[unlikely]] {
+      out_.final_index_observations[env] = step.state;
+      if (type_ != ObservationType::kIndex) {
+        const size_t row = static_cast<size_t>(env) * observation_size_;
+        std::memcpy(&out_.final_dense_observations[row], &out_.dense_observations[row],
+                    observation_size_);
+      }
+      const Observation obs = worlds_[env].Reset();
+      WriteObservation(env, obs.state, obs.action_mask);
+    }
   }
   return Status::Ok();
 }

@@ -2,11 +2,16 @@
 // Python binding, python/src/module.cc, gives it the memory of numpy arrays, so that the
 // results reach Python without a copy).
 //
-// Auto-reset is Gymnasium 1.x's default, "next-step" mode: the step that ends an episode
-// reports its last observation with terminated or truncated set; the next Step() ignores
-// that environment's action, resets it and reports the first observation of the new
-// episode with reward 0 and both flags false. Environment i is seeded with seeds[i]
-// (Gymnasium's vector reset(seed=s) gives environment i the seed s + i).
+// Auto-reset as Gymnasium 1.x's vector API does it, in one of its two modes:
+//   - next-step (its default): the step that ends an episode reports its last observation
+//     with terminated or truncated set; the next Step() ignores that environment's action,
+//     resets it and reports the first observation of the new episode with reward 0 and both
+//     flags false;
+//   - same-step: the step that ends an episode reports its reward and flags, but the first
+//     observation of the next episode; the last one goes to the final-observation buffer,
+//     flagged in has_final.
+// Environment i is seeded with seeds[i] (Gymnasium's vector reset(seed=s) gives
+// environment i the seed s + i).
 //
 // Allocation-free after construction. Not thread-safe: one VectorEnv per thread.
 #pragma once
@@ -33,6 +38,8 @@ void WriteDenseObservation(Game game, ObservationType type, int state,
                            const SparseObservation* previous, int8_t* out,
                            SparseObservation* written);
 
+enum class AutoresetMode { kNextStep, kSameStep };
+
 // Where Reset() and Step() write, num_envs rows each; owned by the caller, and alive as long
 // as the VectorEnv.
 struct VectorBuffers {
@@ -42,12 +49,18 @@ struct VectorBuffers {
   uint8_t* terminated;  // 0/1 bytes: numpy's bool layout
   uint8_t* truncated;
   uint8_t* action_masks;  // num_envs x kNumActions 0/1 bytes (SPEC 1's action mask)
+  // Same-step mode only (null otherwise): the last observation of an episode that ended in
+  // this step (index, and dense rows unless kIndex), valid where has_final is 1.
+  int64_t* final_index_observations;
+  int8_t* final_dense_observations;
+  uint8_t* has_final;
 };
 
 class VectorEnv {
  public:
   // `config` must be valid; num_envs >= 1; the dense buffer zeroed.
-  VectorEnv(const GameConfig& config, ObservationType type, int num_envs, VectorBuffers buffers);
+  VectorEnv(const GameConfig& config, ObservationType type, AutoresetMode mode, int num_envs,
+            VectorBuffers buffers);
 
   int num_envs() const { return static_cast<int>(worlds_.size()); }
   int observation_size() const { return observation_size_; }
@@ -69,6 +82,7 @@ class VectorEnv {
   void WriteReset(int env);
 
   ObservationType type_;
+  AutoresetMode mode_;
   int observation_size_;
   std::vector<TaxiWorld> worlds_;
   std::vector<uint8_t> needs_reset_;

@@ -12,12 +12,20 @@ from .spaces import Discrete, MultiBinary, MultiDiscrete
 
 __all__ = ["VectorEnv", "vector"]
 
+AUTORESET_MODES = {"next_step": "NextStep", "same_step": "SameStep"}
+
 
 class VectorEnv(_taxirl.VectorEnv):
-    """N games with Gymnasium 1.x's vector API and its default auto-reset, "next-step":
-    the step that ends an episode returns its last observation with ``terminated`` or
-    ``truncated`` set; the next ``step()`` ignores that environment's action, resets it and
-    returns the new episode's first observation, reward 0, both flags false.
+    """N games with Gymnasium 1.x's vector API and one of its two auto-reset modes:
+
+    - ``autoreset_mode="next_step"`` (Gymnasium's default, and ours): the step that ends an
+      episode returns its last observation with ``terminated`` or ``truncated`` set; the
+      next ``step()`` ignores that environment's action, resets it and returns the new
+      episode's first observation, reward 0, both flags false.
+    - ``autoreset_mode="same_step"``: the step that ends an episode returns its reward and
+      flags with the next episode's first observation; the last one is in
+      ``info["final_obs"]`` (an array of the observations' dtype, rows valid where
+      ``info["_final_obs"]`` is true; Gymnasium holds them in an object array).
 
     ``reset(seed=s)`` seeds environment i with ``s + i`` (as Gymnasium), so environment i
     plays exactly as ``make(...)`` reset with seed ``s + i``; a list gives one seed each.
@@ -30,16 +38,18 @@ class VectorEnv(_taxirl.VectorEnv):
     you keep. With ``copy=True`` (the default, as Gymnasium's) each call returns new arrays.
     """
 
-    metadata = {"autoreset_mode": "NextStep"}
-    autoreset_mode = "next_step"
-
     def __init__(self, config: _taxirl.GameConfig, num_envs: int, seed: Optional[int] = None,
-                 obs_type: str = "index", copy: bool = True):
+                 obs_type: str = "index", copy: bool = True, autoreset_mode: str = "next_step"):
         if obs_type not in OBS_TYPES:
             raise ValueError(f'obs_type: required "index", "onehot" or "features", got {obs_type!r}')
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)):
             raise TypeError(f"num_envs: required an integer, got {num_envs!r}")
-        super().__init__(config, int(num_envs), obs_type, bool(copy))
+        if autoreset_mode not in AUTORESET_MODES:
+            raise ValueError('autoreset_mode: required "next_step" or "same_step", got '
+                             f"{autoreset_mode!r}")
+        super().__init__(config, int(num_envs), obs_type, autoreset_mode, bool(copy))
+        # Gymnasium's names of the modes (gymnasium.vector.AutoresetMode values).
+        self.metadata = {"autoreset_mode": AUTORESET_MODES[autoreset_mode]}
         self.obs_type = obs_type
         self._initial_seed = seed
         self._reset_done = False
@@ -78,12 +88,13 @@ class VectorEnv(_taxirl.VectorEnv):
 def vector(game: str, num_envs: int, seed: Optional[int] = None, rainy: Rainy = None,
            step_reward: float = -1.0, delivery_reward: float = 20.0,
            illegal_reward: float = -10.0, time_limit: int = 200, obs_type: str = "index",
-           copy: bool = True) -> VectorEnv:
+           copy: bool = True, autoreset_mode: str = "next_step") -> VectorEnv:
     """``num_envs`` games of ``make(game, ...)``, stepped together in C++ (see VectorEnv).
 
     seed: the seed of the first ``reset()`` when it is given none (environment i gets
       seed + i); None seeds from entropy. The game options are make()'s.
     copy: False returns the engine's buffers as read-only views, without any copy.
+    autoreset_mode: "next_step" (Gymnasium's default) or "same_step".
     """
     config = make_config(game, rainy, step_reward, delivery_reward, illegal_reward, time_limit)
-    return VectorEnv(config, num_envs, seed, obs_type, copy)
+    return VectorEnv(config, num_envs, seed, obs_type, copy, autoreset_mode)

@@ -109,3 +109,43 @@ def test_buffers_kept_after_the_environment_is_gone_stay_valid():
     gc.collect()
     np.testing.assert_array_equal(obs, expected)
     assert info["action_mask"].shape == (64, 6)
+
+
+@pytest.mark.parametrize("game,rainy", SETTINGS)
+@pytest.mark.parametrize("obs_type", ["index", "features"])
+@pytest.mark.parametrize("copy", [True, False])
+def test_same_step_autoreset_is_n_single_envs_reset_at_once(game, rainy, obs_type, copy):
+    n, seed = 4, 77
+    vec = taxirl.vector(game, n, seed=seed, rainy=rainy, obs_type=obs_type, copy=copy,
+                        autoreset_mode="same_step")
+    assert vec.autoreset_mode == "same_step" and vec.metadata["autoreset_mode"] == "SameStep"
+    singles = [taxirl.make(game, rainy=rainy, obs_type=obs_type) for _ in range(n)]
+    obs, _ = vec.reset()
+    for i, env in enumerate(singles):
+        np.testing.assert_array_equal(obs[i], env.reset(seed=seed + i)[0])
+    rng = np.random.default_rng(5)
+    endings = 0
+    for _ in range(1200):
+        actions = rng.integers(6, size=n)
+        obs, rewards, terminated, truncated, info = vec.step(actions)
+        for i, env in enumerate(singles):
+            want_obs, want_reward, want_terminated, want_truncated, want_info = env.step(int(actions[i]))
+            assert rewards[i] == pytest.approx(want_reward, abs=1e-12)
+            assert (bool(terminated[i]), bool(truncated[i])) == (want_terminated, want_truncated)
+            ended = want_terminated or want_truncated
+            assert bool(info["_final_obs"][i]) == ended
+            if ended:
+                np.testing.assert_array_equal(info["final_obs"][i], want_obs)
+                want_obs, want_info = env.reset()
+                endings += 1
+            np.testing.assert_array_equal(obs[i], want_obs)
+            np.testing.assert_array_equal(info["action_mask"][i], want_info["action_mask"].astype(bool))
+    assert endings >= n
+
+
+def test_next_step_is_the_default_and_a_bad_mode_is_refused():
+    vec = taxirl.vector("classic", 2)
+    assert vec.autoreset_mode == "next_step" and vec.metadata["autoreset_mode"] == "NextStep"
+    assert "final_obs" not in vec.reset(seed=0)[1]
+    with pytest.raises(ValueError, match='autoreset_mode: required "next_step" or "same_step"'):
+        taxirl.vector("classic", 2, autoreset_mode="never")
