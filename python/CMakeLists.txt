@@ -24,6 +24,7 @@ add_library(taxirl_engine_pic STATIC
   ${TAXIRL_SOURCE_ROOT}/common/taxi_world.cc
   ${TAXIRL_SOURCE_ROOT}/learner/bellman_model.cc
   ${TAXIRL_SOURCE_ROOT}/learner/exact_score.cc
+  ${TAXIRL_SOURCE_ROOT}/learner/option_checks.cc
   ${TAXIRL_SOURCE_ROOT}/learner/policy_evaluation.cc
   ${TAXIRL_SOURCE_ROOT}/learner/policy_iteration.cc
   ${TAXIRL_SOURCE_ROOT}/learner/value_iteration.cc
