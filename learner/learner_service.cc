@@ -269,10 +269,12 @@ void LearnerService::HandleRegister(const PeerId& peer, const wire::Register& re
 }
 
 void LearnerService::HandleGradient(const PeerId& peer, const wire::GradientPush& push) {
-  if (FindWorker(push.worker_id(), peer) == nullptr) {
+  Worker* worker = FindWorker(push.worker_id(), peer);
+  if (worker == nullptr) {
     return CountMalformed(peer, wire::Error::ERROR_NOT_REGISTERED,
                           "gradient from unregistered worker '" + push.worker_id() + "'");
   }
+  ++worker->pushes;
   {
     std::lock_guard<std::mutex> lock(stats_mutex_);
     ++stats_.pushes;
@@ -283,6 +285,7 @@ void LearnerService::HandleGradient(const PeerId& peer, const wire::GradientPush
                 push.want_weights(),
                 static_cast<int64_t>(push.held_version())};
   Status status = CheckCounters(push.counters());
+  if (status.ok()) worker->env_steps += push.counters().env_steps();
   if (status.ok()) status = DecodeGradient(shape_, push, &update_.gradient);
   if (!status.ok()) {
     {
@@ -362,6 +365,7 @@ void LearnerService::AnswerPushes() {
   for (const Answer& answer : answers_) {
     auto worker = workers_.find(answer.worker_id);
     if (worker == workers_.end()) continue;  // forgotten meanwhile: nobody to answer
+    worker->second.rejected += answer.verdict != wire::Ack::VERDICT_APPLIED;
     const bool weights =
         answer.want_weights && version - answer.held_version > options_.max_weights_lag;
     out_.Clear();
@@ -458,6 +462,7 @@ void LearnerService::Periodic() {
     MaybeStepA2c();
     AnswerPushes();
   }
+  PublishWorkers(now);
   for (auto& [id, worker] : workers_) {
     if (now - worker.last_sent >= learner_.heartbeat_interval) {
       out_.Clear();
@@ -561,7 +566,12 @@ Status LearnerService::WriteCheckpoint() {
   const Checkpoint checkpoint =
       MakeCheckpoint(options_, std::move(state.weights), std::move(state.optimizer_state),
                      state.optimizer_steps, state.version, counters);
-  return SaveCheckpoint(checkpoint, options_.checkpoint);
+  Status saved = SaveCheckpoint(checkpoint, options_.checkpoint);
+  if (saved.ok()) {
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    stats_.last_checkpoint = std::chrono::system_clock::now();
+  }
+  return saved;
 }
 
 Status LearnerService::Resume() {
@@ -627,6 +637,28 @@ Status LearnerService::Finish(const std::string& reason) {
     }
   }
   return Status::Ok();
+}
+
+void LearnerService::PublishWorkers(Clock::time_point now) {
+  constexpr std::chrono::seconds kWorkersPublishPeriod{1};
+  const double seconds = SecondsBetween(workers_published_, now);
+  if (now - workers_published_ < kWorkersPublishPeriod) return;
+  workers_published_ = now;
+  std::vector<WorkerActivity> table;
+  for (auto& [id, worker] : workers_) {
+    const int64_t steps = worker.env_steps - worker.env_steps_published;
+    worker.env_steps_published = worker.env_steps;
+    table.push_back(WorkerActivity{id, worker.seed, worker.pushes, worker.rejected,
+                                   worker.env_steps, static_cast<double>(steps) / seconds,
+                                   worker.last_heard});
+  }
+  std::lock_guard<std::mutex> lock(workers_mutex_);
+  published_workers_ = std::move(table);
+}
+
+std::vector<WorkerActivity> LearnerService::workers() const {
+  std::lock_guard<std::mutex> lock(workers_mutex_);
+  return published_workers_;
 }
 
 void LearnerService::LogCost(const LearnerStats& stats) const {

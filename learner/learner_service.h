@@ -41,6 +41,7 @@
 #include <optional>
 #include <ostream>
 #include <string>
+#include <vector>
 
 #include "common/status.h"
 #include "common/train_options.h"
@@ -74,6 +75,20 @@ struct LearnerStats {
   int64_t pushes = 0;               // gradient pushes received from registered workers
   int64_t a2c_left_out = 0;         // a2c: live workers left out of a step by its deadline
   double evaluation_seconds = 0.0;  // spent in the exact checks
+  // When the last checkpoint was written; unset before the first.
+  std::optional<std::chrono::system_clock::time_point> last_checkpoint;
+};
+
+// One registered worker as the learner sees it (the dashboard's table). Counters start
+// at its registration.
+struct WorkerActivity {
+  std::string id;
+  uint64_t seed = 0;
+  int64_t pushes = 0;    // gradients received
+  int64_t rejected = 0;  // of them: stale, invalid, duplicate
+  int64_t env_steps = 0;
+  double steps_per_second = 0.0;  // over the last publication interval
+  std::chrono::steady_clock::time_point last_heard;
 };
 
 class LearnerService {
@@ -106,6 +121,9 @@ class LearnerService {
   Status Finish(const std::string& reason);
 
   LearnerStats stats() const;
+  // The registered workers, as published by the serving thread about once a second (a
+  // copy; may lag by that much). Thread-safe.
+  std::vector<WorkerActivity> workers() const;
 
  private:
   using Clock = std::chrono::steady_clock;
@@ -114,6 +132,10 @@ class LearnerService {
     Clock::time_point last_heard;
     Clock::time_point last_sent;
     uint64_t seed = 0;
+    int64_t pushes = 0;
+    int64_t rejected = 0;
+    int64_t env_steps = 0;
+    int64_t env_steps_published = 0;  // env_steps at the last PublishWorkers
   };
   // A push handled in this batch, answered once the batch is done.
   struct Answer {
@@ -144,6 +166,8 @@ class LearnerService {
   // The worker a frame claims to come from, if it is registered at that peer.
   Worker* FindWorker(const std::string& worker_id, const PeerId& peer);
   void Periodic();
+  // Copies the workers table for workers(), at most once per kWorkersPublishPeriod.
+  void PublishWorkers(std::chrono::steady_clock::time_point now);
   bool EvaluationDue(int64_t updates, Clock::time_point now) const;
   void TimedEvaluate();
   void Evaluate();
@@ -189,6 +213,14 @@ class LearnerService {
   double cpu_seconds_at_start_ = 0.0;
   std::ofstream metrics_;
 
+  std::chrono::steady_clock::time_point workers_published_{};
+  mutable std::mutex workers_mutex_;  // guards published_workers_
+  std::vector<WorkerActivity> published_workers_;
+
+  mutable std::mutex stats_mutex_;  // guards stats_
+  LearnerStats stats_;
+  int64_t malformed_ = 0;
+  int64_t invalid_ = 0;
   mutable std::mutex stats_mutex_;
   LearnerStats stats_;                        // guarded by stats_mutex_
   std::optional<Clock::time_point> started_;  // guarded by stats_mutex_
