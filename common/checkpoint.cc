@@ -1,44 +1,18 @@
 #include "common/checkpoint.h"
 
-#include <fcntl.h>
-#include <sys/stat.h>
-#include <unistd.h>
-
-#if defined(__SSE4_2__)
-#include <nmmintrin.h>
-#endif
-
-#include <CLI/CLI.hpp>
-#include <atomic>
-#include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstring>
-#include <filesystem>
 #include <limits>
-#include <sstream>
 #include <utility>
 
-#include "common/cli.h"
+#include "common/crc32c.h"
 #include "proto/checkpoint.pb.h"
 
 namespace taxirl {
 namespace {
 
 namespace pb = ::taxirl::checkpoint;
-
-// --- CRC-32C -------------------------------------------------------------------------------
-
-constexpr std::array<uint32_t, 256> MakeCrc32cTable() {
-  std::array<uint32_t, 256> table{};
-  for (uint32_t byte = 0; byte < 256; ++byte) {
-    uint32_t crc = byte;
-    for (int bit = 0; bit < 8; ++bit) crc = (crc >> 1) ^ (0x82F63B78u & (0u - (crc & 1u)));
-    table[byte] = crc;
-  }
-  return table;
-}
-constexpr std::array<uint32_t, 256> kCrc32cTable = MakeCrc32cTable();
 
 // --- Little-endian header fields -------------------------------------------------------------
 
@@ -462,79 +436,7 @@ Result<Checkpoint> FromProto(const pb::Checkpoint& message) {
   return checkpoint;
 }
 
-// --- Files ----------------------------------------------------------------------------------
-
-std::string ErrnoText(int error) { return std::strerror(error); }
-
-// Writes all of `bytes` to `fd`, retrying short writes and interruptions.
-bool WriteAll(int fd, std::span<const char> bytes) {
-  size_t written = 0;
-  while (written < bytes.size()) {
-    const ssize_t n = ::write(fd, bytes.data() + written, bytes.size() - written);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      return false;
-    }
-    written += static_cast<size_t>(n);
-  }
-  return true;
-}
-
-std::string FolderOf(const std::string& path) {
-  const std::filesystem::path folder = std::filesystem::path(path).parent_path();
-  return folder.empty() ? std::string(".") : folder.string();
-}
-
-// Unique within the process and across processes: the pid and a counter.
-std::string TemporaryPath(const std::string& path) {
-  static std::atomic<uint64_t> counter{0};
-  return path + ".tmp." + std::to_string(::getpid()) + "." + std::to_string(counter++);
-}
-
-Result<std::string> ReadFile(const std::string& path) {
-  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) {
-    const int error = errno;
-    return Status::IoError("checkpoint '" + path + "': cannot open: " + ErrnoText(error));
-  }
-  std::string bytes;
-  char buffer[1 << 16];
-  while (true) {
-    const ssize_t n = ::read(fd, buffer, sizeof buffer);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      const int error = errno;
-      ::close(fd);
-      return Status::IoError("checkpoint '" + path + "': cannot read: " + ErrnoText(error));
-    }
-    if (n == 0) break;
-    bytes.append(buffer, static_cast<size_t>(n));
-  }
-  ::close(fd);
-  return bytes;
-}
-
 }  // namespace
-
-uint32_t Crc32c(std::span<const char> bytes) {
-  uint32_t crc = 0xFFFFFFFFu;
-  size_t i = 0;
-#if defined(__SSE4_2__)
-  // SSE4.2's crc32 instruction computes exactly this polynomial, 8 bytes at a time (about
-  // 20x the table's speed: a 3 MB one-hot checkpoint checks in under 1 ms).
-  uint64_t crc64 = crc;
-  for (; i + 8 <= bytes.size(); i += 8) {
-    uint64_t word;
-    std::memcpy(&word, bytes.data() + i, sizeof word);
-    crc64 = _mm_crc32_u64(crc64, word);
-  }
-  crc = static_cast<uint32_t>(crc64);
-#endif
-  for (; i < bytes.size(); ++i) {
-    crc = (crc >> 8) ^ kCrc32cTable[(crc ^ static_cast<uint8_t>(bytes[i])) & 0xFFu];
-  }
-  return crc ^ 0xFFFFFFFFu;
-}
 
 Checkpoint MakeCheckpoint(const TrainOptions& options, Eigen::VectorXf weights,
                           std::vector<Eigen::VectorXf> optimizer_state, int64_t optimizer_steps,
@@ -555,29 +457,7 @@ Checkpoint MakeCheckpoint(const TrainOptions& options, Eigen::VectorXf weights,
   checkpoint.counters = counters;
   checkpoint.rng_states = std::move(rng_states);
 
-  // The options map is what `taxi train` prints at start for these options: every option
-  // of a fresh command line bound to a copy of them, shown with its default.
-  TrainOptions copy = options;
-  CLI::App app;
-  AddTrainOptions(&app, &copy);
-  std::istringstream lines(cli::EffectiveOptions(app));
-  for (std::string line; std::getline(lines, line);) {
-    const size_t equals = line.find('=');
-    if (line.empty() || line[0] == '#' || line[0] == '[' || equals == std::string::npos) continue;
-    auto trim = [](std::string text) {
-      const size_t first = text.find_first_not_of(" \t");
-      const size_t last = text.find_last_not_of(" \t");
-      text = first == std::string::npos ? "" : text.substr(first, last - first + 1);
-      if (text.size() >= 2 && text.front() == '"' && text.back() == '"') {
-        text = text.substr(1, text.size() - 2);
-      }
-      return text;
-    };
-    checkpoint.options[trim(line.substr(0, equals))] = trim(line.substr(equals + 1));
-  }
-  // --rainy shows a fixed default ("off"), not the value it was bound to.
-  checkpoint.options["rainy"] =
-      options.game.rainy() ? FormatDouble(options.game.move_success_probability) : "off";
+  checkpoint.options = options.OptionValues();
   return checkpoint;
 }
 
@@ -664,63 +544,6 @@ Result<Checkpoint> ParseCheckpoint(std::span<const char> bytes, const std::strin
                                    expectations.shape->Describe());
   }
   return checkpoint;
-}
-
-Status SaveCheckpoint(const Checkpoint& checkpoint, const std::string& path) {
-  Result<std::string> bytes = SerializeCheckpoint(checkpoint);
-  if (!bytes.ok()) {
-    return Status::InvalidArgument("checkpoint '" + path +
-                                   "' not written: " + bytes.status().message());
-  }
-  const std::string temporary = TemporaryPath(path);
-  auto fail = [&](const std::string& what, int error) {
-    ::unlink(temporary.c_str());
-    return Status::IoError("checkpoint '" + path + "' not written: " + what + ": " +
-                           ErrnoText(error));
-  };
-  const int fd = ::open(temporary.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
-  if (fd < 0) {
-    const int error = errno;
-    return Status::IoError("checkpoint '" + path + "' not written: cannot create '" + temporary +
-                           "': " + ErrnoText(error));
-  }
-  if (!WriteAll(fd, *bytes)) {
-    const int error = errno;
-    ::close(fd);
-    return fail("cannot write '" + temporary + "'", error);
-  }
-  if (::fsync(fd) != 0) {
-    const int error = errno;
-    ::close(fd);
-    return fail("cannot fsync '" + temporary + "'", error);
-  }
-  if (::close(fd) != 0) return fail("cannot close '" + temporary + "'", errno);
-  if (::rename(temporary.c_str(), path.c_str()) != 0) {
-    return fail("cannot rename '" + temporary + "' to it", errno);
-  }
-  // The rename is durable only once the folder's entry is on disk.
-  const std::string folder = FolderOf(path);
-  const int folder_fd = ::open(folder.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (folder_fd < 0) {
-    const int error = errno;
-    return Status::IoError("checkpoint '" + path + "' written but its folder '" + folder +
-                           "' cannot be opened to fsync: " + ErrnoText(error));
-  }
-  const int fsync_result = ::fsync(folder_fd);
-  const int error = errno;
-  ::close(folder_fd);
-  if (fsync_result != 0) {
-    return Status::IoError("checkpoint '" + path + "' written but its folder '" + folder +
-                           "' cannot be fsynced: " + ErrnoText(error));
-  }
-  return Status::Ok();
-}
-
-Result<Checkpoint> LoadCheckpoint(const std::string& path,
-                                  const CheckpointExpectations& expectations) {
-  Result<std::string> bytes = ReadFile(path);
-  if (!bytes.ok()) return bytes.status();
-  return ParseCheckpoint(*bytes, path, expectations);
 }
 
 }  // namespace taxirl

@@ -12,6 +12,10 @@
 //
 // Thread safety: the functions are reentrant; concurrent saves to one path leave one
 // complete file (the last rename wins), never a mixture.
+//
+// The code is split by concept: common/crc32c.cc the checksum, common/checkpoint.cc the
+// struct <-> proto codec and the header, common/checkpoint_file.cc the files, through the
+// FileSystem seam (common/file_system.h) so tests inject failed writes and full disks.
 #pragma once
 
 #include <Eigen/Core>
@@ -25,6 +29,7 @@
 #include <vector>
 
 #include "common/actor_critic_net.h"
+#include "common/file_system.h"
 #include "common/optimizer.h"
 #include "common/status.h"
 #include "common/taxi_world.h"
@@ -39,6 +44,10 @@ inline constexpr char kCheckpointMagic[8] = {'T', 'A', 'X', 'I', 'R', 'L', 'C', 
 // size, so only this number tells the two apart.
 inline constexpr uint32_t kCheckpointFormatVersion = 1;
 inline constexpr size_t kCheckpointHeaderSize = 24;
+// No checkpoint file is larger: protobuf parses at most 2 GiB, and the largest network
+// (8 layers of 4096) with Adam's two state vectors stays below it. A bigger file (or a
+// device, a FIFO, a directory) is refused before a byte is read.
+inline constexpr uint64_t kMaxCheckpointBytes = uint64_t{2} << 30;
 
 // The run's counters at the moment of the checkpoint (the parameter server's, plus the
 // wall time).
@@ -106,7 +115,8 @@ Checkpoint MakeCheckpoint(const TrainOptions& options, Eigen::VectorXf weights,
 // rename over `path`, fsync of the folder. On failure `path` is left as it was (the old
 // checkpoint, or nothing) and the temporary file is removed. InvalidArgument if the
 // checkpoint breaks an invariant of the struct above; IoError if the system says no.
-Status SaveCheckpoint(const Checkpoint& checkpoint, const std::string& path);
+Status SaveCheckpoint(const Checkpoint& checkpoint, const std::string& path,
+                      FileSystem& file_system = PosixFileSystem());
 
 // What a caller requires of a checkpoint besides its own consistency, e.g. a learner
 // resuming a run with the same game and network.
@@ -116,12 +126,29 @@ struct CheckpointExpectations {
 };
 
 // Reads and checks `path`. Fails, with a message that names the path and what was wrong,
-// on a missing or unreadable file (IoError); a truncated file, wrong magic, a checksum
+// on a missing or unreadable file (IoError); a directory, a device, a FIFO or a file over
+// kMaxCheckpointBytes (InvalidArgument, nothing read, never a hang); a truncated file, wrong magic, a checksum
 // mismatch or a payload that does not parse (Corruption); another format version, an
 // invalid config, weights or optimiser state of the wrong size or not finite, or a game
 // or shape other than `expectations` asks for (InvalidArgument).
 Result<Checkpoint> LoadCheckpoint(const std::string& path,
-                                  const CheckpointExpectations& expectations = {});
+                                  const CheckpointExpectations& expectations = {},
+                                  FileSystem& file_system = PosixFileSystem());
+
+// What a run may do with a checkpoint file that already exists at its path.
+enum class ExistingCheckpoint {
+  kRefuse,  // a fresh run: an existing file is an error, so no earlier run's work is lost
+  kReuse,   // --resume (it is read) or --force (it is overwritten)
+};
+
+// Checks, at the start of a run, that its checkpoint can be written at the end: the
+// folder exists and accepts new files (tried, not guessed from permission bits; IoError
+// otherwise), and `path` is not an existing file unless `existing` is kReuse
+// (FailedPrecondition, naming the options that allow it). Then removes the temporary files an earlier, killed writer
+// of this same path left behind (`<path>.tmp.<pid>.<n>` of a process no longer alive).
+// Returns the number of temporary files removed through `removed` when not null.
+Status PrepareCheckpointPath(const std::string& path, ExistingCheckpoint existing,
+                             int* removed = nullptr, FileSystem& file_system = PosixFileSystem());
 
 // The in-memory forms of the file, for callers that move checkpoints other than through a
 // file (and for tests): the header and payload bytes, and their check. `origin` names the
@@ -129,9 +156,5 @@ Result<Checkpoint> LoadCheckpoint(const std::string& path,
 Result<std::string> SerializeCheckpoint(const Checkpoint& checkpoint);
 Result<Checkpoint> ParseCheckpoint(std::span<const char> bytes, const std::string& origin,
                                    const CheckpointExpectations& expectations = {});
-
-// CRC-32C (Castagnoli, reflected polynomial 0x82F63B78), as iSCSI and LevelDB use it;
-// Crc32c("123456789") == 0xE3069283.
-uint32_t Crc32c(std::span<const char> bytes);
 
 }  // namespace taxirl

@@ -1,9 +1,16 @@
 #include "common/cli.h"
 
+#include <algorithm>
 #include <cctype>
 #include <cstdlib>
 #include <iostream>
 #include <map>
+#include <set>
+#include <string_view>
+
+#include "common/config_file.h"
+
+extern char** environ;
 
 namespace taxirl::cli {
 
@@ -85,10 +92,113 @@ std::string EnvironmentSource(const CLI::App& app, const CLI::ParseError& error,
   return "";
 }
 
+// The file named by --config FILE or --config=FILE on the command line, if any.
+std::optional<std::string> ConfigPath(int argc, const char* const* argv) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string_view arg = argv[i];
+    if (arg == "--") break;
+    if (arg == "--config" && i + 1 < argc) return std::string(argv[i + 1]);
+    if (arg.rfind("--config=", 0) == 0) return std::string(arg.substr(9));
+  }
+  return std::nullopt;
+}
+
+// CLI11 silently skips config lines it does not know; SPEC 7 makes them errors.
+Status CheckConfigFile(const CLI::App& app, int argc, const char* const* argv) {
+  const std::optional<std::string> path = ConfigPath(argc, argv);
+  if (!path) return Status::Ok();
+  Result<std::string> text = ReadConfigFile(*path);
+  if (!text.ok()) return text.status();
+  std::set<std::string> known;
+  for (const CLI::Option* option : app.get_options()) {
+    if (option == app.get_help_ptr() || option == app.get_config_ptr()) continue;
+    for (const std::string& name : option->get_lnames()) known.insert(name);
+  }
+  return CheckConfigText(*text, "config file '" + *path + "'", known);
+}
+
+// Variables of the build and test scripts, not options of any program.
+constexpr std::string_view kNonOptionVariables[] = {"TAXIRL_NATIVE", "TAXIRL_WERROR",
+                                                    "TAXIRL_CONTAINER_TEST", "TAXIRL_IMAGE",
+                                                    "TAXIRL_BASE_IMAGE"};
+
+// An unknown TAXIRL_* variable is a warning (a typo would otherwise change nothing,
+// silently); a list option's variable with an empty item is an error, as the same value is
+// on the command line and in a config file.
+Status CheckEnvironment(const CLI::App& app) {
+  std::map<std::string, const CLI::Option*> known;
+  for (const CLI::Option* option : app.get_options()) {
+    if (!option->get_envname().empty()) known[option->get_envname()] = option;
+  }
+  for (char** entry = environ; entry != nullptr && *entry != nullptr; ++entry) {
+    const std::string_view variable = *entry;
+    if (variable.rfind("TAXIRL_", 0) != 0) continue;
+    const size_t equals = variable.find('=');
+    const std::string name(variable.substr(0, equals));
+    const std::string_view value =
+        equals == std::string_view::npos ? std::string_view() : variable.substr(equals + 1);
+    const auto option = known.find(name);
+    if (option == known.end()) {
+      if (std::find(std::begin(kNonOptionVariables), std::end(kNonOptionVariables), name) ==
+          std::end(kNonOptionVariables)) {
+        std::cerr << app.get_name() << ": warning: " << PrintableExcerpt(name)
+                  << " is not an option of " << app.get_name() << " (ignored)\n";
+      }
+      continue;
+    }
+    if (value.empty() || option->second->get_items_expected_max() <= 1) continue;
+    std::string_view items = value;
+    if (items.size() >= 2 && items.front() == '[' && items.back() == ']') {
+      items = items.substr(1, items.size() - 2);
+    }
+    size_t start = 0;
+    while (true) {
+      const size_t comma = std::min(items.find(',', start), items.size());
+      const std::string_view item = items.substr(start, comma - start);
+      if (item.find_first_not_of(" \t") == std::string_view::npos) {
+        return Status::InvalidArgument("--" + option->second->get_lnames().front() +
+                                       ": required a comma-separated list without empty items, "
+                                       "got '" + PrintableExcerpt(value) + "' (from " + name + ")");
+      }
+      if (comma == items.size()) break;
+      start = comma + 1;
+    }
+  }
+  return Status::Ok();
+}
+
 }  // namespace
+
+std::string ShortenHugeNumbers(const std::string& message) {
+  // CLI11's PositiveNumber and NonNegativeNumber print DBL_MAX with all its 309 digits.
+  constexpr size_t kLongest = 20;
+  std::string out;
+  size_t i = 0;
+  while (i < message.size()) {
+    size_t end = i;
+    while (end < message.size() &&
+           (std::isdigit(static_cast<unsigned char>(message[end])) || message[end] == '.')) {
+      ++end;
+    }
+    if (end == i) {
+      out += message[i++];
+      continue;
+    }
+    out += end - i > kLongest ? std::string("the largest number") : message.substr(i, end - i);
+    i = end;
+  }
+  return out;
+}
 
 std::optional<int> Parse(CLI::App* app, int argc, const char* const* argv) {
   BindEnvironment(app);
+  for (const Status& status : {CheckConfigFile(*app, argc, argv), CheckEnvironment(*app)}) {
+    if (!status.ok()) {
+      std::cerr << app->get_name() << ": error: " << status.message() << "\n"
+                << "Run '" << app->get_name() << " --help' for the options and what they accept.\n";
+      return kExitUsage;
+    }
+  }
   try {
     app->parse(argc, argv);
   } catch (const CLI::CallForHelp&) {
@@ -98,7 +208,8 @@ std::optional<int> Parse(CLI::App* app, int argc, const char* const* argv) {
     std::cout << app->help("", CLI::AppFormatMode::All);
     return kExitOk;
   } catch (const CLI::ParseError& error) {
-    std::cerr << app->get_name() << ": error: " << error.what() << EnvironmentSource(*app, error, argc, argv)
+    std::cerr << app->get_name() << ": error: " << ShortenHugeNumbers(error.what())
+              << EnvironmentSource(*app, error, argc, argv)
               << "\n"
               << "Run '" << app->get_name() << " --help' for the options and what they accept.\n";
     return kExitUsage;

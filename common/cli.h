@@ -55,7 +55,15 @@ CLI::Option* AddChoiceOption(CLI::App* app, const std::string& name,
 
 // Parses argv after binding every long option to its TAXIRL_* variable. Returns an exit
 // status when the program should stop now (help printed: 0; bad usage: 2), else nullopt.
+// Before CLI11 reads them, the --config file is checked line by line (common/
+// config_file.h: an unknown key or a malformed line is a usage error naming file and
+// line) and the environment is checked: an unknown TAXIRL_* variable is a warning on
+// stderr, a list option's variable with an empty item (TAXIRL_HIDDEN=,,) an error.
 std::optional<int> Parse(CLI::App* app, int argc, const char* const* argv);
+
+// `message` with every run of more than 20 digits written as "the largest number": no
+// 309-digit DBL_MAX in an error message.
+std::string ShortenHugeNumbers(const std::string& message);
 
 // The `--config` file format: one `option = value` per line, as printed at start.
 std::string EffectiveOptions(const CLI::App& app);

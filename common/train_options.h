@@ -4,11 +4,12 @@
 // 5-seed sweep behind them): invalid-action masking, rewards divided by 20, the `features`
 // input, one hidden layer of 256 ReLU units, RMSProp at 1.4e-3, t_max 20, entropy 0.01,
 // gradient clip 40.
-// `taxi train` and `taxi-learner` map the command line onto it with AddTrainOptions().
+// `taxi train` and `taxi-learner` map the command line onto it with AddTrainOptions()
+// (common/train_flags.h); this struct does not know the command-line library.
 #pragma once
 
-#include <CLI/CLI.hpp>
 #include <cstdint>
+#include <map>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -92,10 +93,11 @@ struct TrainOptions {
 
   // Says which field is wrong: "required X, got Y".
   Status Validate() const;
-};
 
-// Adds every TrainOptions field as an option of `app` (with cli::AddGameOptions for the
-// game). Does not add --config or --quiet (cli::AddStandardOptions does).
-void AddTrainOptions(CLI::App* app, TrainOptions* options);
+  // Every field as `option -> value`, named as the command-line option and written as the
+  // config file writes it ("algo" -> "a3c", "hidden" -> "[256]", "rainy" -> "off"): the
+  // options map of a checkpoint. tests/common/train_flags_test.cc holds it to the flags.
+  std::map<std::string, std::string> OptionValues() const;
+};
 
 }  // namespace taxirl

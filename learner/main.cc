@@ -8,9 +8,11 @@
 #include <cstdio>
 #include <iostream>
 
+#include "common/checkpoint.h"
 #include "common/cli.h"
+#include "common/curve_setup.h"
 #include "common/stop_signal.h"
-#include "common/train_options.h"
+#include "common/train_flags.h"
 #include "common/transport.h"
 #include "learner/learner_service.h"
 
@@ -22,11 +24,16 @@ int main(int argc, char** argv) {
   bool quiet = false;
   bool json = false;
   std::string log_level = "info";
+  bool insecure = false;
+  bool force = false;
   TrainOptions options;
   LearnerOptions learner;
   cli::AddStandardOptions(&app, &quiet);
   AddTrainOptions(&app, &options);
   AddLearnerOptions(&app, &learner);
+  app.add_flag("--insecure", insecure,
+               "Allow a plain (unauthenticated, unencrypted) bind to a non-loopback address");
+  app.add_flag("--force", force, "Overwrite an existing --checkpoint file (without --resume)");
   app.add_flag("--json", json, "End with one JSON object on stdout instead of the report");
   app.add_option("--log-level", log_level, "Log level on stderr")
       ->check(CLI::IsMember({"debug", "info", "warn", "error"}))
@@ -44,17 +51,37 @@ int main(int argc, char** argv) {
   spdlog::set_level(spdlog::level::from_str(log_level));
 
   ZmqServerOptions transport_options;
-  if (!learner.curve_key.empty()) {
-    auto keys = ReadCurveKeyPair(learner.curve_key);
-    auto allowed = ReadCurvePublicKeys(learner.curve_allowed);
-    for (const Status& status : {keys.status(), allowed.status()}) {
-      if (!status.ok()) {
-        std::cerr << "taxi-learner: error: " << status.message() << "\n";
-        return cli::kExitUsage;
-      }
+  Result<ServerSecurity> security = LoadServerSecurity(learner.curve_key, learner.curve_allowed);
+  if (!security.ok()) {
+    std::cerr << "taxi-learner: error: " << security.status().message() << "\n";
+    return cli::kExitUsage;
+  }
+  transport_options.security = *security;
+  if (Status status = CheckPlainBind(learner.bind, *security, insecure ? PlainBind::kAllowed
+                                                                      : PlainBind::kLocalOnly);
+      !status.ok()) {
+    std::cerr << "taxi-learner: error: " << status.message() << "\n";
+    return cli::kExitUsage;
+  }
+  if (insecure && !security->server_keys) {
+    spdlog::warn(fmt::runtime("--insecure: {} takes unauthenticated, unencrypted traffic; anyone "
+                              "who reaches it can change the model or stop the run"),
+                 learner.bind);
+  }
+  if (!options.checkpoint.empty()) {
+    const ExistingCheckpoint existing =
+        learner.resume || force ? ExistingCheckpoint::kReuse : ExistingCheckpoint::kRefuse;
+    int removed = 0;
+    if (Status status = PrepareCheckpointPath(options.checkpoint, existing, &removed);
+        !status.ok()) {
+      std::cerr << "taxi-learner: error: " << status.message() << "\n";
+      return status.code() == Status::Code::kFailedPrecondition ? cli::kExitUsage
+                                                                : cli::kExitFailure;
     }
-    transport_options.security.server_keys = *keys;
-    transport_options.security.allowed_client_keys = *allowed;
+    if (removed > 0) {
+      spdlog::info(fmt::runtime("removed {} partial temporary file(s) of {} left by a killed writer"),
+                   removed, options.checkpoint);
+    }
   }
   auto transport = BindZmqServer(learner.bind, transport_options);
   if (!transport.ok()) {

@@ -9,6 +9,7 @@
 #include <iostream>
 
 #include "common/cli.h"
+#include "common/curve_setup.h"
 #include "common/stop_signal.h"
 #include "common/transport.h"
 #include "worker/worker_service.h"
@@ -38,20 +39,12 @@ int main(int argc, char** argv) {
   spdlog::set_default_logger(spdlog::stderr_color_mt("taxirl"));
   spdlog::set_level(spdlog::level::from_str(log_level));
 
-  ClientSecurity security;
-  if (!options.curve_key.empty()) {
-    auto keys = ReadCurveKeyPair(options.curve_key);
-    auto server = ReadCurvePublicKeys(options.curve_server_key);
-    for (const Status& status : {keys.status(), server.status()}) {
-      if (!status.ok()) {
-        std::cerr << "taxi-worker: error: " << status.message() << "\n";
-        return cli::kExitUsage;
-      }
-    }
-    security.client_keys = *keys;
-    security.server_public_key = server->front();
+  Result<ClientSecurity> security = LoadClientSecurity(options.curve_key, options.curve_server_key);
+  if (!security.ok()) {
+    std::cerr << "taxi-worker: error: " << security.status().message() << "\n";
+    return cli::kExitUsage;
   }
-  auto transport = ConnectZmqClient(options.connect, security);
+  auto transport = ConnectZmqClient(options.connect, *security);
   if (!transport.ok()) {
     std::cerr << "taxi-worker: error: " << transport.status().message() << "\n";
     return cli::kExitFailure;

@@ -20,6 +20,7 @@
 
 #include "common/cli.h"
 #include "common/random.h"
+#include "common/train_flags.h"
 #include "common/transport.h"
 #include "common/wire_codec.h"
 #include "learner/learner_service.h"

@@ -10,6 +10,7 @@
 #include <fmt/format.h>
 
 #include "common/cli.h"
+#include "common/curve_setup.h"
 #include "common/transport.h"
 #include "common/wire_codec.h"
 #include "deploy/cli/commands.h"
@@ -26,33 +27,20 @@ int LearnerStatus(int argc, const char* const* argv) {
   cli::AddStandardOptions(&app, &quiet);
   app.add_option("--connect", endpoint, "The learner's endpoint")->capture_default_str();
   app.add_option("--timeout-ms", timeout_ms, "How long to wait for the answer")
-      ->check(CLI::PositiveNumber)
+      ->check(CLI::Range(int64_t{1}, int64_t{3'600'000}))
       ->capture_default_str();
   app.add_option("--curve-key", curve_key, "CURVE key pair of this client (taxi keygen)");
   app.add_option("--curve-server-key", curve_server_key, "The learner's public key file");
   app.add_flag("--json", json, "Print the stats as one JSON object");
   if (auto exit_code = cli::Parse(&app, argc, argv)) return *exit_code;
-  if (curve_key.empty() != curve_server_key.empty()) {
-    std::cerr << argv[0] << ": error: --curve-key and --curve-server-key: required both or "
-              << "neither, got only one\n";
-    return cli::kExitUsage;
-  }
   cli::PrintEffectiveOptions(app, quiet);
 
-  ClientSecurity security;
-  if (!curve_key.empty()) {
-    auto keys = ReadCurveKeyPair(curve_key);
-    auto server = ReadCurvePublicKeys(curve_server_key);
-    for (const Status& status : {keys.status(), server.status()}) {
-      if (!status.ok()) {
-        std::cerr << argv[0] << ": error: " << status.message() << "\n";
-        return cli::kExitUsage;
-      }
-    }
-    security.client_keys = *keys;
-    security.server_public_key = server->front();
+  Result<ClientSecurity> security = LoadClientSecurity(curve_key, curve_server_key);
+  if (!security.ok()) {
+    std::cerr << argv[0] << ": error: " << security.status().message() << "\n";
+    return cli::kExitUsage;
   }
-  auto client = ConnectZmqClient(endpoint, security);
+  auto client = ConnectZmqClient(endpoint, *security);
   if (!client.ok()) {
     std::cerr << argv[0] << ": " << client.status().message() << "\n";
     return cli::kExitFailure;

@@ -11,7 +11,7 @@
 
 #include "common/checkpoint.h"
 #include "common/cli.h"
-#include "common/train_options.h"
+#include "common/train_flags.h"
 #include "deploy/cli/commands.h"
 #include "deploy/cli/launcher.h"
 #include "learner/parameter_server.h"
@@ -186,8 +186,8 @@ int Train(int argc, const char* const* argv) {
   AddTrainOptions(&app, &options);
   app.add_flag("--in-process", in_process,
                "Run the learning rule and the optimiser in this process, without sockets");
-  app.add_option("--workers", workers, "Worker processes (distributed training)")
-      ->check(CLI::PositiveNumber)
+  app.add_option("--workers", workers, "Worker processes (distributed training), 1 to 256")
+      ->check(CLI::Range(1, 256))
       ->capture_default_str();
   app.add_flag("--json", json, "End with one JSON object on stdout instead of the report");
   if (auto exit_code = cli::Parse(&app, argc, argv)) return *exit_code;

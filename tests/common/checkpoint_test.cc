@@ -2,8 +2,6 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
-#include <signal.h>
-#include <sys/resource.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -18,6 +16,7 @@
 #include <vector>
 
 #include "common/actor_critic_net.h"
+#include "common/crc32c.h"
 #include "common/optimizer.h"
 #include "common/train_options.h"
 #include "learner/exact_score.h"
@@ -166,36 +165,6 @@ class CheckpointTest : public ::testing::Test {
 
   std::filesystem::path folder_;
 };
-
-TEST(Crc32cTest, MatchesTheStandardCheckValue) {
-  const std::string text = "123456789";
-  EXPECT_EQ(Crc32c(text), 0xE3069283u);
-  EXPECT_EQ(Crc32c(std::string()), 0u);
-  // 32 zero bytes: the iSCSI test vector (RFC 3720 B.4).
-  EXPECT_EQ(Crc32c(std::string(32, '\0')), 0x8A9136AAu);
-}
-
-// The bit-at-a-time definition, against the table and the hardware instruction, for every
-// length up to 64 and every start offset of 8 (the word loop and the byte tail).
-TEST(Crc32cTest, MatchesTheBitwiseDefinitionAtEveryLengthAndAlignment) {
-  auto bitwise = [](std::span<const char> bytes) {
-    uint32_t crc = 0xFFFFFFFFu;
-    for (char c : bytes) {
-      crc ^= static_cast<uint8_t>(c);
-      for (int bit = 0; bit < 8; ++bit) crc = (crc & 1u) ? (crc >> 1) ^ 0x82F63B78u : crc >> 1;
-    }
-    return crc ^ 0xFFFFFFFFu;
-  };
-  std::string data(80, '\0');
-  Rng rng(5);
-  for (char& c : data) c = static_cast<char>(rng.UniformInt(256));
-  for (size_t offset = 0; offset < 8; ++offset) {
-    for (size_t length = 0; length <= 64; ++length) {
-      const std::span<const char> bytes(data.data() + offset, length);
-      ASSERT_EQ(Crc32c(bytes), bitwise(bytes)) << "offset " << offset << ", length " << length;
-    }
-  }
-}
 
 TEST_F(CheckpointTest, RoundTripReproducesEveryFieldBitForBit) {
   const Checkpoint saved = SmallCheckpoint();
@@ -635,39 +604,6 @@ TEST_F(CheckpointTest, SaveIntoAMissingFolderFailsClearly) {
   EXPECT_EQ(status.code(), Status::Code::kIoError);
   EXPECT_THAT(status.message(), HasSubstr(path));
   EXPECT_THAT(status.message(), HasSubstr("No such file or directory"));
-}
-
-// A write that fails half way (the file-size limit stands in for a full disk; it stops
-// root as well) leaves the old checkpoint as it was and no temporary file behind.
-TEST_F(CheckpointTest, FailedWriteLeavesTheOldFileIntact) {
-  const std::string path = Path("run.ckpt");
-  Checkpoint old_checkpoint = SmallCheckpoint(Game::kClassic, {4});
-  ASSERT_TRUE(SaveCheckpoint(old_checkpoint, path).ok());
-  const std::string old_bytes = ReadBytes(path);
-  const Checkpoint bigger = SmallCheckpoint(Game::kClassic, {64, 64});
-  Result<std::string> bigger_bytes = SerializeCheckpoint(bigger);
-  ASSERT_TRUE(bigger_bytes.ok());
-  ASSERT_GT(bigger_bytes->size(), old_bytes.size() + 4096);
-
-  rlimit saved_limit{};
-  ASSERT_EQ(::getrlimit(RLIMIT_FSIZE, &saved_limit), 0);
-  auto* saved_handler = ::signal(SIGXFSZ, SIG_IGN);  // EFBIG instead of the signal
-  rlimit small_limit = saved_limit;
-  small_limit.rlim_cur = old_bytes.size() + 1024;
-  ASSERT_EQ(::setrlimit(RLIMIT_FSIZE, &small_limit), 0);
-  const Status status = SaveCheckpoint(bigger, path);
-  ASSERT_EQ(::setrlimit(RLIMIT_FSIZE, &saved_limit), 0);
-  ::signal(SIGXFSZ, saved_handler);
-
-  ASSERT_FALSE(status.ok());
-  EXPECT_EQ(status.code(), Status::Code::kIoError);
-  EXPECT_THAT(status.message(), HasSubstr("cannot write"));
-  EXPECT_THAT(status.message(), HasSubstr(path));
-  EXPECT_EQ(ReadBytes(path), old_bytes);
-  EXPECT_EQ(FolderEntries(), std::vector<std::string>{"run.ckpt"});
-  Result<Checkpoint> loaded = LoadCheckpoint(path);
-  ASSERT_TRUE(loaded.ok()) << loaded.status().ToString();
-  ExpectSameCheckpoint(old_checkpoint, *loaded);
 }
 
 }  // namespace

@@ -1,0 +1,119 @@
+#include "common/config_file.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <vector>
+
+#include "common/file_system.h"
+
+namespace taxirl {
+namespace {
+
+std::string_view Trim(std::string_view text) {
+  const size_t first = text.find_first_not_of(" \t\r");
+  if (first == std::string_view::npos) return {};
+  const size_t last = text.find_last_not_of(" \t\r");
+  return text.substr(first, last - first + 1);
+}
+
+bool IsKeyCharacter(char c) {
+  return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '-' ||
+         c == '_';
+}
+
+// Levenshtein distance, capped: only "is it within 2" matters for a suggestion.
+size_t EditDistance(std::string_view a, std::string_view b) {
+  std::vector<size_t> row(b.size() + 1);
+  for (size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (size_t i = 1; i <= a.size(); ++i) {
+    size_t diagonal = row[0];
+    row[0] = i;
+    for (size_t j = 1; j <= b.size(); ++j) {
+      const size_t above = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diagonal = above;
+    }
+  }
+  return row[b.size()];
+}
+
+std::string Suggestion(std::string_view key, const std::set<std::string>& known_options) {
+  std::string best;
+  size_t best_distance = 3;  // suggest only within 2 edits
+  for (const std::string& option : known_options) {
+    if (key.size() > option.size() + 2 || option.size() > key.size() + 2) continue;
+    const size_t distance = EditDistance(key, option);
+    if (distance < best_distance) {
+      best_distance = distance;
+      best = option;
+    }
+  }
+  return best.empty() ? "" : " (did you mean '" + best + "'?)";
+}
+
+}  // namespace
+
+std::string PrintableExcerpt(std::string_view text, size_t limit) {
+  std::string out;
+  for (char c : text.substr(0, limit)) {
+    if (c >= 0x20 && c < 0x7F) {
+      out += c;
+    } else {
+      char escaped[5];
+      std::snprintf(escaped, sizeof escaped, "\\x%02X", static_cast<unsigned char>(c));
+      out += escaped;
+    }
+  }
+  if (text.size() > limit) out += "...";
+  return out;
+}
+
+Status CheckConfigText(std::string_view text, const std::string& origin,
+                       const std::set<std::string>& known_options) {
+  int line_number = 0;
+  size_t start = 0;
+  while (start < text.size()) {
+    ++line_number;
+    const size_t end = std::min(text.find('\n', start), text.size());
+    const std::string_view raw = text.substr(start, end - start);
+    start = end + 1;
+    const std::string where = origin + " line " + std::to_string(line_number) + ": ";
+    for (char c : raw) {
+      const auto byte = static_cast<unsigned char>(c);
+      if ((byte < 0x20 && c != '\t' && c != '\r') || byte == 0x7F) {
+        return Status::InvalidArgument(where + "required text, got a control byte in '" +
+                                       PrintableExcerpt(raw) + "'");
+      }
+    }
+    const std::string_view line = Trim(raw);
+    if (line.empty() || line[0] == '#' || line[0] == ';') continue;
+    if (line.front() == '[') {
+      if (line == "[default]") continue;
+      return Status::InvalidArgument(where + "required `option = value`, got the section '" +
+                                     PrintableExcerpt(line) + "' (config files have none)");
+    }
+    const size_t equals = line.find('=');
+    if (equals == std::string_view::npos) {
+      return Status::InvalidArgument(where + "required `option = value`, got '" +
+                                     PrintableExcerpt(line) + "'");
+    }
+    const std::string_view key = Trim(line.substr(0, equals));
+    if (key.empty() || !std::all_of(key.begin(), key.end(), IsKeyCharacter)) {
+      return Status::InvalidArgument(where + "required an option name before '=', got '" +
+                                     PrintableExcerpt(key) + "'");
+    }
+    if (!known_options.contains(std::string(key))) {
+      return Status::InvalidArgument(where + "unknown option '" + PrintableExcerpt(key) + "'" +
+                                     Suggestion(key, known_options));
+    }
+  }
+  return Status::Ok();
+}
+
+Result<std::string> ReadConfigFile(const std::string& path) {
+  Result<std::string> text = PosixFileSystem().ReadRegularFile(path, kMaxConfigFileBytes);
+  if (!text.ok()) return Status::InvalidArgument("--config: " + text.status().message());
+  return text;
+}
+
+}  // namespace taxirl

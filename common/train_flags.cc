@@ -1,0 +1,90 @@
+#include "common/train_flags.h"
+
+#include "common/cli.h"
+
+namespace taxirl {
+
+void AddTrainOptions(CLI::App* app, TrainOptions* o) {
+  cli::AddChoiceOption(
+      app, "--algo", {{"a3c", Algorithm::kA3c}, {"a2c", Algorithm::kA2c}, {"vpg", Algorithm::kVpg}},
+      &o->algorithm,
+      "a3c: n-step actor-critic, asynchronous; a2c: the same, synchronous over "
+      "--a2c-envs environments; vpg: REINFORCE over whole episodes");
+  cli::AddGameOptions(app, &o->game);
+  app->add_option("--gamma", o->gamma, "Discount of the returns, in (0, 1)")->capture_default_str();
+  app->add_option("--seed", o->seed, "Seed of every random stream of the run")
+      ->capture_default_str();
+
+  cli::AddChoiceOption(app, "--encoding",
+                       {{"features", Encoding::kFeatures}, {"onehot", Encoding::kOneHot}},
+                       &o->encoding,
+                       "Network input: features (row, col, passenger, destination one-hots) or "
+                       "onehot (the state index)");
+  app->add_option("--hidden", o->hidden, "Hidden layer widths, comma-separated")
+      ->delimiter(',')
+      ->capture_default_str();
+  cli::AddChoiceOption(app, "--activation",
+                       {{"relu", Activation::kRelu}, {"tanh", Activation::kTanh}}, &o->activation,
+                       "Nonlinearity of the hidden layers");
+
+  cli::AddChoiceOption(app, "--optimizer",
+                       {{"rmsprop", OptimizerKind::kRmsProp},
+                        {"adam", OptimizerKind::kAdam},
+                        {"sgd", OptimizerKind::kSgd}},
+                       &o->optimizer, "Optimiser, held by the parameter server");
+  app->add_option("--learning-rate", o->learning_rate, "Learning rate at step 0")
+      ->capture_default_str();
+  cli::AddChoiceOption(app, "--lr-schedule",
+                       {{"constant", ScheduleKind::kConstant}, {"linear", ScheduleKind::kLinear}},
+                       &o->lr_schedule, "constant, or linear to 0 over --lr-decay-steps");
+  app->add_option("--lr-decay-steps", o->lr_decay_steps,
+                  "Env steps over which the linear schedule reaches 0 (0: --max-steps)")
+      ->capture_default_str();
+  app->add_option("--rmsprop-alpha", o->rmsprop_alpha, "RMSProp decay alpha, in [0, 1)")
+      ->capture_default_str();
+  app->add_option("--rmsprop-epsilon", o->rmsprop_epsilon, "RMSProp eps, under the square root")
+      ->capture_default_str();
+  app->add_option("--adam-beta1", o->adam_beta1, "Adam beta1")->capture_default_str();
+  app->add_option("--adam-beta2", o->adam_beta2, "Adam beta2")->capture_default_str();
+  app->add_option("--adam-epsilon", o->adam_epsilon, "Adam epsilon")->capture_default_str();
+  app->add_option("--grad-clip", o->grad_clip, "Global gradient-norm clip (0: off)")
+      ->capture_default_str();
+
+  app->add_option("--t-max", o->t_max, "a3c: steps per rollout")->capture_default_str();
+  app->add_option("--a2c-envs", o->a2c_envs, "a2c: environments per update")->capture_default_str();
+  app->add_option("--a2c-steps", o->a2c_steps, "a2c: steps per environment per update")
+      ->capture_default_str();
+  app->add_option("--vpg-episodes", o->vpg_episodes, "vpg: whole episodes per gradient")
+      ->capture_default_str();
+  cli::AddChoiceOption(app, "--vpg-baseline",
+                       {{"learned", Baseline::kLearned}, {"none", Baseline::kNone}},
+                       &o->vpg_baseline, "vpg: subtract a learned value baseline, or none");
+  app->add_option("--entropy-beta", o->entropy_beta, "Weight of the entropy bonus")
+      ->capture_default_str();
+  app->add_option("--value-coefficient", o->value_coefficient,
+                  "Weight c_v of the value loss (R - V)^2 / 2")
+      ->capture_default_str();
+  app->add_option("--reward-scale", o->reward_scale,
+                  "Rewards are multiplied by this inside the learner (scores are not)")
+      ->capture_default_str();
+  cli::AddChoiceOption(app, "--masking", {{"on", Masking::kOn}, {"off", Masking::kOff}},
+                       &o->masking, "Invalid-action masking in acting, loss and the greedy policy");
+
+  app->add_option("--max-steps", o->max_steps, "Stop after this many env steps (0: no limit)")
+      ->capture_default_str();
+  app->add_option("--max-seconds", o->max_seconds, "Stop after this wall time (0: no limit)")
+      ->capture_default_str();
+  app->add_option("--eval-interval", o->eval_interval,
+                  "Updates between exact checks of the greedy policy")
+      ->capture_default_str();
+  cli::AddChoiceOption(app, "--stop-when-solved",
+                       {{"yes", StopWhenSolved::kYes}, {"no", StopWhenSolved::kNo}},
+                       &o->stop_when_solved, "Stop at the first exact check with gap < 0.01");
+  app->add_option("--max-staleness", o->max_staleness,
+                  "Distributed: reject gradients more than this many versions old")
+      ->capture_default_str();
+  app->add_option("--checkpoint", o->checkpoint, "Save the final model to this file")
+      ->capture_default_str();
+}
+
+}  // namespace taxirl
