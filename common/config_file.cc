@@ -55,7 +55,9 @@ std::string Suggestion(std::string_view key, const std::set<std::string>& known_
 
 std::string PrintableExcerpt(std::string_view text, size_t limit) {
   std::string out;
-  for (char c : text.substr(0, limit)) {
+  size_t used = 0;
+  for (; used < text.size() && out.size() < limit; ++used) {
+    const char c = text[used];
     if (c >= 0x20 && c < 0x7F) {
       out += c;
     } else {
@@ -64,7 +66,7 @@ std::string PrintableExcerpt(std::string_view text, size_t limit) {
       out += escaped;
     }
   }
-  if (text.size() > limit) out += "...";
+  if (used < text.size()) out += "...";
   return out;
 }
 

@@ -31,7 +31,8 @@ Status CheckConfigText(std::string_view text, const std::string& origin,
 // The content of the config file at `path`: a regular file of at most kMaxConfigFileBytes.
 Result<std::string> ReadConfigFile(const std::string& path);
 
-// `text` cut to `limit` characters with non-printable bytes as \xNN, for messages.
+// `text` with non-printable bytes as \xNN, cut after about `limit` characters of output
+// ("..." marks the cut), for messages.
 std::string PrintableExcerpt(std::string_view text, size_t limit = 60);
 
 }  // namespace taxirl

@@ -35,7 +35,8 @@ RUN apt-get update \
  && rm -rf /var/lib/apt/lists/* /var/cache/apt/* /var/log/apt/* /var/log/dpkg.log
 RUN groupadd --system --gid 10001 taxirl \
  && useradd --system --uid 10001 --gid taxirl --home-dir /var/lib/taxirl --create-home \
-      --shell /usr/sbin/nologin taxirl
+      --shell /usr/sbin/nologin taxirl \
+ && install -d -o taxirl -g taxirl -m 0700 /etc/taxirl/keys
 COPY --from=build /build/deploy/taxi /build/learner/taxi-learner /build/worker/taxi-worker \
      /usr/local/bin/
 # Fails the build when the binaries need a shared library this stage does not have.
@@ -45,8 +46,10 @@ USER taxirl:taxirl
 # Checkpoints and metrics: a named volume (compose) or a PersistentVolumeClaim (k8s) here.
 WORKDIR /var/lib/taxirl
 EXPOSE 5555
-# Asks the learner over its own protocol; a worker container turns this off (compose) and
+# Asks the learner over its own protocol, with the status key when the keys are there (CURVE
+# on, as compose and Kubernetes run it); a worker container turns this off (compose) and
 # Kubernetes uses its own probes with the same command.
 HEALTHCHECK --interval=5s --timeout=4s --start-period=10s --retries=3 \
-  CMD ["taxi", "status", "--connect", "tcp://127.0.0.1:5555"]
-CMD ["taxi-learner", "--bind", "tcp://*:5555"]
+  CMD ["sh", "-c", "if [ -f /etc/taxirl/keys/status.key ]; then exec taxi status --connect tcp://127.0.0.1:5555 --curve-key /etc/taxirl/keys/status.key --curve-server-key /etc/taxirl/keys/learner.pub ; else exec taxi status --connect tcp://127.0.0.1:5555 ; fi"]
+# Plain TCP on loopback by default: a network bind needs keys (or --insecure), SPEC 6.
+CMD ["taxi-learner", "--bind", "tcp://127.0.0.1:5555"]

@@ -2,7 +2,8 @@
 # The real container test (issue 6): makes the local base image, builds the taxirl image,
 # runs `docker-compose up` with a learner and 2 workers on the classic game, scales to 3
 # workers mid-run and sees the learner count them, waits for the learner's report (solved),
-# checks that a bad TAXIRL_* value stops the learner with exit status 2 and a message in
+# checks that CURVE is on (workers train with keys, the health check passes, a client with
+# another key is refused), checks that a bad TAXIRL_* value stops the learner with exit status 2 and a message in
 # `docker-compose logs`, and ends with `docker-compose down -v`.
 #
 # Starts dockerd when none is running and stops it again at the end; when dockerd cannot
@@ -150,12 +151,24 @@ log "the learner counts 2 workers ($(elapsed))"
 step scale-to-3 120 "${compose[@]}" up -d --no-build --no-recreate --scale worker=3
 wait_for "the learner to count 3 workers" 120 alive 3
 log "the learner counts 3 workers ($(elapsed))"
-# The learner's own count, asked inside its container as the health check does (the
-# container's TAXIRL_JSON=true makes it one JSON object).
-status=$(timeout 30 docker exec "$learner" taxi status --quiet --connect tcp://127.0.0.1:5555) ||
+# CURVE is on: the health check passes (the status key is on the learner's list).
+health=$(docker inspect -f '{{.State.Health.Status}}' "$learner")
+[ "$health" = healthy ] || fail "the learner's health check says $health with CURVE on"
+# The learner's own count, asked inside its container as the health check does, with the
+# status key (the container's TAXIRL_JSON=true makes it one JSON object).
+keys=/etc/taxirl/keys
+status=$(timeout 30 docker exec "$learner" taxi status --quiet --connect tcp://127.0.0.1:5555 \
+  --curve-key $keys/status.key --curve-server-key $keys/learner.pub) ||
   fail "taxi status in the learner container failed: $status"
 log "taxi status in the learner container: $status"
 echo "$status" | grep -q '"workers_alive":3' || fail "taxi status does not count 3 workers"
+# A client with a key of its own, not on the list, gets no answer: CURVE refuses it.
+if timeout 30 docker exec "$learner" sh -c "taxi keygen --quiet --out /tmp/stranger --name x &&
+    taxi status --quiet --timeout-ms 2000 --connect tcp://127.0.0.1:5555 \
+      --curve-key /tmp/stranger/x.key --curve-server-key $keys/learner.pub" > /dev/null 2>&1; then
+  fail "a client whose key is not on the list was answered"
+fi
+log "a client with another key is refused"
 
 wait_for "the learner to finish" 900 \
   sh -c "[ \"\$(docker inspect -f '{{.State.Status}}' $learner)\" = exited ]"

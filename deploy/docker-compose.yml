@@ -8,6 +8,11 @@
 # set them in the shell or in deploy/.env (see deploy/.env.example). A variable left empty
 # means the program's own default; a bad value stops the container with exit status 2 and a
 # message naming the option, shown by `docker-compose logs`.
+#
+# Secure by default (SPEC 6): the learner binds a network address, so CURVE is on. The
+# one-shot `keys` service makes the key pairs once into the taxirl-keys volume (learner,
+# worker, status; kept across `down`, remade after `down -v`); the learner lets in the
+# worker key (every replica shares it) and the status key its health check uses.
 
 x-taxirl-image: &taxirl-image
   image: ${TAXIRL_IMAGE:-taxirl:latest}
@@ -21,6 +26,23 @@ x-taxirl-image: &taxirl-image
   init: true
 
 services:
+  keys:
+    <<: *taxirl-image
+    command:
+      - sh
+      - -ec
+      - >-
+        cd /etc/taxirl/keys;
+        for name in learner worker status; do
+        test -f $$name.key || taxi keygen --quiet --out /etc/taxirl/keys --name $$name;
+        done;
+        cat worker.pub status.pub > allowed.pub
+    volumes:
+      - taxirl-keys:/etc/taxirl/keys
+    restart: "no"
+    healthcheck:
+      disable: true
+
   learner:
     <<: *taxirl-image
     command: ["taxi-learner"]
@@ -30,6 +52,10 @@ services:
       TAXIRL_BIND: tcp://*:5555
       TAXIRL_CHECKPOINT: /var/lib/taxirl/learner.ckpt
       TAXIRL_RESUME: ${TAXIRL_RESUME:-true}
+      # CURVE on: the keys service's files. TAXIRL_INSECURE=true would allow plain TCP.
+      TAXIRL_CURVE_KEY: /etc/taxirl/keys/learner.key
+      TAXIRL_CURVE_ALLOWED: /etc/taxirl/keys/allowed.pub
+      TAXIRL_INSECURE: ${TAXIRL_INSECURE:-}
       # Every other option of taxi-learner; empty means its default. Not here: --workers
       # (the count a launcher started; with --scale the learner counts registrations).
       # What is trained, the network, the optimiser, the learning rule.
@@ -75,24 +101,35 @@ services:
       TAXIRL_HEARTBEAT_LIVENESS: ${TAXIRL_HEARTBEAT_LIVENESS:-}
       TAXIRL_CHECKPOINT_INTERVAL: ${TAXIRL_CHECKPOINT_INTERVAL:-}
       TAXIRL_METRICS: ${TAXIRL_METRICS:-}
-      TAXIRL_CURVE_KEY: ${TAXIRL_CURVE_KEY:-}
-      TAXIRL_CURVE_ALLOWED: ${TAXIRL_CURVE_ALLOWED:-}
       TAXIRL_PROGRESS_INTERVAL: ${TAXIRL_PROGRESS_INTERVAL:-}
       TAXIRL_JSON: ${TAXIRL_JSON:-}
       TAXIRL_LOG_LEVEL: ${TAXIRL_LOG_LEVEL:-}
       TAXIRL_QUIET: ${TAXIRL_QUIET:-}
     volumes:
       - taxirl-runs:/var/lib/taxirl
+      - taxirl-keys:/etc/taxirl/keys:ro
+    depends_on:
+      keys:
+        condition: service_completed_successfully
     # A finished run (exit 0) stays finished; a crash restarts and resumes from the
     # checkpoint. Bad options (exit 2) are retried a few times, then left for the logs.
     restart: on-failure:5
     # Time to write the final checkpoint and tell the workers to stop.
     stop_grace_period: 30s
-    # The image's HEALTHCHECK (`taxi status` over the learner's own protocol), spelled out
-    # so that the workers' wait below does not depend on the image.
+    # The image's HEALTHCHECK (`taxi status` over the learner's own protocol, with the
+    # status key), spelled out so that the workers' wait below does not depend on the image.
     # Every 2 s: the first check decides when the workers start.
     healthcheck:
-      test: ["CMD", "taxi", "status", "--connect", "tcp://127.0.0.1:5555"]
+      test:
+        - CMD
+        - taxi
+        - status
+        - --connect
+        - tcp://127.0.0.1:5555
+        - --curve-key
+        - /etc/taxirl/keys/status.key
+        - --curve-server-key
+        - /etc/taxirl/keys/learner.pub
       interval: 2s
       timeout: 4s
       start_period: 10s
@@ -117,12 +154,15 @@ services:
       # Every other option of taxi-worker except --id (default: host and pid, unique per
       # replica); TAXIRL_WORKER_* where the learner has an option of the same name.
       TAXIRL_GRADIENT_ENCODING: ${TAXIRL_GRADIENT_ENCODING:-}
-      TAXIRL_CURVE_KEY: ${TAXIRL_WORKER_CURVE_KEY:-}
-      TAXIRL_CURVE_SERVER_KEY: ${TAXIRL_CURVE_SERVER_KEY:-}
+      # CURVE on: the worker key on the learner's list and the learner's public key.
+      TAXIRL_CURVE_KEY: /etc/taxirl/keys/worker.key
+      TAXIRL_CURVE_SERVER_KEY: /etc/taxirl/keys/learner.pub
       TAXIRL_GIVE_UP_AFTER: ${TAXIRL_GIVE_UP_AFTER:-}
       TAXIRL_JSON: ${TAXIRL_WORKER_JSON:-}
       TAXIRL_LOG_LEVEL: ${TAXIRL_WORKER_LOG_LEVEL:-}
       TAXIRL_QUIET: ${TAXIRL_QUIET:-}
+    volumes:
+      - taxirl-keys:/etc/taxirl/keys:ro
     depends_on:
       learner:
         condition: service_healthy
@@ -141,3 +181,4 @@ services:
 
 volumes:
   taxirl-runs:
+  taxirl-keys:

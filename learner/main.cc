@@ -11,6 +11,7 @@
 #include "common/checkpoint.h"
 #include "common/cli.h"
 #include "common/curve_setup.h"
+#include "common/process_limits.h"
 #include "common/stop_signal.h"
 #include "common/train_flags.h"
 #include "common/transport.h"
@@ -50,6 +51,15 @@ int main(int argc, char** argv) {
   spdlog::set_default_logger(spdlog::stderr_color_mt("taxirl"));
   spdlog::set_level(spdlog::level::from_str(log_level));
 
+  // Connections cost descriptors; a checkpoint write must never be the one that fails.
+  if (Result<uint64_t> open_files = RaiseOpenFileLimit(kWantedOpenFiles); !open_files.ok()) {
+    spdlog::warn(fmt::runtime("cannot raise the open-file limit: {}"),
+                 open_files.status().message());
+  } else if (*open_files < 4096) {
+    spdlog::warn(fmt::runtime("open-file limit {}: about that many idle connections would "
+                              "block checkpoint writes (raise the hard limit, ulimit -Hn)"),
+                 *open_files);
+  }
   ZmqServerOptions transport_options;
   Result<ServerSecurity> security = LoadServerSecurity(learner.curve_key, learner.curve_allowed);
   if (!security.ok()) {
@@ -57,8 +67,8 @@ int main(int argc, char** argv) {
     return cli::kExitUsage;
   }
   transport_options.security = *security;
-  if (Status status = CheckPlainBind(learner.bind, *security, insecure ? PlainBind::kAllowed
-                                                                      : PlainBind::kLocalOnly);
+  if (Status status = CheckPlainBind(learner.bind, *security,
+                                     insecure ? PlainBind::kAllowed : PlainBind::kLocalOnly);
       !status.ok()) {
     std::cerr << "taxi-learner: error: " << status.message() << "\n";
     return cli::kExitUsage;
@@ -79,8 +89,9 @@ int main(int argc, char** argv) {
                                                                 : cli::kExitFailure;
     }
     if (removed > 0) {
-      spdlog::info(fmt::runtime("removed {} partial temporary file(s) of {} left by a killed writer"),
-                   removed, options.checkpoint);
+      spdlog::info(
+          fmt::runtime("removed {} partial temporary file(s) of {} left by a killed writer"),
+          removed, options.checkpoint);
     }
   }
   auto transport = BindZmqServer(learner.bind, transport_options);

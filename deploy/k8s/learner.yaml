@@ -56,16 +56,32 @@ spec:
               containerPort: 5555
               protocol: TCP
           # The same health command as the image's HEALTHCHECK: the learner answers over
-          # its own protocol.
+          # its own protocol, to the status key on its list.
           readinessProbe:
             exec:
-              command: ["taxi", "status", "--connect", "tcp://127.0.0.1:5555"]
+              command:
+                - taxi
+                - status
+                - --connect
+                - tcp://127.0.0.1:5555
+                - --curve-key
+                - /etc/taxirl/keys/status.key
+                - --curve-server-key
+                - /etc/taxirl/keys/learner.pub
             periodSeconds: 5
             timeoutSeconds: 4
             failureThreshold: 2
           livenessProbe:
             exec:
-              command: ["taxi", "status", "--connect", "tcp://127.0.0.1:5555"]
+              command:
+                - taxi
+                - status
+                - --connect
+                - tcp://127.0.0.1:5555
+                - --curve-key
+                - /etc/taxirl/keys/status.key
+                - --curve-server-key
+                - /etc/taxirl/keys/learner.pub
             initialDelaySeconds: 15
             periodSeconds: 10
             timeoutSeconds: 4
@@ -85,10 +101,18 @@ spec:
           volumeMounts:
             - name: runs
               mountPath: /var/lib/taxirl
+            - name: keys
+              mountPath: /etc/taxirl/keys
+              readOnly: true
       volumes:
         - name: runs
           persistentVolumeClaim:
             claimName: taxirl-runs
+        # Made once with the commands in README's Deploy section; readable by fsGroup only.
+        - name: keys
+          secret:
+            secretName: taxirl-keys
+            defaultMode: 0440
 ---
 # Workers reach the learner as tcp://learner:5555, as in docker-compose.
 apiVersion: v1

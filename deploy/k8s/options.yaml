@@ -14,6 +14,10 @@ data:
   TAXIRL_BIND: "tcp://*:5555"
   TAXIRL_CHECKPOINT: /var/lib/taxirl/learner.ckpt
   TAXIRL_RESUME: "true"
+  # CURVE on (SPEC 6): the files of the taxirl-keys Secret (README, Deploy). The learner
+  # lets in the worker key and the status key of its probes.
+  TAXIRL_CURVE_KEY: /etc/taxirl/keys/learner.key
+  TAXIRL_CURVE_ALLOWED: /etc/taxirl/keys/allowed.pub
   TAXIRL_ALGO: a3c
   TAXIRL_GAME: three
   TAXIRL_RAINY: ""
@@ -40,5 +44,7 @@ metadata:
 data:
   # The learner's Service. No seed or id: each replica picks its own.
   TAXIRL_CONNECT: tcp://learner:5555
+  TAXIRL_CURVE_KEY: /etc/taxirl/keys/worker.key
+  TAXIRL_CURVE_SERVER_KEY: /etc/taxirl/keys/learner.pub
   TAXIRL_GIVE_UP_AFTER: ""
   TAXIRL_LOG_LEVEL: ""

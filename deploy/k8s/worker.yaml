@@ -23,6 +23,7 @@ spec:
         runAsNonRoot: true
         runAsUser: 10001
         runAsGroup: 10001
+        fsGroup: 10001
         seccompProfile:
           type: RuntimeDefault
       topologySpreadConstraints:
@@ -60,3 +61,13 @@ spec:
             readOnlyRootFilesystem: true
             capabilities:
               drop: ["ALL"]
+          volumeMounts:
+            - name: keys
+              mountPath: /etc/taxirl/keys
+              readOnly: true
+      volumes:
+        # The worker key and the learner's public key (README, Deploy).
+        - name: keys
+          secret:
+            secretName: taxirl-keys
+            defaultMode: 0440

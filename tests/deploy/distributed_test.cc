@@ -214,6 +214,48 @@ TEST_F(DistributedTest, LearnerAndTwoWorkersSolveClassic) {
   EXPECT_GT(JsonNumber(a->out(), "applied"), 0);
 }
 
+// Issue 11 rows 1 and 11: with CURVE on, as the deployments run it, a worker trains to
+// solved, the health check (taxi status with the status key on the list) answers, and a
+// client with a key of its own is refused.
+TEST_F(DistributedTest, WithCurveOnAWorkerSolvesTheHealthCheckPassesAndStrangersAreRefused) {
+  const std::string keys = (folder_ / "keys").string();
+  for (const char* name : {"learner", "worker", "status", "stranger"}) {
+    ASSERT_TRUE(Start(kTaxi, {"keygen", "--quiet", "--out", keys, "--name", name})
+                    ->ExitsCleanly(seconds(30)));
+  }
+  const std::string allowed = keys + "/allowed.pub";
+  {
+    std::ofstream list(allowed);
+    for (const char* name : {"worker", "status"}) {
+      std::ifstream pub(keys + "/" + name + ".pub");
+      list << pub.rdbuf();
+    }
+  }
+  Process* learner =
+      StartLearner({"--game", "classic", "--seed", "1", "--max-steps", "600000", "--curve-key",
+                    keys + "/learner.key", "--curve-allowed", allowed});
+  // The checks first: the learner waits for a worker, so it is still there to be asked.
+  const auto status = [&](const std::string& key) {
+    return Start(kTaxi, {"status", "--quiet", "--json", "--timeout-ms", "1500", "--connect",
+                         endpoint_, "--curve-key", keys + "/" + key + ".key", "--curve-server-key",
+                         keys + "/learner.pub"});
+  };
+  Process* health = status("status");
+  ASSERT_TRUE(health->ExitsCleanly(seconds(30))) << health->err();
+  EXPECT_EQ(JsonField(health->out(), "game"), "\"classic\"") << health->out();
+  Process* stranger = status("stranger");
+  const std::optional<int> refused = stranger->Wait(seconds(30));
+  ASSERT_TRUE(refused.has_value());
+  EXPECT_TRUE(WIFEXITED(*refused) && WEXITSTATUS(*refused) == 1) << stranger->err();
+  EXPECT_EQ(stranger->out(), "") << "a key not on the list got an answer";
+  Process* worker = StartWorker(
+      1, {"--curve-key", keys + "/worker.key", "--curve-server-key", keys + "/learner.pub"});
+  ASSERT_TRUE(learner->ExitsCleanly(seconds(120))) << learner->err();
+  const std::string report = learner->out();
+  EXPECT_EQ(JsonField(report, "solved"), "true") << report;
+  EXPECT_TRUE(worker->ExitsCleanly(seconds(10))) << worker->err();
+}
+
 TEST_F(DistributedTest, LateJoinerAndAKilledWorkerStillSolveAndTheCountFollows) {
   // Three passengers: long enough (~9,000 updates) for the kill and the join to happen
   // mid-run.

@@ -1,8 +1,10 @@
 #!/usr/bin/python3
 """Strict offline checker for Kubernetes manifests (no cluster, no network).
 
-Usage: /usr/bin/python3 tests/deploy/k8s_schema_check.py PATH...   (PATH: a file, a folder
-of *.yaml / *.yml, or - for standard input, e.g. the output of `kubectl kustomize`)
+Usage: /usr/bin/python3 tests/deploy/k8s_schema_check.py [--external KIND/NAME]... PATH...
+(PATH: a file, a folder of *.yaml / *.yml, or - for standard input, e.g. the output of
+`kubectl kustomize`; --external names an object made outside the manifests, such as the
+Secret of CURVE keys that `kubectl create secret` makes, which pods may refer to)
 
 Walks every document with the model classes of Debian's python3-kubernetes (API ~1.22):
 each object's fields are looked up in the class's `openapi_types` / `attribute_map`, so it
@@ -187,8 +189,9 @@ def references(pod_spec):
     return refs
 
 
-def cross_check(objects):
-    """Checks between objects; `objects` is a list of (label, document) of valid objects."""
+def cross_check(objects, external=()):
+    """Checks between objects; `objects` is a list of (label, document) of valid objects,
+    `external` the (kind, name) made outside them, which any namespace may refer to."""
     problems = []
     present = {(doc["kind"], (doc.get("metadata") or {}).get("namespace"),
                 doc["metadata"]["name"]) for _, doc in objects}
@@ -207,7 +210,7 @@ def cross_check(objects):
                 problems.append(f"{label}: .spec.selector.matchLabels {wanted} does not "
                                 f"select the pod template's labels {labels}")
         for kind, name in references(template.get("spec") or {}):
-            if (kind, namespace, name) not in present:
+            if (kind, namespace, name) not in present and (kind, name) not in external:
                 problems.append(f"{label}: refers to {kind} {name!r}, which is not among "
                                 f"the checked objects")
     for label, doc in objects:
@@ -270,9 +273,24 @@ def main(argv):
     if len(argv) < 2 or argv[1] in {"-h", "--help"}:
         print(__doc__.strip(), file=sys.stderr)
         return 2 if len(argv) < 2 else 0
+    external, paths, args = set(), [], argv[1:]
+    while args:
+        if args[0] == "--external":
+            if len(args) < 2 or "/" not in args[1]:
+                print("--external: required KIND/NAME, e.g. Secret/taxirl-keys", file=sys.stderr)
+                return 2
+            kind, name = args[1].split("/", 1)
+            external.add((kind, name))
+            args = args[2:]
+        else:
+            paths.append(args[0])
+            args = args[1:]
+    if not paths:
+        print(__doc__.strip(), file=sys.stderr)
+        return 2
     kinds = known_kinds()
     passed, failed, objects, cross_problems = 0, 0, [], []
-    for path in expand(argv[1:]):
+    for path in expand(paths):
         try:
             text = sys.stdin.read() if path == "-" else open(path, encoding="utf-8").read()
             documents = list(yaml.load_all(text, Loader=UniqueKeyLoader))
@@ -311,7 +329,7 @@ def main(argv):
                 passed += 1
                 if kind != "Kustomization":
                     objects.append((label, document))
-    cross_problems = cross_check(objects)
+    cross_problems = cross_check(objects, external)
     for problem in cross_problems:
         print(f"{problem}")
     print(f"{passed} passed, {failed} failed, {len(cross_problems)} cross-object problems")

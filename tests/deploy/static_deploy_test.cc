@@ -5,9 +5,7 @@
 // A missing tool is a failure that names the package, never a skip.
 #include <fcntl.h>
 #include <gtest/gtest.h>
-#include <netinet/in.h>
 #include <signal.h>
-#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -294,8 +292,29 @@ std::string ComposeUnescape(std::string text) {
 const fs::path kCompose = kSource / "deploy/docker-compose.yml";
 const fs::path kK8s = kSource / "deploy/k8s";
 const fs::path kDockerfile = kSource / "deploy/Dockerfile";
-const std::vector<std::string> kHealthCommand = {"taxi", "status", "--connect",
-                                                 "tcp://127.0.0.1:5555"};
+// CURVE is on in every deployment (issue 11): the health check is a client with the status
+// key, which the learner's list lets in.
+constexpr char kKeysFolder[] = "/etc/taxirl/keys";
+const std::vector<std::string> kHealthCommand = {
+    "taxi",         "status", "--connect", "tcp://127.0.0.1:5555",
+    "--curve-key",  "/etc/taxirl/keys/status.key",
+    "--curve-server-key", "/etc/taxirl/keys/learner.pub"};
+
+// No plain bind to an address other machines reach (SPEC 6): a non-loopback TAXIRL_BIND
+// comes with CURVE keys and without --insecure.
+void ExpectCurveOnForNetworkBinds(const std::map<std::string, std::string>& variables,
+                                  const std::string& where) {
+  const auto value = [&](const std::string& name) {
+    const auto found = variables.find(name);
+    return found == variables.end() ? std::string() : found->second;
+  };
+  const std::string bind = value("TAXIRL_BIND");
+  if (bind.rfind("tcp://127.", 0) == 0 || bind.rfind("ipc://", 0) == 0) return;
+  EXPECT_FALSE(value("TAXIRL_CURVE_KEY").empty()) << where << ": plain bind to " << bind;
+  EXPECT_FALSE(value("TAXIRL_CURVE_ALLOWED").empty()) << where << ": no allow-list";
+  EXPECT_TRUE(value("TAXIRL_INSECURE").empty() || value("TAXIRL_INSECURE") == "false")
+      << where << ": --insecure";
+}
 
 // ---------------------------------------------------------------------------------------
 // docker-compose
@@ -305,7 +324,7 @@ TEST(ComposeFile, ConfigAcceptsTheFile) {
   RunResult result = ComposeConfig(kCompose, {}, {"-q"});
   EXPECT_EQ(result.exit_code, 0) << result.both();
   result = ComposeConfig(kCompose, {}, {"--services"});
-  EXPECT_EQ(result.out, "learner\nworker\n") << result.both();
+  EXPECT_EQ(result.out, "keys\nlearner\nworker\n") << result.both();
 }
 
 TEST(ComposeFile, ConfigRejectsBrokenCopies) {
@@ -357,6 +376,34 @@ TEST(ComposeFile, WorkersFindAHealthyLearnerByServiceNameAndScale) {
   EXPECT_EQ(test.front(), "CMD");
   EXPECT_EQ(std::vector<std::string>(test.begin() + 1, test.end()), kHealthCommand);
   EXPECT_EQ(worker.at("healthcheck.test[0]"), "NONE") << "the image's check is for a learner";
+
+  // CURVE on: the keys service fills a volume once, the learner waits for it, and every
+  // key file the services name is in that volume, mounted read-only.
+  const Flat keys = Under(flat, "0.services.keys");
+  ASSERT_FALSE(keys.empty()) << "no one-shot keys service";
+  const std::string key_script = keys.at("command[2]");
+  for (const char* name : {"learner", "worker", "status"}) {
+    EXPECT_NE(key_script.find(name), std::string::npos) << key_script;
+  }
+  EXPECT_NE(key_script.find("allowed.pub"), std::string::npos) << key_script;
+  EXPECT_EQ(learner.at("depends_on.keys.condition"), "service_completed_successfully");
+  std::map<std::string, std::string> learner_variables, worker_variables;
+  for (const auto& [path, value] : Under(learner, "environment")) learner_variables[path] = value;
+  for (const auto& [path, value] : Under(worker, "environment")) worker_variables[path] = value;
+  ExpectCurveOnForNetworkBinds(learner_variables, "compose learner");
+  for (const std::string& file :
+       {learner.at("environment.TAXIRL_CURVE_KEY"), learner.at("environment.TAXIRL_CURVE_ALLOWED"),
+        worker.at("environment.TAXIRL_CURVE_KEY"),
+        worker.at("environment.TAXIRL_CURVE_SERVER_KEY")}) {
+    EXPECT_EQ(fs::path(file).parent_path(), fs::path(kKeysFolder)) << file;
+  }
+  for (const Flat* service : {&learner, &worker}) {
+    bool mounted = false;
+    for (const std::string& mount : ListAt(*service, "volumes")) {
+      mounted |= mount == std::string("taxirl-keys:") + kKeysFolder + ":ro";
+    }
+    EXPECT_TRUE(mounted) << "the keys volume is not mounted read-only";
+  }
 
   // The checkpoint and the metrics live in a named volume, and a restart resumes.
   const std::string checkpoint = learner.at("environment.TAXIRL_CHECKPOINT");
@@ -418,9 +465,12 @@ TEST(Yamllint, RejectsBrokenCopies) {
 // ---------------------------------------------------------------------------------------
 // Kubernetes manifests
 
+// The CURVE keys' Secret is made by `kubectl create secret` (README, Deploy), never kept in
+// the repository: the one object pods may refer to that the manifests do not hold.
 RunResult CheckManifests(const std::vector<std::string>& paths) {
   std::vector<std::string> argv = {kPython,
-                                   (kSource / "tests/deploy/k8s_schema_check.py").string()};
+                                   (kSource / "tests/deploy/k8s_schema_check.py").string(),
+                                   "--external", "Secret/taxirl-keys"};
   argv.insert(argv.end(), paths.begin(), paths.end());
   return RunTool(argv);
 }
@@ -456,6 +506,8 @@ TEST(K8sManifests, CheckerRejectsBrokenManifests) {
        "refers to PersistentVolumeClaim 'taxirl-run'"},
       {"options.yaml", "name: taxirl-worker-options", "name: taxirl-workers-options",
        "refers to ConfigMap 'taxirl-worker-options'"},
+      {"worker.yaml", "secretName: taxirl-keys", "secretName: taxirl-key",
+       "refers to Secret 'taxirl-key'"},
       {"learner.yaml", "  selector:\n    app.kubernetes.io/name: taxirl\n",
        "  selector:\n    app.kubernetes.io/name: taxi\n", "selects no pod template"},
       {"kustomization.yaml", "  - worker.yaml\n", "", "worker.yaml is not in its resources"},
@@ -542,6 +594,35 @@ TEST(K8sManifests, OneLearnerWithProbesAClaimAndLimitsAndWorkersThatFindIt) {
   EXPECT_EQ(options.at("data.TAXIRL_BIND"), "tcp://*:" + learner.at(c + "ports[0].containerPort"));
   EXPECT_FALSE(worker_options.count("data.TAXIRL_SEED"));
   EXPECT_FALSE(worker_options.count("data.TAXIRL_ID"));
+
+  // CURVE on: both pods mount the keys Secret read-only where the options point.
+  std::map<std::string, std::string> variables;
+  for (const auto& [path, value] : Under(options, "data")) variables[path] = value;
+  ExpectCurveOnForNetworkBinds(variables, "k8s learner");
+  for (const std::string& file :
+       {options.at("data.TAXIRL_CURVE_KEY"), options.at("data.TAXIRL_CURVE_ALLOWED"),
+        worker_options.at("data.TAXIRL_CURVE_KEY"),
+        worker_options.at("data.TAXIRL_CURVE_SERVER_KEY")}) {
+    EXPECT_EQ(fs::path(file).parent_path(), fs::path(kKeysFolder)) << file;
+  }
+  for (const Flat* pod : {&learner, &worker}) {
+    std::string volume;
+    for (int i = 0; pod->count(c + "volumeMounts[" + std::to_string(i) + "].mountPath"); ++i) {
+      const std::string mount = c + "volumeMounts[" + std::to_string(i) + "].";
+      if (pod->at(mount + "mountPath") != kKeysFolder) continue;
+      EXPECT_EQ(pod->at(mount + "readOnly"), "true");
+      volume = pod->at(mount + "name");
+    }
+    ASSERT_FALSE(volume.empty()) << "the keys are not mounted at " << kKeysFolder;
+    bool from_secret = false;
+    const std::string v = "spec.template.spec.volumes[";
+    for (int i = 0; pod->count(v + std::to_string(i) + "].name"); ++i) {
+      if (pod->at(v + std::to_string(i) + "].name") != volume) continue;
+      from_secret = pod->count(v + std::to_string(i) + "].secret.secretName") &&
+                    pod->at(v + std::to_string(i) + "].secret.secretName") == "taxirl-keys";
+    }
+    EXPECT_TRUE(from_secret) << "the keys volume is not the taxirl-keys Secret";
+  }
 }
 
 // ---------------------------------------------------------------------------------------
@@ -742,22 +823,6 @@ TEST(Dockerfile, RuntimeStageInstallsEveryLibraryTheProgramsLink) {
 // ---------------------------------------------------------------------------------------
 // The compose topology as plain processes
 
-// A TCP port free on 127.0.0.1 right now (the learner binds it a moment later).
-int FreePort() {
-  const int fd = socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in address{};
-  address.sin_family = AF_INET;
-  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  socklen_t length = sizeof(address);
-  int port = -1;
-  if (bind(fd, reinterpret_cast<sockaddr*>(&address), sizeof(address)) == 0 &&
-      getsockname(fd, reinterpret_cast<sockaddr*>(&address), &length) == 0) {
-    port = ntohs(address.sin_port);
-  }
-  close(fd);
-  return port;
-}
-
 // One compose service as a plain process: its command and its environment.
 struct ServiceProcess {
   std::vector<std::string> command;
@@ -805,7 +870,9 @@ TEST(ComposeTopology, EveryComposeVariableIsAnOptionAndEveryOptionAVariable) {
   const Flat config = ComposeRunConfig();
   // Options a compose service must not set for all replicas or that mean nothing there.
   const std::map<std::string, std::set<std::string>> not_in_compose = {
-      {"learner", {"help", "config", "workers"}}, {"worker", {"help", "config", "id", "seed"}}};
+      // --force would overwrite the volume's checkpoint at every restart.
+      {"learner", {"help", "config", "workers", "force"}},
+      {"worker", {"help", "config", "id", "seed"}}};
   for (const auto& [service, program] :
        {std::pair<std::string, fs::path>{"learner", kLearner}, {"worker", kWorker}}) {
     SCOPED_TRACE(service);
@@ -832,21 +899,36 @@ TEST(ComposeTopology, EveryComposeVariableIsAnOptionAndEveryOptionAVariable) {
   }
 }
 
+// The build folders first on PATH: the programs a container has in /usr/local/bin.
+Environment WithProgramsOnPath(Environment env) {
+  env["PATH"] = (kBinary / "learner").string() + ":" + (kBinary / "worker").string() + ":" +
+                (kBinary / "deploy").string() + ":" + env["PATH"];
+  return env;
+}
+
 // Runs a compose service's command with its environment, the build folders on PATH.
 std::unique_ptr<Child> StartService(const ServiceProcess& process, const fs::path& logs,
                                     const std::string& name) {
   Environment env = CleanEnvironment();
   for (const auto& [variable, value] : process.environment) env[variable] = value;
-  env["PATH"] = (kBinary / "learner").string() + ":" + (kBinary / "worker").string() + ":" +
-                (kBinary / "deploy").string() + ":" + env["PATH"];
+  env = WithProgramsOnPath(env);
   return std::make_unique<Child>(process.command, env, logs / (name + ".out"),
                                  logs / (name + ".err"));
 }
 
+// `text` with every `from` replaced by `to`.
+std::string ReplaceAll(std::string text, const std::string& from, const std::string& to) {
+  for (size_t at = text.find(from); at != std::string::npos; at = text.find(from, at + to.size())) {
+    text.replace(at, from.size(), to);
+  }
+  return text;
+}
+
 // The compose services as plain processes, with what only a container has replaced: its
-// own network namespace and the volume. The learner binds loopback on a free port instead
-// of *:5555, the workers connect there instead of learner:5555, and the checkpoint goes to
-// `dir` instead of the volume.
+// own network namespace and the volumes. The keys service's own script makes the CURVE
+// keys into `dir`/keys instead of the keys volume; the learner binds loopback on a port of
+// its choosing (port 0, read back from its log) instead of *:5555, the workers connect
+// there instead of learner:5555, and the checkpoint goes to `dir` instead of the volume.
 struct Topology {
   ServiceProcess learner;
   ServiceProcess worker;
@@ -860,27 +942,52 @@ Topology PlainProcessTopology(const fs::path& dir) {
   topology.learner = FromCompose(config, "learner");
   topology.worker = FromCompose(config, "worker");
   topology.replicas = std::stoi(config.at("0.services.worker.deploy.replicas"));
-  const int port = FreePort();
-  EXPECT_GT(port, 0);
-  const std::string endpoint = "tcp://127.0.0.1:" + std::to_string(port);
+
+  const fs::path keys = dir / "keys";
+  fs::create_directories(keys);
+  ServiceProcess key_service = FromCompose(config, "keys");
+  for (std::string& arg : key_service.command) arg = ReplaceAll(arg, kKeysFolder, keys.string());
+  const RunResult made = RunTool(key_service.command, WithProgramsOnPath(CleanEnvironment()));
+  EXPECT_EQ(made.exit_code, 0) << made.both();
+  for (ServiceProcess* process : {&topology.learner, &topology.worker}) {
+    for (auto& [variable, value] : process->environment) {
+      value = ReplaceAll(value, kKeysFolder, keys.string());
+    }
+  }
+
   Environment& learner_env = topology.learner.environment;
   EXPECT_EQ(learner_env["TAXIRL_BIND"], "tcp://*:5555");
   EXPECT_EQ(topology.worker.environment["TAXIRL_CONNECT"], "tcp://learner:5555");
-  learner_env["TAXIRL_BIND"] = endpoint;
-  topology.worker.environment["TAXIRL_CONNECT"] = endpoint;
+  learner_env["TAXIRL_BIND"] = "tcp://127.0.0.1:*";
   topology.checkpoint = dir / fs::path(learner_env["TAXIRL_CHECKPOINT"]).filename();
   learner_env["TAXIRL_CHECKPOINT"] = topology.checkpoint.string();
   return topology;
+}
+
+// The endpoint a learner started on port 0 logs once it listens, or "" at the deadline.
+std::string WaitForEndpoint(const Child& learner, Clock::time_point deadline) {
+  const std::regex listening(R"(listening on (tcp://127\.0\.0\.1:\d+))");
+  while (Clock::now() < deadline) {
+    std::smatch match;
+    const std::string log = learner.Stderr();
+    if (std::regex_search(log, match, listening)) return match[1];
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));  // polling the log file
+  }
+  return "";
 }
 
 // Runs the learner and `workers` workers until the learner exits; returns its report.
 std::string TrainToTheEnd(const Topology& topology, int workers, const fs::path& dir,
                           const std::string& name, std::string* learner_log = nullptr) {
   std::unique_ptr<Child> learner = StartService(topology.learner, dir, name + "-learner");
+  const std::string endpoint = WaitForEndpoint(*learner, Clock::now() + std::chrono::seconds(30));
+  EXPECT_FALSE(endpoint.empty()) << "the learner did not say where it listens:\n"
+                                 << learner->Stderr();
+  ServiceProcess worker = topology.worker;
+  worker.environment["TAXIRL_CONNECT"] = endpoint;
   std::vector<std::unique_ptr<Child>> worker_processes;
-  for (int i = 0; i < workers; ++i) {
-    worker_processes.push_back(
-        StartService(topology.worker, dir, name + "-worker" + std::to_string(i)));
+  for (int i = 0; i < workers && !endpoint.empty(); ++i) {
+    worker_processes.push_back(StartService(worker, dir, name + "-worker" + std::to_string(i)));
   }
   std::optional<int> learner_exit = learner->WaitUntil(Clock::now() + kTrainingTimeout);
   if (learner_log) *learner_log = learner->Stderr();
@@ -891,12 +998,13 @@ std::string TrainToTheEnd(const Topology& topology, int workers, const fs::path&
   // Workers leave by themselves once the learner says training is over, each with its own
   // seed (the effective options each prints at start).
   std::set<std::string> seeds;
-  for (auto& worker : worker_processes) {
-    std::optional<int> worker_exit = worker->WaitUntil(Clock::now() + std::chrono::seconds(30));
-    EXPECT_TRUE(worker_exit.has_value()) << "a worker did not stop:\n" << worker->Stderr();
-    EXPECT_EQ(worker_exit.value_or(-1), 0) << worker->Stderr();
+  for (auto& worker_process : worker_processes) {
+    std::optional<int> worker_exit =
+        worker_process->WaitUntil(Clock::now() + std::chrono::seconds(30));
+    EXPECT_TRUE(worker_exit.has_value()) << "a worker did not stop:\n" << worker_process->Stderr();
+    EXPECT_EQ(worker_exit.value_or(-1), 0) << worker_process->Stderr();
     std::smatch seed;
-    const std::string log = worker->Stderr();
+    const std::string log = worker_process->Stderr();
     if (std::regex_search(log, seed, std::regex(R"(\bseed=(\d+))"))) seeds.insert(seed[1]);
   }
   EXPECT_EQ(seeds.size(), worker_processes.size())

@@ -1,0 +1,144 @@
+// What the programs refuse at start, tried as a user or an attacker would (issue 11 rows 1,
+// 12, 14, 16, 19): each case is the real program, and each must fail at once with a clear
+// message and the SPEC 7 exit status, never abort, hang or go on silently.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <string>
+#include <vector>
+
+#include "tests/testing/program.h"
+
+namespace taxirl {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+using ::testing::Not;
+using testutil::kTaxiBinary;
+using testutil::ProgramResult;
+using testutil::RunProgram;
+
+constexpr char kLearner[] = TAXIRL_BINARY_DIR "/learner/taxi-learner";
+constexpr int kExitFailure = 1;
+constexpr int kExitUsage = 2;
+
+std::string ReadText(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+class StartChecksTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    std::string pattern = (fs::temp_directory_path() / "start_checks.XXXXXX").string();
+    ASSERT_NE(::mkdtemp(pattern.data()), nullptr);
+    dir_ = pattern;
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  // A learner that would train classic on loopback; the cases add what makes it refuse.
+  ProgramResult Learner(std::vector<std::string> args, std::vector<std::string> env = {}) {
+    std::vector<std::string> argv = {kLearner, "--quiet", "--game", "classic"};
+    argv.insert(argv.end(), args.begin(), args.end());
+    return RunProgram(argv, env, std::chrono::seconds(60));
+  }
+
+  fs::path dir_;
+};
+
+// Row 1: a plain bind to every interface was silently accepted.
+TEST_F(StartChecksTest, APlainNetworkBindIsRefusedWithHowToTurnCurveOn) {
+  for (const char* bind : {"tcp://0.0.0.0:0", "tcp://*:0"}) {
+    const ProgramResult result = Learner({"--bind", bind});
+    EXPECT_EQ(result.exit_code, kExitUsage) << bind << "\n" << result.err;
+    EXPECT_THAT(result.err, HasSubstr("taxi keygen"));
+    EXPECT_THAT(result.err, HasSubstr("--curve-key"));
+    EXPECT_THAT(result.err, HasSubstr("--insecure"));
+  }
+}
+
+// Row 19: an existing checkpoint was overwritten without a word.
+TEST_F(StartChecksTest, AnExistingCheckpointIsNotOverwrittenWithoutResumeOrForce) {
+  const fs::path checkpoint = dir_ / "run.ckpt";
+  std::ofstream(checkpoint) << "an earlier run's work";
+  const ProgramResult result =
+      Learner({"--bind", "tcp://127.0.0.1:*", "--checkpoint", checkpoint.string()});
+  EXPECT_EQ(result.exit_code, kExitUsage) << result.err;
+  EXPECT_THAT(result.err, HasSubstr("already exists"));
+  EXPECT_THAT(result.err, HasSubstr("--resume"));
+  EXPECT_THAT(result.err, HasSubstr("--force"));
+  EXPECT_EQ(ReadText(checkpoint), "an earlier run's work");
+}
+
+// Row 19: an unwritable checkpoint folder was reported only after the whole run.
+TEST_F(StartChecksTest, AnUnwritableCheckpointFolderIsReportedAtTheStart) {
+  for (const std::string& path :
+       {std::string("/proc/self/run.ckpt"), (dir_ / "no/such/folder/run.ckpt").string()}) {
+    const ProgramResult result = Learner({"--bind", "tcp://127.0.0.1:*", "--checkpoint", path});
+    EXPECT_EQ(result.exit_code, kExitFailure) << path << "\n" << result.err;
+    EXPECT_THAT(result.err, HasSubstr("could not be written at the end")) << path;
+  }
+}
+
+// Row 12: /dev/zero aborted with std::bad_alloc, a FIFO hung forever.
+TEST_F(StartChecksTest, EvalRefusesDevicesFifosAndFoldersWithoutAbortOrHang) {
+  const fs::path fifo = dir_ / "fifo.ckpt";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  for (const std::string& path : {std::string("/dev/zero"), fifo.string(), dir_.string()}) {
+    const ProgramResult result =
+        RunProgram({kTaxiBinary, "eval", "--checkpoint", path}, {}, std::chrono::seconds(60));
+    EXPECT_EQ(result.exit_code, kExitFailure) << path << "\n" << result.err;
+    EXPECT_THAT(result.err, HasSubstr("required a regular file")) << path;
+  }
+  const ProgramResult resumed =
+      Learner({"--bind", "tcp://127.0.0.1:*", "--resume", "--checkpoint", "/dev/zero"});
+  EXPECT_NE(resumed.exit_code, 0);
+  EXPECT_GT(resumed.exit_code, 0) << "killed by a signal";
+  EXPECT_THAT(resumed.err, Not(HasSubstr("bad_alloc")));
+}
+
+// Row 14: a misspelt key, random bytes and TAXIRL_HIDDEN=,, were silently ignored.
+TEST_F(StartChecksTest, BadConfigFilesAndVariablesAreUsageErrors) {
+  const fs::path misspelt = dir_ / "misspelt.ini";
+  std::ofstream(misspelt) << "game = classic\ngammma = 0.5\n";
+  ProgramResult result = Learner({"--config", misspelt.string()});
+  EXPECT_EQ(result.exit_code, kExitUsage) << result.err;
+  EXPECT_THAT(result.err, HasSubstr(misspelt.string() + "' line 2"));
+  EXPECT_THAT(result.err, HasSubstr("gammma"));
+
+  const fs::path noise = dir_ / "noise.ini";
+  std::string bytes;
+  for (int i = 0; i < 300; ++i) bytes += static_cast<char>((i * 131 + 7) % 256);
+  std::ofstream(noise, std::ios::binary) << bytes;
+  result = Learner({"--config", noise.string()});
+  EXPECT_EQ(result.exit_code, kExitUsage) << result.err;
+  EXPECT_THAT(result.err, HasSubstr("line 1"));
+
+  result = Learner({"--bind", "tcp://127.0.0.1:*"}, {"TAXIRL_HIDDEN=,,"});
+  EXPECT_EQ(result.exit_code, kExitUsage) << result.err;
+  EXPECT_THAT(result.err, HasSubstr("TAXIRL_HIDDEN"));
+
+  result = Learner({"--bind", "tcp://0.0.0.0:0"}, {"TAXIRL_GAMMMA=0.5"});
+  EXPECT_THAT(result.err, HasSubstr("warning: TAXIRL_GAMMMA is not an option"));
+}
+
+// Row 16: --workers 10000 forked until it failed; -1 printed a 310-digit number.
+TEST_F(StartChecksTest, WorkersOutsideTheStatedRangeAreRefusedReadably) {
+  for (const char* workers : {"10000", "-1", "0"}) {
+    const ProgramResult result = RunProgram({kTaxiBinary, "train", "--quiet", "--workers", workers},
+                                            {}, std::chrono::seconds(60));
+    EXPECT_EQ(result.exit_code, kExitUsage) << workers << "\n" << result.err;
+    EXPECT_THAT(result.err, HasSubstr("--workers"));
+    EXPECT_THAT(result.err, HasSubstr("256"));
+    EXPECT_LT(result.err.size(), 400u) << result.err;
+  }
+}
+
+}  // namespace
+}  // namespace taxirl
