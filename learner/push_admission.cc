@@ -1,0 +1,115 @@
+#include "learner/push_admission.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <vector>
+
+namespace taxirl {
+namespace {
+
+std::string Number(double value) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.6g", value);
+  return buffer;
+}
+
+}  // namespace
+
+PushLimits PushLimits::For(const TrainOptions& options, int max_rollouts_per_push) {
+  int64_t steps_per_rollout = 0;
+  switch (options.algorithm) {
+    case Algorithm::kA3c:
+      steps_per_rollout = options.t_max;
+      break;
+    case Algorithm::kA2c:
+      steps_per_rollout = int64_t{options.a2c_envs} * options.a2c_steps;
+      break;
+    case Algorithm::kVpg:
+      steps_per_rollout = int64_t{options.vpg_episodes} * options.game.time_limit;
+      break;
+  }
+  const RewardSettings& rewards = options.game.rewards;
+  const double lowest = std::min({rewards.step, rewards.delivery, rewards.illegal});
+  const double highest = std::max({rewards.step, rewards.delivery, rewards.illegal});
+  PushLimits limits;
+  limits.max_env_steps = steps_per_rollout * std::max(1, max_rollouts_per_push);
+  limits.min_episode_return = std::min(0.0, lowest) * options.game.time_limit;
+  limits.max_episode_return = std::max(0.0, highest) * options.game.time_limit;
+  return limits;
+}
+
+double StableNorm(std::span<const float> values) {
+  double largest = 0.0;
+  for (float value : values) {
+    if (!std::isfinite(value)) return INFINITY;
+    largest = std::max(largest, std::abs(static_cast<double>(value)));
+  }
+  if (largest == 0.0) return 0.0;
+  double sum = 0.0;
+  for (float value : values) {
+    const double scaled = static_cast<double>(value) / largest;
+    sum += scaled * scaled;
+  }
+  return largest * std::sqrt(sum);
+}
+
+PushAdmission::PushAdmission(const PushLimits& limits, const GradientRule& rule)
+    : limits_(limits), rule_(rule) {}
+
+Status PushAdmission::CheckCounters(int64_t env_steps, int64_t episodes,
+                                    double sum_of_returns) const {
+  if (env_steps < 1 || env_steps > limits_.max_env_steps) {
+    return Status::InvalidArgument("env steps: required 1 to " +
+                                   std::to_string(limits_.max_env_steps) +
+                                   " (what the rollouts hold), got " + std::to_string(env_steps));
+  }
+  if (episodes < 0 || episodes > env_steps) {
+    return Status::InvalidArgument("episodes: required 0 to the env steps (" +
+                                   std::to_string(env_steps) + "), got " +
+                                   std::to_string(episodes));
+  }
+  const double lowest = limits_.min_episode_return * static_cast<double>(episodes);
+  const double highest = limits_.max_episode_return * static_cast<double>(episodes);
+  if (!std::isfinite(sum_of_returns) || sum_of_returns < lowest || sum_of_returns > highest) {
+    return Status::InvalidArgument("sum of returns: required finite and in [" + Number(lowest) +
+                                   ", " + Number(highest) + "] for " + std::to_string(episodes) +
+                                   " episodes, got " + Number(sum_of_returns));
+  }
+  return Status::Ok();
+}
+
+double PushAdmission::MedianNorm() const {
+  if (recent_norms_.empty()) return 0.0;
+  std::vector<double> sorted(recent_norms_.begin(), recent_norms_.end());
+  const size_t middle = sorted.size() / 2;
+  std::nth_element(sorted.begin(), sorted.begin() + middle, sorted.end());
+  return sorted[middle];
+}
+
+Status PushAdmission::CheckGradient(std::span<const float> gradient, double* norm) {
+  const double value = StableNorm(gradient);
+  if (norm != nullptr) *norm = value;
+  if (!std::isfinite(value)) {
+    return Status::InvalidArgument("gradient: required finite values, got a value that is not");
+  }
+  if (accepted_ >= rule_.warmup) {
+    const double median = MedianNorm();
+    if (value > rule_.outlier_multiple * median) {
+      ++outliers_;
+      return Status::InvalidArgument("gradient norm " + Number(value) + ": required at most " +
+                                     Number(rule_.outlier_multiple) + " x the median " +
+                                     Number(median) + " of the last " +
+                                     std::to_string(recent_norms_.size()) + " accepted");
+    }
+  }
+  return Status::Ok();
+}
+
+void PushAdmission::Accepted(double norm) {
+  ++accepted_;
+  recent_norms_.push_back(norm);
+  if (static_cast<int>(recent_norms_.size()) > rule_.window) recent_norms_.pop_front();
+}
+
+}  // namespace taxirl

@@ -1,0 +1,79 @@
+// PushAdmission: the learner's rules for what one worker's gradient push may claim and
+// carry, so that no peer can stop, stall or poison a run (SPEC 6, issue 11 rows 2-5).
+//
+// Two kinds of checks, both before anything of the push is used:
+//   - Counters (CheckCounters): the env steps, episodes and sum of returns a push reports
+//     must fit what its rollouts can hold: env steps in [1, rollouts x steps per rollout],
+//     episodes in [0, env steps], the sum of returns finite and within episodes x the
+//     range of an episode's return (time limit x the smallest and largest reward of one
+//     step). A push that fails is rejected whole; its counters are never added.
+//   - The gradient (CheckGradient): every value finite, the L2 norm computed in double
+//     with scaling (no overflow at 1e30, no underflow), and the norm not an outlier. The
+//     rule: once `warmup` gradients were accepted, a gradient whose norm exceeds
+//     `outlier_multiple` x the median norm of the last `window` accepted ones is rejected.
+//     A real gradient's norm moves slowly as training goes; an injected one (all ones, 1e17)
+//     is orders of magnitude off. Accepted norms feed the window (Accepted()).
+//
+// The caller applies a push only after both checks said yes, and reports a rejected
+// gradient as rejected, never as applied.
+//
+// Thread safety: not thread-safe; the learner's one serving thread owns it.
+#pragma once
+
+#include <cstdint>
+#include <deque>
+#include <span>
+#include <string>
+
+#include "common/status.h"
+#include "common/train_options.h"
+
+namespace taxirl {
+
+struct PushLimits {
+  int64_t max_env_steps = 0;      // per push
+  double min_episode_return = 0;  // of one episode, in game rewards
+  double max_episode_return = 0;
+
+  // The limits for pushes of at most `max_rollouts_per_push` rollouts of `options`'
+  // learning rule: a3c t_max steps, a2c a2c_envs x a2c_steps, vpg vpg_episodes x time_limit.
+  static PushLimits For(const TrainOptions& options, int max_rollouts_per_push);
+};
+
+struct GradientRule {
+  int window = 64;                 // accepted norms the median is taken over
+  int warmup = 16;                 // accepted gradients before the outlier rule applies
+  double outlier_multiple = 10.0;  // reject a norm above this x the median
+};
+
+// The L2 norm of `values` in double, scaled by the largest magnitude so that neither the
+// squares nor their sum overflow; +inf when any value is not finite.
+double StableNorm(std::span<const float> values);
+
+class PushAdmission {
+ public:
+  PushAdmission(const PushLimits& limits, const GradientRule& rule);
+
+  // OK, or InvalidArgument saying which counter is out of what bound.
+  Status CheckCounters(int64_t env_steps, int64_t episodes, double sum_of_returns) const;
+
+  // OK (with the norm through `norm` when not null), or InvalidArgument: not finite, or an
+  // outlier by the rule above. Counts the outliers.
+  Status CheckGradient(std::span<const float> gradient, double* norm = nullptr);
+
+  // Feeds the norm of a gradient that was applied into the window.
+  void Accepted(double norm);
+
+  int64_t outliers() const { return outliers_; }
+  // The median of the window; 0 while it is empty.
+  double MedianNorm() const;
+
+ private:
+  PushLimits limits_;
+  GradientRule rule_;
+  std::deque<double> recent_norms_;
+  int64_t accepted_ = 0;
+  int64_t outliers_ = 0;
+};
+
+}  // namespace taxirl
