@@ -10,6 +10,8 @@ packages=(
 )
 # The deploy tests' tools (tests/deploy); TAXIRL_DEPS=build (the image's build stage) skips them.
 [ "${TAXIRL_DEPS:-all}" = build ] || packages+=(docker-compose yamllint python3-kubernetes)
+# The fuzz targets of tests/ci-stages.sh (issue 11): clang and its libFuzzer.
+[ "${TAXIRL_DEPS:-all}" = build ] || packages+=(clang-16 libfuzzer-16-dev)
 
 missing=()
 for package in "${packages[@]}"; do

@@ -14,3 +14,4 @@ ctest --test-dir build --output-on-failure --timeout 600 -j2
 if [ "${CI:-}" = true ] || [ "${TAXIRL_CONTAINER_TEST:-0}" = 1 ]; then
   bash deploy/container-test.sh
 fi
+if [ "${CI:-}" = true ]; then bash tests/ci-stages.sh; fi  # sanitizers, fuzzing (issue 11)

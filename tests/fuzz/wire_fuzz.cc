@@ -1,0 +1,40 @@
+// libFuzzer target: one frame from a peer through the learner's receive path (issue 11):
+// the envelope, then every message kind through the codec's checks, against the default
+// classic network. Nothing may crash, abort or read out of bounds (ASan+UBSan build).
+#include <cstddef>
+#include <cstdint>
+#include <string_view>
+
+#include "common/train_options.h"
+#include "common/wire_codec.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  using namespace taxirl;
+  static const TrainOptions kOptions = [] {
+    TrainOptions options;
+    options.game.game = Game::kClassic;
+    options.hidden = {16};
+    return options;
+  }();
+  static const NetworkShape kShape = kOptions.network_shape();
+  wire::Envelope envelope;
+  const std::string_view frame(reinterpret_cast<const char*>(data), size);
+  if (!DecodeEnvelope(frame, &envelope).ok()) return 0;
+  if (envelope.has_gradient_push()) {
+    Eigen::VectorXf gradient;
+    (void)DecodeGradient(kShape, envelope.gradient_push(), &gradient);
+    (void)CheckCounters(envelope.gradient_push().counters());
+  }
+  if (envelope.has_weights_reply()) {
+    Eigen::VectorXf weights;
+    (void)DecodeWeights(envelope.weights_reply(), kShape.num_parameters(), &weights);
+  }
+  if (envelope.has_register_reply()) {
+    const wire::RegisterReply& reply = envelope.register_reply();
+    (void)GameFromWire(reply.game());
+    (void)ShapeFromWire(reply.shape(), Game::kClassic);
+    TrainOptions options = kOptions;
+    (void)TrainOptionsFromWire(reply.options(), &options);
+  }
+  return 0;
+}
