@@ -127,8 +127,8 @@ struct CheckpointExpectations {
 
 // Reads and checks `path`. Fails, with a message that names the path and what was wrong,
 // on a missing or unreadable file (IoError); a directory, a device, a FIFO or a file over
-// kMaxCheckpointBytes (InvalidArgument, nothing read, never a hang); a truncated file, wrong magic, a checksum
-// mismatch or a payload that does not parse (Corruption); another format version, an
+// kMaxCheckpointBytes (InvalidArgument, nothing read, never a hang); a truncated file, wrong magic,
+// a checksum mismatch or a payload that does not parse (Corruption); another format version, an
 // invalid config, weights or optimiser state of the wrong size or not finite, or a game
 // or shape other than `expectations` asks for (InvalidArgument).
 Result<Checkpoint> LoadCheckpoint(const std::string& path,
@@ -144,9 +144,9 @@ enum class ExistingCheckpoint {
 // Checks, at the start of a run, that its checkpoint can be written at the end: the
 // folder exists and accepts new files (tried, not guessed from permission bits; IoError
 // otherwise), and `path` is not an existing file unless `existing` is kReuse
-// (FailedPrecondition, naming the options that allow it). Then removes the temporary files an earlier, killed writer
-// of this same path left behind (`<path>.tmp.<pid>.<n>` of a process no longer alive).
-// Returns the number of temporary files removed through `removed` when not null.
+// (FailedPrecondition, naming the options that allow it). Then removes the temporary files an
+// earlier, killed writer of this same path left behind (`<path>.tmp.<pid>.<n>` of a process no
+// longer alive). Returns the number of temporary files removed through `removed` when not null.
 Status PrepareCheckpointPath(const std::string& path, ExistingCheckpoint existing,
                              int* removed = nullptr, FileSystem& file_system = PosixFileSystem());
 

@@ -118,9 +118,8 @@ Status CheckConfigFile(const CLI::App& app, int argc, const char* const* argv) {
 }
 
 // Variables of the build and test scripts, not options of any program.
-constexpr std::string_view kNonOptionVariables[] = {"TAXIRL_NATIVE", "TAXIRL_WERROR",
-                                                    "TAXIRL_CONTAINER_TEST", "TAXIRL_IMAGE",
-                                                    "TAXIRL_BASE_IMAGE"};
+constexpr std::string_view kNonOptionVariables[] = {
+    "TAXIRL_NATIVE", "TAXIRL_WERROR", "TAXIRL_CONTAINER_TEST", "TAXIRL_IMAGE", "TAXIRL_BASE_IMAGE"};
 
 // An unknown TAXIRL_* variable is a warning (a typo would otherwise change nothing,
 // silently); a list option's variable with an empty item is an error, as the same value is
@@ -158,7 +157,8 @@ Status CheckEnvironment(const CLI::App& app) {
       if (item.find_first_not_of(" \t") == std::string_view::npos) {
         return Status::InvalidArgument("--" + option->second->get_lnames().front() +
                                        ": required a comma-separated list without empty items, "
-                                       "got '" + PrintableExcerpt(value) + "' (from " + name + ")");
+                                       "got '" +
+                                       PrintableExcerpt(value) + "' (from " + name + ")");
       }
       if (comma == items.size()) break;
       start = comma + 1;
@@ -209,8 +209,7 @@ std::optional<int> Parse(CLI::App* app, int argc, const char* const* argv) {
     return kExitOk;
   } catch (const CLI::ParseError& error) {
     std::cerr << app->get_name() << ": error: " << ShortenHugeNumbers(error.what())
-              << EnvironmentSource(*app, error, argc, argv)
-              << "\n"
+              << EnvironmentSource(*app, error, argc, argv) << "\n"
               << "Run '" << app->get_name() << " --help' for the options and what they accept.\n";
     return kExitUsage;
   }

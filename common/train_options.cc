@@ -1,10 +1,9 @@
 #include "common/train_options.h"
 
-#include <cmath>
 #include <charconv>
+#include <cmath>
 #include <cstdio>
 #include <string>
-
 
 namespace taxirl {
 

@@ -295,10 +295,14 @@ const fs::path kDockerfile = kSource / "deploy/Dockerfile";
 // CURVE is on in every deployment (issue 11): the health check is a client with the status
 // key, which the learner's list lets in.
 constexpr char kKeysFolder[] = "/etc/taxirl/keys";
-const std::vector<std::string> kHealthCommand = {
-    "taxi",         "status", "--connect", "tcp://127.0.0.1:5555",
-    "--curve-key",  "/etc/taxirl/keys/status.key",
-    "--curve-server-key", "/etc/taxirl/keys/learner.pub"};
+const std::vector<std::string> kHealthCommand = {"taxi",
+                                                 "status",
+                                                 "--connect",
+                                                 "tcp://127.0.0.1:5555",
+                                                 "--curve-key",
+                                                 "/etc/taxirl/keys/status.key",
+                                                 "--curve-server-key",
+                                                 "/etc/taxirl/keys/learner.pub"};
 
 // No plain bind to an address other machines reach (SPEC 6): a non-loopback TAXIRL_BIND
 // comes with CURVE keys and without --insecure.
@@ -468,8 +472,7 @@ TEST(Yamllint, RejectsBrokenCopies) {
 // The CURVE keys' Secret is made by `kubectl create secret` (README, Deploy), never kept in
 // the repository: the one object pods may refer to that the manifests do not hold.
 RunResult CheckManifests(const std::vector<std::string>& paths) {
-  std::vector<std::string> argv = {kPython,
-                                   (kSource / "tests/deploy/k8s_schema_check.py").string(),
+  std::vector<std::string> argv = {kPython, (kSource / "tests/deploy/k8s_schema_check.py").string(),
                                    "--external", "Secret/taxirl-keys"};
   argv.insert(argv.end(), paths.begin(), paths.end());
   return RunTool(argv);

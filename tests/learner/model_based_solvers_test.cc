@@ -69,7 +69,10 @@ TEST(ModelBasedSolversTest, ValueAndPolicyIterationAgreeOnEveryVariant) {
     EXPECT_LT(vi->bellman_residual, vi_options.tolerance);
     // The solver's fused extraction gives what the plain functions give.
     EXPECT_EQ(vi->policy, ExtractPolicy(model, v.gamma, vi->values));
-    EXPECT_EQ(vi->bellman_residual, BellmanResidual(model, v.gamma, vi->values));
+    // The fused sweep and the plain BellmanResidual sum in different orders (and -march=native
+    // may contract them into FMAs on one CPU and not another), so they agree to rounding, not
+    // to the bit: 1e-12 is ~100 ulps of the largest |V| (~100) these games reach.
+    EXPECT_NEAR(vi->bellman_residual, BellmanResidual(model, v.gamma, vi->values), 1e-12);
 
     for (PolicyEvaluationMethod method :
          {PolicyEvaluationMethod::kExact, PolicyEvaluationMethod::kIterative}) {
@@ -214,6 +217,30 @@ TEST(ModelBasedSolversTest, OptionsRejectBadValuesNamingThem) {
   ModifiedPolicyIterationOptions mpi;
   mpi.evaluation_sweeps = -1;
   EXPECT_NE(mpi.Validate().message().find("evaluation sweeps"), std::string::npos);
+}
+
+TEST(ModelBasedSolversTest, EveryGatherKernelGivesTheSameValueIteration) {
+  ASSERT_TRUE(GatherKernelAvailable(PreferredGatherKernel()));
+  for (const Variant& v : Variants()) {
+    SCOPED_TRACE(v.name);
+    const BellmanModel model = BellmanModel::Build(TabularModel::Build(v.config));
+    ValueIterationOptions scalar_options;
+    scalar_options.gamma = v.gamma;
+    scalar_options.gather = GatherKernel::kScalar;
+    const Result<ValueIterationResult> scalar = RunValueIteration(model, scalar_options);
+    ASSERT_TRUE(scalar.ok()) << scalar.status().ToString();
+    ValueIterationOptions vector_options = scalar_options;
+    vector_options.gather = GatherKernel::kAvx512;
+    if (!GatherKernelAvailable(GatherKernel::kAvx512)) {
+      EXPECT_FALSE(vector_options.Validate().ok()) << "a build without AVX-512 refuses it";
+      continue;
+    }
+    const Result<ValueIterationResult> vectorised = RunValueIteration(model, vector_options);
+    ASSERT_TRUE(vectorised.ok()) << vectorised.status().ToString();
+    EXPECT_EQ(vectorised->policy, scalar->policy);
+    // Two code paths, compared to rounding as any two are: 1e-12 is ~100 ulps of |V| <= ~100.
+    EXPECT_LT(MaxDifference(vectorised->values, scalar->values), 1e-12);
+  }
 }
 
 }  // namespace
