@@ -34,7 +34,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     (void)GameFromWire(reply.game());
     (void)ShapeFromWire(reply.shape(), Game::kClassic);
     TrainOptions options = kOptions;
-    (void)TrainOptionsFromWire(reply.options(), &options);
+    (void)TrainOptionsFromWire(reply.train_options(), &options);
   }
   return 0;
 }
