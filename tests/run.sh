@@ -41,4 +41,5 @@ if [ "$full" = 1 ]; then
   stage "container test"
   bash deploy/container-test.sh
 fi
+if [ "${CI:-}" = true ]; then stage "sanitizers and fuzzing"; bash tests/ci-stages.sh; fi
 stage "done"
