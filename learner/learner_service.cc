@@ -434,6 +434,17 @@ LearnerService::Worker* LearnerService::FindWorker(const std::string& worker_id,
 void LearnerService::Periodic() {
   const auto now = Clock::now();
   const auto silence = learner_.heartbeat_interval * learner_.heartbeat_liveness;
+  // Heartbeats first: a worker is never forgotten before it was sent one, however late
+  // this thread got to run.
+  for (auto& [id, worker] : workers_) {
+    if (now - worker.last_sent >= learner_.heartbeat_interval) {
+      out_.Clear();
+      out_.mutable_heartbeat()->set_worker_id(id);
+      EncodeEnvelope(&out_, &frame_);
+      SendFrame(worker.peer, frame_);
+      worker.last_sent = now;
+    }
+  }
   bool forgot = false;
   for (auto it = workers_.begin(); it != workers_.end();) {
     if (now - it->second.last_heard > silence) {
@@ -457,15 +468,6 @@ void LearnerService::Periodic() {
   if (options_.algorithm == Algorithm::kA2c) {
     MaybeStepA2c();
     AnswerPushes();
-  }
-  for (auto& [id, worker] : workers_) {
-    if (now - worker.last_sent >= learner_.heartbeat_interval) {
-      out_.Clear();
-      out_.mutable_heartbeat()->set_worker_id(id);
-      EncodeEnvelope(&out_, &frame_);
-      SendFrame(worker.peer, frame_);
-      worker.last_sent = now;
-    }
   }
 
   if (finished_) return;
