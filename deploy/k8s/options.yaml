@@ -26,6 +26,9 @@ data:
   TAXIRL_MAX_SECONDS: ""
   TAXIRL_STOP_WHEN_SOLVED: ""
   TAXIRL_MAX_STALENESS: ""
+  TAXIRL_ROLLOUTS_PER_PUSH: ""
+  TAXIRL_MAX_WEIGHTS_LAG: ""
+  TAXIRL_A2C_DEADLINE_MS: ""
   TAXIRL_CHECKPOINT_INTERVAL: ""
   TAXIRL_JSON: ""
   TAXIRL_LOG_LEVEL: ""
@@ -41,4 +44,5 @@ data:
   # The learner's Service. No seed or id: each replica picks its own.
   TAXIRL_CONNECT: tcp://learner:5555
   TAXIRL_GIVE_UP_AFTER: ""
+  TAXIRL_OVERLAP: ""
   TAXIRL_LOG_LEVEL: ""
