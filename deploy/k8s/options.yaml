@@ -30,6 +30,9 @@ data:
   TAXIRL_MAX_SECONDS: ""
   TAXIRL_STOP_WHEN_SOLVED: ""
   TAXIRL_MAX_STALENESS: ""
+  TAXIRL_ROLLOUTS_PER_PUSH: ""
+  TAXIRL_MAX_WEIGHTS_LAG: ""
+  TAXIRL_A2C_DEADLINE_MS: ""
   TAXIRL_CHECKPOINT_INTERVAL: ""
   TAXIRL_JSON: ""
   # The dashboard and /metrics (the pod's port http, scraped by Prometheus): the learner
@@ -52,4 +55,5 @@ data:
   TAXIRL_CURVE_KEY: /etc/taxirl/keys/worker.key
   TAXIRL_CURVE_SERVER_KEY: /etc/taxirl/keys/learner.pub
   TAXIRL_GIVE_UP_AFTER: ""
+  TAXIRL_OVERLAP: ""
   TAXIRL_LOG_LEVEL: ""
