@@ -217,10 +217,6 @@ class LearnerService {
   mutable std::mutex workers_mutex_;  // guards published_workers_
   std::vector<WorkerActivity> published_workers_;
 
-  mutable std::mutex stats_mutex_;  // guards stats_
-  LearnerStats stats_;
-  int64_t malformed_ = 0;
-  int64_t invalid_ = 0;
   mutable std::mutex stats_mutex_;
   LearnerStats stats_;                        // guarded by stats_mutex_
   std::optional<Clock::time_point> started_;  // guarded by stats_mutex_
