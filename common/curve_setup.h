@@ -8,6 +8,7 @@
 
 #include <string>
 
+#include "common/curve_keys.h"
 #include "common/status.h"
 #include "common/transport.h"
 

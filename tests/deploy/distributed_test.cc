@@ -257,10 +257,11 @@ TEST_F(DistributedTest, WithCurveOnAWorkerSolvesTheHealthCheckPassesAndStrangers
 }
 
 TEST_F(DistributedTest, LateJoinerAndAKilledWorkerStillSolveAndTheCountFollows) {
-  // Three passengers: long enough (~9,000 updates) for the kill and the join to happen
-  // mid-run.
-  Process* learner = StartLearner({"--game", "three", "--seed", "2", "--max-steps", "3000000",
-                                   "--heartbeat-ms", "100", "--heartbeat-liveness", "3"});
+  // Three passengers, one rollout per push: long enough (~9,000 updates) for the kill and the
+  // join to happen mid-run (the default 16 rollouts per push can solve before the join).
+  Process* learner =
+      StartLearner({"--game", "three", "--seed", "2", "--max-steps", "3000000", "--heartbeat-ms",
+                    "100", "--heartbeat-liveness", "3", "--rollouts-per-push", "1"});
   StartWorker(1);
   Process* doomed = StartWorker(2);
   ASSERT_TRUE(WaitForStats([](const auto& s) { return s.workers_alive() == 2; }, seconds(20)));
