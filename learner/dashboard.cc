@@ -22,9 +22,13 @@ namespace {
 using Json = nlohmann::ordered_json;
 using Clock = std::chrono::steady_clock;
 
-// How often the sampler looks for a new exact check, and how many HTTP threads serve.
+// How often the sampler looks for a new exact check, and how many HTTP threads serve: a
+// browser keeps up to six connections alive and the page fetches four things at once, so
+// fewer threads than that leave requests queued behind idle keep-alive connections.
 constexpr std::chrono::milliseconds kSamplePeriod{100};
-constexpr size_t kHttpThreads = 2;
+constexpr size_t kHttpThreads = 8;
+// An idle keep-alive connection gives its thread back after this long.
+constexpr time_t kKeepAliveSeconds = 1;
 // The situation the page shows first: the passenger waiting at R, bound for B (the
 // longest trip on the map, as the learner's text report draws it).
 constexpr GridSituation kFirstSituation{0, 3, 0};
@@ -218,6 +222,7 @@ std::string Dashboard::State::Page() {
 
 void Dashboard::State::Route() {
   http.new_task_queue = [] { return new httplib::ThreadPool(kHttpThreads); };
+  http.set_keep_alive_timeout(kKeepAliveSeconds);
   // Named threads, so that top -H and the benchmark can tell the dashboard's CPU apart.
   http.set_pre_routing_handler([](const httplib::Request&, httplib::Response&) {
     thread_local const bool named = pthread_setname_np(pthread_self(), "dashboard-http") == 0;
