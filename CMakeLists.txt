@@ -36,6 +36,7 @@ find_package(Protobuf 3.21 REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(spdlog 1.10 REQUIRED)
 find_package(CLI11 2.1 REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
 
 # Every library includes its headers by folder: "common/taxi_world.h".
 set(TAXIRL_SOURCE_ROOT ${CMAKE_CURRENT_SOURCE_DIR})

@@ -5,7 +5,7 @@ file(GLOB TAXIRL_COMMON_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.
 add_library(taxirl_common STATIC ${TAXIRL_COMMON_SOURCES})
 target_include_directories(taxirl_common PUBLIC ${TAXIRL_SOURCE_ROOT})
 target_link_libraries(taxirl_common PUBLIC
-  Eigen3::Eigen spdlog::spdlog CLI11::CLI11 cppzmq Threads::Threads)
+  Eigen3::Eigen spdlog::spdlog CLI11::CLI11 nlohmann_json::nlohmann_json cppzmq Threads::Threads)
 if(TARGET taxirl_proto)
   target_link_libraries(taxirl_common PUBLIC taxirl_proto)
 endif()

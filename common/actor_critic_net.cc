@@ -258,7 +258,7 @@ ActionMask PolicyMask(int state, Masking masking) {
 }
 
 float PolicyLossGradient(const float* logits, ActionMask mask, int action, float advantage,
-                         float entropy_beta, float* logit_gradient) {
+                         float entropy_beta, float* logit_gradient, float* log_probability) {
   float max_logit = -std::numeric_limits<float>::infinity();
   for (int a = 0; a < kNumActions; ++a) {
     if (mask.allows(a)) max_logit = std::max(max_logit, logits[a]);
@@ -278,6 +278,7 @@ float PolicyLossGradient(const float* logits, ActionMask mask, int action, float
     log_p[a] = logits[a] - max_logit - log_sum;
     entropy -= p[a] * log_p[a];
   }
+  if (log_probability != nullptr) *log_probability = log_p[action];
   // d(-A log p_a)/dz_j = -A (delta_aj - p_j);  d(-beta H)/dz_j = beta p_j (log p_j + H).
   for (int a = 0; a < kNumActions; ++a) {
     if (!mask.allows(a)) {

@@ -19,6 +19,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <limits>
 #include <span>
 #include <string>
 #include <string_view>
@@ -132,9 +133,11 @@ ActionMask PolicyMask(int state, Masking masking);
 
 // The policy part of the loss for one step, -advantage * log pi(action) - beta * H(pi),
 // pi the masked softmax of `logits`: writes d loss / d logits (zero for masked actions) to
-// logit_gradient[0, kNumActions) and returns H(pi).
+// logit_gradient[0, kNumActions) and returns H(pi); with `log_probability`, also writes
+// log pi(action) there (for the reported policy loss).
 float PolicyLossGradient(const float* logits, ActionMask mask, int action, float advantage,
-                         float entropy_beta, float* logit_gradient);
+                         float entropy_beta, float* logit_gradient,
+                         float* log_probability = nullptr);
 
 // The policies a network defines over every state of its game, in the formats
 // ExactScorer (learner/exact_score.h) takes: the greedy action per state, and the action
@@ -156,6 +159,12 @@ struct RolloutGradient {
   int64_t env_steps = 0;
   int64_t episodes_finished = 0;
   double episode_return_sum = 0.0;  // over episodes finished, in the game's own rewards
+  // Means over the rollout's steps, for the metrics (not part of the update): the policy
+  // loss -log pi(a|s) A, the value loss (R - V)^2 / 2 (before c_v) and the entropy H(pi).
+  // NaN when the rule does not report them.
+  double policy_loss = std::numeric_limits<double>::quiet_NaN();
+  double value_loss = std::numeric_limits<double>::quiet_NaN();
+  double entropy = std::numeric_limits<double>::quiet_NaN();
 };
 
 }  // namespace taxirl

@@ -5,11 +5,17 @@
 #include <iostream>
 #include <map>
 
+#include "common/format.h"
+
 namespace taxirl::cli {
 
 void AddStandardOptions(CLI::App* app, bool* quiet) {
   app->set_config("--config", "", "Read options from FILE: one `option = value` per line");
-  app->add_flag("--quiet", *quiet, "Do not print the effective options at start");
+  app->add_flag("--quiet", *quiet, "Do not print the options summary at start");
+  // Read back by its count in Parse(); not a config key itself.
+  app->add_flag_callback(
+         "--print-config", [] {}, "Print every effective option in the --config format and exit")
+      ->configurable(false);
   app->set_help_flag("-h,--help", "Print this help and exit");
 }
 
@@ -28,7 +34,7 @@ void AddGameOptions(CLI::App* app, GameConfig* config) {
          "0.8); off by default")
       ->check(CLI::IsMember({"off"}) | CLI::Range(0.0, 1.0))
       ->type_name("P|off")
-      ->default_str(config->rainy() ? std::to_string(config->move_success_probability) : "off");
+      ->default_str(config->rainy() ? ShortNumber(config->move_success_probability) : "off");
   app->add_option("--step-reward", config->rewards.step, "Reward of every ordinary step")
       ->capture_default_str();
   app->add_option("--delivery-reward", config->rewards.delivery, "Reward of a delivery")
@@ -103,14 +109,38 @@ std::optional<int> Parse(CLI::App* app, int argc, const char* const* argv) {
               << "Run '" << app->get_name() << " --help' for the options and what they accept.\n";
     return kExitUsage;
   }
+  if (const CLI::Option* print = app->get_option_no_throw("--print-config");
+      print != nullptr && print->count() > 0) {
+    std::cout << EffectiveOptions(*app);
+    return kExitOk;
+  }
   return std::nullopt;
 }
 
 std::string EffectiveOptions(const CLI::App& app) { return app.config_to_str(true, false); }
 
+std::string OptionsSummary(const CLI::App& app) {
+  std::string given;
+  int count = 0;
+  for (const CLI::Option* option : app.get_options()) {
+    if (option->get_lnames().empty() || option == app.get_help_ptr() ||
+        option == app.get_config_ptr()) {
+      continue;
+    }
+    ++count;
+    if (option->count() == 0 || option->get_lnames().front() == "print-config") continue;
+    // A flag takes no value; an option shows the one it got.
+    const std::string value =
+        option->get_type_size_max() == 0 ? "" : " " + option->as<std::string>();
+    given += " --" + option->get_lnames().front() + value;
+  }
+  return app.get_name() + ":" + (given.empty() ? " default options" : given) +
+         " (--print-config lists all " + std::to_string(count) + ")";
+}
+
 void PrintEffectiveOptions(const CLI::App& app, bool quiet) {
   if (quiet) return;
-  std::cerr << "# " << app.get_name() << ": effective options\n" << EffectiveOptions(app);
+  std::cerr << OptionsSummary(app) << "\n";
 }
 
 }  // namespace taxirl::cli

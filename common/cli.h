@@ -57,8 +57,12 @@ CLI::Option* AddChoiceOption(CLI::App* app, const std::string& name,
 // status when the program should stop now (help printed: 0; bad usage: 2), else nullopt.
 std::optional<int> Parse(CLI::App* app, int argc, const char* const* argv);
 
-// The `--config` file format: one `option = value` per line, as printed at start.
+// The `--config` file format: one `option = value` per line, as --print-config prints it.
 std::string EffectiveOptions(const CLI::App& app);
+// One line: the options given (by config file, environment or command line) and how many
+// there are: "taxi train: --game classic --seed 3 (--print-config lists all 45)".
+std::string OptionsSummary(const CLI::App& app);
+// Prints OptionsSummary() to stderr unless quiet.
 void PrintEffectiveOptions(const CLI::App& app, bool quiet);
 
 // "TAXIRL_MAX_STEPS" for "max-steps".

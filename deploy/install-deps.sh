@@ -6,6 +6,9 @@ packages=(
   cmake ninja-build g++ pkg-config
   libzmq3-dev cppzmq-dev libprotobuf-dev protobuf-compiler libeigen3-dev
   libspdlog-dev libcli11-dev libgtest-dev libgmock-dev googletest libbenchmark-dev
+  nlohmann-json3-dev
+  # taxi plot: the charting library it inlines into the HTML, gnuplot for .svg and .png.
+  libjs-chart.js gnuplot-nox
   "$@"
 )
 # The deploy tests' tools (tests/deploy); TAXIRL_DEPS=build (the image's build stage) skips them.

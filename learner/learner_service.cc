@@ -17,10 +17,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double SecondsBetween(Clock::time_point from, Clock::time_point to) {
-  return std::chrono::duration<double>(to - from).count();
-}
-
 wire::Ack::Verdict ToVerdict(ApplyVerdict verdict) {
   switch (verdict) {
     case ApplyVerdict::kAccepted:
@@ -32,30 +28,6 @@ wire::Ack::Verdict ToVerdict(ApplyVerdict verdict) {
       return wire::Ack::VERDICT_INVALID;
   }
   return wire::Ack::VERDICT_INVALID;
-}
-
-// JSON numbers: finite values as %.17g would be noisy; 6 significant digits suffice for a
-// report, and a non-finite value (no score yet) becomes null.
-std::string JsonNumber(double value) {
-  if (!std::isfinite(value)) return "null";
-  char buffer[32];
-  std::snprintf(buffer, sizeof(buffer), "%.6g", value);
-  return buffer;
-}
-
-std::string JsonString(const std::string& text) {
-  std::string out = "\"";
-  for (char c : text) {
-    if (c == '"' || c == '\\') out += '\\';
-    if (static_cast<unsigned char>(c) < 0x20) {
-      char buffer[8];
-      std::snprintf(buffer, sizeof(buffer), "\\u%04x", c);
-      out += buffer;
-      continue;
-    }
-    out += c;
-  }
-  return out + "\"";
 }
 
 }  // namespace
@@ -98,9 +70,12 @@ void AddLearnerOptions(CLI::App* app, LearnerOptions* options) {
                   "Seconds between checkpoints while training (0: only at the end)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
-  app->add_flag("--resume", options->resume, "Resume from --checkpoint when the file exists");
+  app->add_option("--run-dir", options->run_dir,
+                  "Folder of the run: config, checkpoint, metrics.jsonl, report.json "
+                  "(default: runs/<algorithm>-<game>-seed<S>-<UTC time>)");
+  app->add_flag("--resume", options->resume, "Continue the run from its checkpoint if it has one");
   app->add_option("--metrics", options->metrics,
-                  "File for one JSON line per evaluation (default: beside the checkpoint)");
+                  "File for one JSON line per exact check (default: metrics.jsonl of the run)");
   app->add_option("--curve-key", options->curve_key,
                   "CURVE key pair of the learner (taxi keygen); turns encryption on");
   app->add_option("--curve-allowed", options->curve_allowed,
@@ -116,48 +91,40 @@ void AddLearnerOptions(CLI::App* app, LearnerOptions* options) {
 }
 
 LearnerService::LearnerService(const TrainOptions& options, const LearnerOptions& learner,
-                               std::unique_ptr<ServerTransport> transport)
+                               std::unique_ptr<ServerTransport> transport,
+                               std::unique_ptr<Trainer> trainer)
     : options_(options),
       learner_(learner),
       transport_(std::move(transport)),
-      server_(std::make_unique<ParameterServer>(ParameterServerOptions::From(options))),
+      trainer_(std::move(trainer)),
+      server_(&trainer_->server()),
       shape_(options.network_shape()) {}
 
 LearnerService::~LearnerService() = default;
 
 Result<std::unique_ptr<LearnerService>> LearnerService::Create(
     const TrainOptions& options, const LearnerOptions& learner,
-    std::unique_ptr<ServerTransport> transport) {
+    std::unique_ptr<ServerTransport> transport, const std::string& config_text) {
   if (Status status = options.Validate(); !status.ok()) return status;
   if (Status status = learner.Validate(); !status.ok()) return status;
+  TrainerOptions trainer_options{
+      .run_dir = learner.run_dir,
+      .resume = learner.resume ? ResumeMode::kContinue : ResumeMode::kFresh,
+      .config_text = config_text,
+      .metrics = learner.metrics,
+      .checkpoint_interval_seconds = learner.checkpoint_interval_seconds,
+      .progress_seconds = learner.progress_seconds,
+      .description = {.program = "taxi-learner",
+                      .mode = "distributed",
+                      .launched_workers = learner.launched_workers}};
+  auto trainer = Trainer::Create(options, trainer_options);
+  if (!trainer.ok()) return trainer.status();
   std::unique_ptr<LearnerService> service(
-      new LearnerService(options, learner, std::move(transport)));
-  if (Status status = service->Start(); !status.ok()) return status;
-  return service;
-}
-
-Status LearnerService::Start() {
-  std::string metrics = learner_.metrics;
-  if (metrics.empty() && !options_.checkpoint.empty()) {
-    std::filesystem::path path(options_.checkpoint);
-    metrics = (path.parent_path() / (path.stem().string() + ".metrics.jsonl")).string();
-  }
-  if (!metrics.empty()) {
-    metrics_.open(metrics, std::ios::app);
-    if (!metrics_) return Status::IoError("cannot open the metrics file " + metrics);
-  }
-  if (learner_.resume && !options_.checkpoint.empty() &&
-      std::filesystem::exists(options_.checkpoint)) {
-    if (Status status = Resume(); !status.ok()) return status;
-  }
-  last_checkpoint_ = Clock::now();
-  stats_.score.score = NAN;
-  stats_.score.gap = NAN;
-  stats_.score.optimal_score = server_->scorer().optimal_score();
+      new LearnerService(options, learner, std::move(transport), std::move(*trainer)));
   spdlog::info(fmt::runtime("learner: {} on {} ({}), listening on {}"),
-               AlgorithmName(options_.algorithm), GameName(options_.game.game), shape_.Describe(),
-               transport_->endpoint());
-  return Status::Ok();
+               AlgorithmName(options.algorithm), GameName(options.game.game),
+               service->shape_.Describe(), service->transport_->endpoint());
+  return service;
 }
 
 Result<LearnerStats> LearnerService::Run(const std::atomic<bool>* interrupted) {
@@ -182,8 +149,7 @@ Result<bool> LearnerService::Serve(std::chrono::milliseconds timeout) {
   if (!received.ok()) return received.status();
   if (received->has_value()) Handle(**received);
   Periodic();
-  std::lock_guard<std::mutex> lock(stats_mutex_);
-  return !stats_.stop_reason.empty();
+  return !trainer_->stop_reason().empty();
 }
 
 void LearnerService::Handle(const ServerMessage& message) {
@@ -201,7 +167,7 @@ void LearnerService::Handle(const ServerMessage& message) {
                    status.message());
     return;
   }
-  const bool finished = stats().finished;
+  const bool finished = trainer_->finished();
   switch (in_.body_case()) {
     case wire::Envelope::kRegister:
       if (finished) return SendStop(peer);
@@ -270,11 +236,11 @@ void LearnerService::HandleRegister(const PeerId& peer, const wire::Register& re
   const auto now = Clock::now();
   const bool known = workers_.count(request.worker_id()) > 0;
   workers_[request.worker_id()] = Worker{peer, now, now, request.seed()};
-  if (!started_) started_ = now;
+  trainer_->Start();
   {
     std::lock_guard<std::mutex> lock(stats_mutex_);
-    ++stats_.workers_seen;
-    stats_.workers_alive = static_cast<int>(workers_.size());
+    ++workers_seen_;
+    workers_alive_ = static_cast<int>(workers_.size());
   }
   spdlog::info(fmt::runtime("learner: worker '{}' {} (seed {}), {} alive"), request.worker_id(),
                known ? "registered again" : "registered", request.seed(), workers_.size());
@@ -309,7 +275,8 @@ void LearnerService::HandleGradient(const PeerId& peer, const wire::GradientPush
   update_.episode_return_sum = push.counters().sum_of_returns();
   if (options_.algorithm == Algorithm::kA2c) return HandleA2cGradient(peer, push);
 
-  const ApplyResult result = server_->Apply(update_, static_cast<int64_t>(push.version()));
+  const ApplyResult result =
+      trainer_->Apply(update_, static_cast<int64_t>(push.version()), push.worker_id());
   SendAck(peer, ToVerdict(result.verdict), result.reason, push.want_weights());
 }
 
@@ -318,7 +285,8 @@ void LearnerService::HandleA2cGradient(const PeerId& peer, const wire::GradientP
   const int64_t age = version - static_cast<int64_t>(push.version());
   if (age > options_.max_staleness || age < 0) {
     // Hand it to the server anyway, so that the rejection is counted where all are.
-    const ApplyResult result = server_->Apply(update_, static_cast<int64_t>(push.version()));
+    const ApplyResult result =
+        trainer_->Apply(update_, static_cast<int64_t>(push.version()), push.worker_id());
     return SendAck(peer, ToVerdict(result.verdict), result.reason, push.want_weights());
   }
   if (a2c_pending_.count(push.worker_id())) {
@@ -346,7 +314,7 @@ void LearnerService::MaybeStepA2c() {
     if (!a2c_pending_.count(id)) return;  // the step waits for every live worker
   }
   a2c_batch_.gradient = a2c_sum_ / static_cast<float>(a2c_pending_.size());
-  const ApplyResult result = server_->Apply(a2c_batch_, a2c_oldest_version_);
+  const ApplyResult result = trainer_->Apply(a2c_batch_, a2c_oldest_version_, "");
   auto pending = std::move(a2c_pending_);
   a2c_pending_.clear();
   for (const auto& [id, gradient] : pending) {
@@ -372,7 +340,7 @@ void LearnerService::SendAck(const PeerId& peer, wire::Ack::Verdict verdict,
 
 void LearnerService::SendStop(const PeerId& peer) {
   out_.Clear();
-  out_.mutable_stop()->set_reason(stats().stop_reason);
+  out_.mutable_stop()->set_reason(trainer_->stop_reason());
   Reply(peer, &out_);
 }
 
@@ -432,7 +400,7 @@ void LearnerService::Periodic() {
   if (forgot) {
     {
       std::lock_guard<std::mutex> lock(stats_mutex_);
-      stats_.workers_alive = static_cast<int>(workers_.size());
+      workers_alive_ = static_cast<int>(workers_.size());
     }
     if (options_.algorithm == Algorithm::kA2c) MaybeStepA2c();
   }
@@ -448,129 +416,24 @@ void LearnerService::Periodic() {
     }
   }
 
-  if (stats().finished) return;
-  const TrainingCounters counters = server_->counters();
-  if (counters.updates - std::max<int64_t>(updates_at_last_eval_, 0) >= options_.eval_interval ||
-      (updates_at_last_eval_ < 0 && counters.updates > 0)) {
-    Evaluate();
-  }
-  std::string reason;
-  {
-    std::lock_guard<std::mutex> lock(stats_mutex_);
-    if (options_.stop_when_solved == StopWhenSolved::kYes && stats_.score.solved) {
-      reason = "solved";
-    }
-  }
-  const double seconds = started_ ? seconds_before_resume_ + SecondsBetween(*started_, now) : 0;
-  if (reason.empty() && options_.max_steps > 0 && counters.env_steps >= options_.max_steps) {
-    reason = "max-steps";
-  }
-  if (reason.empty() && options_.max_seconds > 0 && seconds >= options_.max_seconds) {
-    reason = "max-seconds";
-  }
-  if (!reason.empty()) {
-    std::lock_guard<std::mutex> lock(stats_mutex_);
-    stats_.stop_reason = reason;
-    stopped_ = now;
-  }
-  if (learner_.checkpoint_interval_seconds > 0 && !options_.checkpoint.empty() &&
-      SecondsBetween(last_checkpoint_, now) >= learner_.checkpoint_interval_seconds) {
-    if (Status status = WriteCheckpoint(); !status.ok()) {
-      spdlog::warn(fmt::runtime("learner: checkpoint: {}"), status.message());
-    }
-    last_checkpoint_ = now;
-  }
+  if (trainer_->finished()) return;
+  trainer_->SetPeers(Peers());
+  trainer_->Periodic();
 }
 
-void LearnerService::Evaluate() {
-  const PolicyScore score = server_->Evaluate();
-  const TrainingCounters counters = server_->counters();
-  const int64_t episodes = counters.episodes - episodes_at_last_eval_;
-  const double returns = counters.episode_return_sum - returns_at_last_eval_;
-  updates_at_last_eval_ = counters.updates;
-  episodes_at_last_eval_ = counters.episodes;
-  returns_at_last_eval_ = counters.episode_return_sum;
-  LearnerStats snapshot;
-  {
-    std::lock_guard<std::mutex> lock(stats_mutex_);
-    stats_.score = score;
-    ++stats_.evaluations;
-    if (episodes > 0) stats_.sampled_return = returns / static_cast<double>(episodes);
-  }
-  snapshot = stats();
-  if (learner_.progress_seconds > 0 &&
-      snapshot.seconds - last_progress_seconds_ >= learner_.progress_seconds) {
-    last_progress_seconds_ = snapshot.seconds;
-    wire::StatsReply reply;
-    FillStats(&reply);
-    std::fprintf(stderr, "%s\n", ProgressLine(reply).c_str());
-  }
-  if (metrics_.is_open()) {
-    metrics_ << "{\"seconds\":" << JsonNumber(snapshot.seconds)
-             << ",\"version\":" << snapshot.version << ",\"env_steps\":" << snapshot.env_steps
-             << ",\"updates\":" << snapshot.updates << ",\"workers\":" << snapshot.workers_alive
-             << ",\"steps_per_second\":" << JsonNumber(snapshot.steps_per_second)
-             << ",\"sampled_return\":" << JsonNumber(snapshot.sampled_return)
-             << ",\"score\":" << JsonNumber(score.score) << ",\"gap\":" << JsonNumber(score.gap)
-             << ",\"optimal_action_share\":" << JsonNumber(score.optimal_action_share)
-             << ",\"rejected_stale\":" << snapshot.rejected_stale << "}\n";
-    metrics_.flush();
-  }
-}
-
-Status LearnerService::WriteCheckpoint() {
-  ParameterServerState state = server_->SaveState();
-  const TrainingCounters& c = state.counters;
-  const CheckpointCounters counters{c.env_steps,      c.episodes,         c.updates,
-                                    c.rejected_stale, c.rejected_invalid, c.episode_return_sum,
-                                    stats().seconds};
-  const Checkpoint checkpoint =
-      MakeCheckpoint(options_, std::move(state.weights), std::move(state.optimizer_state),
-                     state.optimizer_steps, state.version, counters);
-  return SaveCheckpoint(checkpoint, options_.checkpoint);
-}
-
-Status LearnerService::Resume() {
-  auto checkpoint = LoadCheckpoint(options_.checkpoint,
-                                   CheckpointExpectations{.game = options_.game, .shape = shape_});
-  if (!checkpoint.ok()) return checkpoint.status();
-  ParameterServerState state;
-  state.weights = std::move(checkpoint->weights);
-  state.optimizer_state = std::move(checkpoint->optimizer.state);
-  state.optimizer_steps = checkpoint->optimizer.steps;
-  state.version = checkpoint->weight_version;
-  const CheckpointCounters& c = checkpoint->counters;
-  state.counters.env_steps = c.env_steps;
-  state.counters.episodes = c.episodes;
-  state.counters.episode_return_sum = c.episode_return_sum;
-  state.counters.updates = c.updates;
-  state.counters.rejected_stale = c.rejected_stale;
-  state.counters.rejected_invalid = c.rejected_invalid;
-  if (Status status = server_->RestoreState(std::move(state)); !status.ok()) return status;
-  seconds_before_resume_ = c.seconds;
-  updates_at_last_eval_ = c.updates;
-  episodes_at_last_eval_ = c.episodes;
-  returns_at_last_eval_ = c.episode_return_sum;
-  spdlog::info(fmt::runtime("learner: resumed {} at version {} ({} env steps)"),
-               options_.checkpoint, checkpoint->weight_version, c.env_steps);
-  return Status::Ok();
+PeerCounters LearnerService::Peers() const {
+  std::lock_guard<std::mutex> lock(stats_mutex_);
+  return {.workers_alive = workers_alive_,
+          .workers_seen = workers_seen_,
+          .rejected_undecodable = invalid_,
+          .malformed_frames = malformed_};
 }
 
 Status LearnerService::Finish(const std::string& reason) {
-  {
-    std::lock_guard<std::mutex> lock(stats_mutex_);
-    if (stats_.finished) return Status::Ok();
-    if (stats_.stop_reason.empty()) stats_.stop_reason = reason;
-    if (!stopped_) stopped_ = Clock::now();
-  }
-  const TrainingCounters counters = server_->counters();
-  if (counters.updates != updates_at_last_eval_) Evaluate();
-  {
-    std::lock_guard<std::mutex> lock(stats_mutex_);
-    stats_.finished = true;
-  }
-  const LearnerStats final_stats = stats();
-  spdlog::info(fmt::runtime("learner: stopping ({}), telling {} workers"), final_stats.stop_reason,
+  if (trainer_->finished()) return Status::Ok();
+  trainer_->SetPeers(Peers());
+  trainer_->Stop(reason);
+  spdlog::info(fmt::runtime("learner: stopping ({}), telling {} workers"), trainer_->stop_reason(),
                workers_.size());
   for (const auto& [id, worker] : workers_) SendStop(worker.peer);
   a2c_pending_.clear();
@@ -581,35 +444,17 @@ Status LearnerService::Finish(const std::string& reason) {
     if (!received.ok()) return received.status();
     if (received->has_value()) Handle(**received);
   }
-  if (!options_.checkpoint.empty()) {
-    if (Status status = WriteCheckpoint(); !status.ok()) {
-      spdlog::error(fmt::runtime("learner: final checkpoint: {}"), status.message());
-      std::lock_guard<std::mutex> lock(stats_mutex_);
-      stats_.checkpoint_error = status.message();
-    } else {
-      spdlog::info(fmt::runtime("learner: checkpoint written to {}"), options_.checkpoint);
-    }
+  trainer_->SetPeers(Peers());
+  // A checkpoint that cannot be written is reported in stats().checkpoint_error.
+  if (trainer_->Finish().ok() && !trainer_->checkpoint_path().empty()) {
+    spdlog::info(fmt::runtime("learner: checkpoint written to {}"), trainer_->checkpoint_path());
   }
   return Status::Ok();
 }
 
 LearnerStats LearnerService::stats() const {
-  const TrainingCounters counters = server_->counters();
-  std::lock_guard<std::mutex> lock(stats_mutex_);
-  LearnerStats stats = stats_;
-  stats.version = server_->version();
-  stats.env_steps = counters.env_steps;
-  stats.episodes = counters.episodes;
-  stats.updates = counters.updates;
-  stats.rejected_stale = counters.rejected_stale;
-  stats.rejected_invalid = counters.rejected_invalid + invalid_;
-  stats.malformed_frames = malformed_;
-  if (started_) {
-    const double live = SecondsBetween(*started_, stopped_.value_or(Clock::now()));
-    stats.seconds = seconds_before_resume_ + live;
-    stats.steps_per_second = live > 0 ? static_cast<double>(counters.env_steps) / live : 0.0;
-  }
-  return stats;
+  trainer_->SetPeers(Peers());
+  return trainer_->stats();
 }
 
 void LearnerService::FillStats(wire::StatsReply* reply) const {
@@ -624,7 +469,7 @@ void LearnerService::FillStats(wire::StatsReply* reply) const {
   reply->set_malformed_frames(s.malformed_frames);
   reply->set_seconds(s.seconds);
   reply->set_steps_per_second(s.steps_per_second);
-  reply->set_sampled_return(s.sampled_return);
+  reply->set_sampled_return(s.sampled_return.value_or(NAN));
   reply->set_score(s.score.score);
   reply->set_optimal_score(s.score.optimal_score);
   reply->set_gap(s.score.gap);
@@ -634,49 +479,6 @@ void LearnerService::FillStats(wire::StatsReply* reply) const {
   reply->set_game(std::string(GameName(options_.game.game)));
   reply->set_evaluations(s.evaluations);
   reply->set_workers_seen(s.workers_seen);
-}
-
-void WriteLearnerReport(const TrainOptions& options, const LearnerOptions& learner,
-                        const LearnerStats& stats, ReportFormat format, std::ostream& out) {
-  const int workers = learner.launched_workers > 0 ? learner.launched_workers
-                                                   : static_cast<int>(stats.workers_seen);
-  if (format == ReportFormat::kJson) {
-    out << "{\"algorithm\":" << JsonString(std::string(AlgorithmName(options.algorithm)))
-        << ",\"game\":" << JsonString(std::string(GameName(options.game.game)))
-        << ",\"gamma\":" << JsonNumber(options.gamma) << ",\"seed\":" << options.seed
-        << ",\"env_steps\":" << stats.env_steps << ",\"updates\":" << stats.updates
-        << ",\"seconds\":" << JsonNumber(stats.seconds)
-        << ",\"score\":" << JsonNumber(stats.score.score)
-        << ",\"optimal_score\":" << JsonNumber(stats.score.optimal_score)
-        << ",\"gap\":" << JsonNumber(stats.score.gap)
-        << ",\"optimal_action_share\":" << JsonNumber(stats.score.optimal_action_share)
-        << ",\"solved\":" << (stats.score.solved ? "true" : "false") << ",\"workers\":" << workers
-        << ",\"steps_per_second\":" << JsonNumber(stats.steps_per_second)
-        << ",\"rejected_stale\":" << stats.rejected_stale
-        << ",\"rejected_invalid\":" << stats.rejected_invalid
-        << ",\"malformed_frames\":" << stats.malformed_frames << ",\"version\":" << stats.version
-        << ",\"stop_reason\":" << JsonString(stats.stop_reason) << ",\"checkpoint\":"
-        << (options.checkpoint.empty() ? "null" : JsonString(options.checkpoint)) << "}\n";
-    return;
-  }
-  out << std::fixed;
-  out << "taxi train: " << AlgorithmName(options.algorithm) << " on " << options.game.Describe()
-      << ", " << workers << " worker(s)\n"
-      << "  stopped:        " << stats.stop_reason << "\n"
-      << "  solved:         " << (stats.score.solved ? "yes" : "no") << " (gap < "
-      << std::setprecision(2) << kSolvedGap << ")\n"
-      << std::setprecision(3) << "  score:          " << stats.score.score << " (optimal "
-      << stats.score.optimal_score << ", gap " << stats.score.gap << ")\n"
-      << "  optimal action: " << std::setprecision(1) << 100.0 * stats.score.optimal_action_share
-      << "% of reachable states\n"
-      << "  env steps:      " << stats.env_steps << " in " << std::setprecision(2) << stats.seconds
-      << " s (" << std::setprecision(0) << stats.steps_per_second << " steps/s)\n"
-      << "  updates:        " << stats.updates << " (version " << stats.version << ")\n"
-      << "  rejected:       " << stats.rejected_stale << " stale, " << stats.rejected_invalid
-      << " invalid; " << stats.malformed_frames << " malformed frames\n"
-      << "  gamma " << std::setprecision(2) << options.gamma << ", seed " << options.seed << "\n";
-  if (!options.checkpoint.empty()) out << "  checkpoint:     " << options.checkpoint << "\n";
-  out.unsetf(std::ios::floatfield);
 }
 
 std::string PolicyGrid(const TrainOptions& options, const Eigen::VectorXf& weights) {
@@ -705,15 +507,31 @@ std::string PolicyGrid(const TrainOptions& options, const Eigen::VectorXf& weigh
   return out;
 }
 
+TrainingStats StatsFromWire(const wire::StatsReply& reply) {
+  TrainingStats stats;
+  stats.version = static_cast<int64_t>(reply.version());
+  stats.workers_alive = reply.workers_alive();
+  stats.workers_seen = reply.workers_seen();
+  stats.env_steps = reply.env_steps();
+  stats.episodes = reply.episodes();
+  stats.updates = reply.updates();
+  stats.rejected_stale = reply.rejected_stale();
+  stats.rejected_invalid = reply.rejected_invalid();
+  stats.malformed_frames = reply.malformed_frames();
+  stats.seconds = reply.seconds();
+  stats.steps_per_second = reply.steps_per_second();
+  if (std::isfinite(reply.sampled_return())) stats.sampled_return = reply.sampled_return();
+  stats.score.score = reply.score();
+  stats.score.optimal_score = reply.optimal_score();
+  stats.score.gap = reply.gap();
+  stats.score.solved = reply.solved();
+  stats.finished = reply.finished();
+  stats.evaluations = reply.evaluations();
+  return stats;
+}
+
 std::string ProgressLine(const wire::StatsReply& stats) {
-  char line[256];
-  std::snprintf(line, sizeof(line),
-                "version %" PRIu64 " | %" PRId64
-                " steps | %.0f steps/s | %d workers | "
-                "return %.1f | score %.2f | gap %.3f",
-                stats.version(), stats.env_steps(), stats.steps_per_second(), stats.workers_alive(),
-                stats.sampled_return(), stats.score(), stats.gap());
-  return line;
+  return ProgressLine(StatsFromWire(stats));
 }
 
 }  // namespace taxirl

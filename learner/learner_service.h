@@ -14,10 +14,11 @@
 //   - StatsRequest -> StatsReply, for anyone (taxi status, the launcher's progress line);
 //   - anything else, or bytes that do not parse, or another protocol version: counted,
 //     answered with an Error where there is a peer to answer; never fatal.
-// Every eval_interval updates it scores the global greedy policy exactly, writes one line
-// of the metrics file and checks the stop criteria (solved, max steps, max seconds); an
-// interrupt (SIGINT/SIGTERM through the flag given to Run) stops it too. When it stops it
-// tells every worker to stop and saves the checkpoint.
+// Everything a run does besides the protocol (the exact checks, the metrics file, the stop
+// criteria, checkpoints, the report) is the Trainer's (learner/trainer.h), the same one
+// `taxi train --in-process` uses; an interrupt (SIGINT/SIGTERM through the flag given to
+// Run) stops it too. When it stops it tells every worker to stop, and the trainer saves the
+// checkpoint and report.json.
 //
 // Thread safety: one thread calls Run() (or Serve()/Finish()); stats() may be called from
 // any thread.
@@ -28,7 +29,6 @@
 #include <atomic>
 #include <chrono>
 #include <cstdint>
-#include <fstream>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -40,6 +40,9 @@
 #include "common/train_options.h"
 #include "common/transport.h"
 #include "learner/parameter_server.h"
+#include "learner/trainer.h"
+#include "learner/training_report.h"
+#include "learner/training_stats.h"
 #include "proto/taxirl.pb.h"
 
 namespace taxirl {
@@ -56,12 +59,14 @@ struct LearnerOptions {
   std::chrono::milliseconds heartbeat_interval = kDefaultHeartbeatInterval;
   int heartbeat_liveness = kDefaultHeartbeatLiveness;
   // Seconds between checkpoints while training (one is always written at the end);
-  // 0: only at the end. No checkpoint at all without TrainOptions::checkpoint.
+  // 0: only at the end.
   double checkpoint_interval_seconds = 60.0;
-  // Resume from TrainOptions::checkpoint when the file exists.
+  // The run folder (learner/run_folder.h); empty: none (taxi-learner's main picks the
+  // default name). Its checkpoint is <run_dir>/checkpoint unless TrainOptions::checkpoint.
+  std::string run_dir;
+  // Resume from the run's checkpoint when the file exists.
   bool resume = false;
-  // One JSON line per evaluation; empty: beside the checkpoint (<checkpoint>.metrics.jsonl),
-  // or none without a checkpoint.
+  // One JSON line per exact check; empty: <run_dir>/metrics.jsonl, or none.
   std::string metrics;
   // CURVE: the learner's key pair file and the file of allowed worker public keys
   // (taxi keygen writes both kinds). Empty: plain TCP.
@@ -77,43 +82,31 @@ struct LearnerOptions {
   Status Validate() const;
 };
 
-// Adds --bind, --heartbeat-ms, --heartbeat-liveness, --checkpoint-interval, --resume,
-// --metrics, --curve-key, --curve-allowed, --workers and --progress-interval.
+// Adds --bind, --heartbeat-ms, --heartbeat-liveness, --checkpoint-interval, --run-dir,
+// --resume, --metrics, --curve-key, --curve-allowed, --workers and --progress-interval.
 void AddLearnerOptions(CLI::App* app, LearnerOptions* options);
 
-// What the learner knows about the run, at any moment.
-struct LearnerStats {
-  int64_t version = 0;
-  int workers_alive = 0;
-  int64_t workers_seen = 0;  // registrations so far
-  int64_t env_steps = 0;
-  int64_t episodes = 0;
-  int64_t updates = 0;
-  int64_t rejected_stale = 0;
-  int64_t rejected_invalid = 0;  // wrong size or not finite
-  int64_t malformed_frames = 0;  // did not parse, empty, multipart, another protocol, ...
-  int64_t evaluations = 0;
-  double seconds = 0.0;  // since the first worker registered
-  double steps_per_second = 0.0;
-  double sampled_return = 0.0;  // mean return of the episodes since the last evaluation
-  PolicyScore score;            // of the last evaluation
-  bool finished = false;
-  std::string stop_reason;       // "solved", "max-steps", "max-seconds", "interrupted"
-  std::string checkpoint_error;  // why the final checkpoint could not be written, if so
-};
+// What the learner knows about the run, at any moment: the trainer's stats with the
+// service's peers.
+using LearnerStats = TrainingStats;
 
 class LearnerService {
  public:
   // `options` and `learner` must be valid. With learner.resume and an existing checkpoint
   // file the server state is restored from it (Create fails if the file does not fit).
+  // `config_text` (the effective options) goes to the run folder's config and metrics
+  // header; empty: the config file is left as it is.
   static Result<std::unique_ptr<LearnerService>> Create(const TrainOptions& options,
                                                         const LearnerOptions& learner,
-                                                        std::unique_ptr<ServerTransport> transport);
+                                                        std::unique_ptr<ServerTransport> transport,
+                                                        const std::string& config_text = "");
   ~LearnerService();
 
   const std::string& endpoint() const { return transport_->endpoint(); }
   const TrainOptions& train_options() const { return options_; }
   const ParameterServer& server() const { return *server_; }
+  // The run's trainer: its stats and metrics history may be read from any thread.
+  const Trainer& trainer() const { return *trainer_; }
 
   // Serves until a stop criterion holds or *interrupted becomes true, then Finish()es.
   // Returns the final stats; fails only when the transport itself failed.
@@ -144,8 +137,7 @@ class LearnerService {
   };
 
   LearnerService(const TrainOptions& options, const LearnerOptions& learner,
-                 std::unique_ptr<ServerTransport> transport);
-  Status Start();
+                 std::unique_ptr<ServerTransport> transport, std::unique_ptr<Trainer> trainer);
 
   void Handle(const ServerMessage& message);
   void HandleRegister(const PeerId& peer, const wire::Register& request);
@@ -161,15 +153,14 @@ class LearnerService {
   // The worker a frame claims to come from, if it is registered at that peer.
   Worker* FindWorker(const std::string& worker_id, const PeerId& peer);
   void Periodic();
-  void Evaluate();
-  Status WriteCheckpoint();
-  Status Resume();
+  PeerCounters Peers() const;
   void FillStats(wire::StatsReply* reply) const;
 
   TrainOptions options_;
   LearnerOptions learner_;
   std::unique_ptr<ServerTransport> transport_;
-  std::unique_ptr<ParameterServer> server_;
+  std::unique_ptr<Trainer> trainer_;
+  ParameterServer* server_;  // the trainer's
   NetworkShape shape_;
 
   std::map<std::string, Worker> workers_;               // by worker id
@@ -185,33 +176,19 @@ class LearnerService {
   RolloutGradient update_;
   Eigen::VectorXf weights_;
 
-  std::optional<std::chrono::steady_clock::time_point> started_;
-  // When a stop criterion first held: the run's seconds end there, not after the drain.
-  std::optional<std::chrono::steady_clock::time_point> stopped_;
-  std::chrono::steady_clock::time_point last_checkpoint_;
-  int64_t updates_at_last_eval_ = -1;
-  int64_t episodes_at_last_eval_ = 0;
-  double returns_at_last_eval_ = 0.0;
-  double seconds_before_resume_ = 0.0;
-  double last_progress_seconds_ = -1e9;
-  std::ofstream metrics_;
-
-  mutable std::mutex stats_mutex_;  // guards stats_
-  LearnerStats stats_;
+  mutable std::mutex stats_mutex_;  // guards the peer counters below
+  int workers_alive_ = 0;
+  int64_t workers_seen_ = 0;
   int64_t malformed_ = 0;
   int64_t invalid_ = 0;
 };
-
-// The SPEC 7 report of a finished run: human-readable, or one JSON object.
-enum class ReportFormat { kText, kJson };
-void WriteLearnerReport(const TrainOptions& options, const LearnerOptions& learner,
-                        const LearnerStats& stats, ReportFormat format, std::ostream& out);
 
 // The greedy policy of `weights` on the grid: one action symbol per cell (ActionSymbol)
 // for a passenger waiting at R bound for B, and for the same passenger aboard.
 std::string PolicyGrid(const TrainOptions& options, const Eigen::VectorXf& weights);
 
-// A StatsReply as one progress line: "version 1200 | 24000 steps | ...".
+// A StatsReply as the stats it carries, and as the trainer's progress line.
+TrainingStats StatsFromWire(const wire::StatsReply& stats);
 std::string ProgressLine(const wire::StatsReply& stats);
 
 }  // namespace taxirl

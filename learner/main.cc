@@ -5,7 +5,9 @@
 #include <spdlog/spdlog.h>
 
 #include <atomic>
+#include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 
 #include "common/cli.h"
@@ -13,6 +15,8 @@
 #include "common/train_options.h"
 #include "common/transport.h"
 #include "learner/learner_service.h"
+#include "learner/run_folder.h"
+#include "learner/training_report.h"
 
 int main(int argc, char** argv) {
   using namespace taxirl;
@@ -39,6 +43,24 @@ int main(int argc, char** argv) {
     }
   }
   cli::PrintEffectiveOptions(app, quiet);
+  // The run's config file: these options, unless they were read from it (taxi train wrote
+  // it and launched this learner with --config <run>/config).
+  if (learner.run_dir.empty()) {
+    learner.run_dir = DefaultRunDir(options, std::chrono::system_clock::now());
+    auto made = MakeRunDir(learner.run_dir, RunDirUse::kFresh);
+    if (!made.ok()) {
+      std::cerr << "taxi-learner: error: " << made.status().message() << "\n";
+      return cli::kExitFailure;
+    }
+    learner.run_dir = *made;
+  }
+  const std::string config_file = app.get_config_ptr()->as<std::string>();
+  std::error_code ignored;
+  const bool config_is_the_runs =
+      !config_file.empty() &&
+      std::filesystem::equivalent(config_file, RunPaths{learner.run_dir}.config(), ignored);
+  const std::string config_text =
+      config_is_the_runs ? "" : RunConfigText(cli::EffectiveOptions(app));
   // Logs go to stderr: stdout carries only the report (one JSON object with --json).
   spdlog::set_default_logger(spdlog::stderr_color_mt("taxirl"));
   spdlog::set_level(spdlog::level::from_str(log_level));
@@ -61,7 +83,7 @@ int main(int argc, char** argv) {
     std::cerr << "taxi-learner: error: " << transport.status().message() << "\n";
     return cli::kExitFailure;
   }
-  auto service = LearnerService::Create(options, learner, std::move(*transport));
+  auto service = LearnerService::Create(options, learner, std::move(*transport), config_text);
   if (!service.ok()) {
     std::cerr << "taxi-learner: error: " << service.status().message() << "\n";
     return cli::kExitFailure;
@@ -71,8 +93,8 @@ int main(int argc, char** argv) {
     std::cerr << "taxi-learner: error: " << stats.status().message() << "\n";
     return cli::kExitFailure;
   }
-  WriteLearnerReport(options, learner, *stats, json ? ReportFormat::kJson : ReportFormat::kText,
-                     std::cout);
+  WriteReport(options, (*service)->trainer().trainer_options().description, *stats,
+              json ? ReportFormat::kJson : ReportFormat::kText, std::cout);
   if (!json) {
     Eigen::VectorXf weights;
     (*service)->server().CopyWeights(&weights);

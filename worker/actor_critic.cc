@@ -160,6 +160,7 @@ void ActorCritic::ComputeGradient(std::span<const float> weights, RolloutGradien
 
   // 3. n-step returns per environment, then the loss gradient at the outputs.
   const float inverse_envs = 1.0f / static_cast<float>(num_envs);
+  double policy_loss = 0.0, value_loss = 0.0, entropy = 0.0;
   for (int e = 0; e < num_envs; ++e) {
     for (int t = 0; t < steps; ++t) {
       const int column = t * num_envs + e;
@@ -178,8 +179,12 @@ void ActorCritic::ComputeGradient(std::span<const float> weights, RolloutGradien
       const float advantage = env_returns_[t] - value;
       float* g = net_.output_gradient(column);
       // -log pi(a|s) A - beta H, then c_v (R - V)^2 / 2, whose derivative in V is -c_v (R - V).
-      PolicyLossGradient(net_.output(column), masks_[column], actions_[column], advantage,
-                         static_cast<float>(options_.entropy_beta), g);
+      float log_probability = 0.0f;
+      entropy +=
+          PolicyLossGradient(net_.output(column), masks_[column], actions_[column], advantage,
+                             static_cast<float>(options_.entropy_beta), g, &log_probability);
+      policy_loss -= log_probability * advantage;
+      value_loss += 0.5 * advantage * advantage;
       g[kValueOutput] = -static_cast<float>(options_.value_coefficient) * advantage;
       if (num_envs > 1) {
         for (int k = 0; k < kNumOutputs; ++k) g[k] *= inverse_envs;
@@ -187,9 +192,55 @@ void ActorCritic::ComputeGradient(std::span<const float> weights, RolloutGradien
     }
   }
 
+  const double inverse_steps = 1.0 / static_cast<double>(out->env_steps);
+  out->policy_loss = policy_loss * inverse_steps;
+  out->value_loss = value_loss * inverse_steps;
+  out->entropy = entropy * inverse_steps;
+
   // 4. Backpropagate through every step of the rollout at once.
   out->gradient.setZero(net_.num_parameters());
   net_.Backward(steps * num_envs, &out->gradient);
+}
+
+std::vector<ActorCritic::EpisodePosition> ActorCritic::episode_positions() const {
+  std::vector<EpisodePosition> positions;
+  for (const Env& env : envs_) {
+    positions.push_back({env.state, env.world.elapsed_steps(), env.episode_return});
+  }
+  return positions;
+}
+
+Status ActorCritic::RestoreRollout(const std::vector<std::array<uint64_t, 4>>& states,
+                                   const std::vector<EpisodePosition>& positions) {
+  if (states.size() != envs_.size() + 1) {
+    return Status::InvalidArgument("actor-critic: required " + std::to_string(envs_.size() + 1) +
+                                   " random streams, got " + std::to_string(states.size()));
+  }
+  if (positions.size() != envs_.size()) {
+    return Status::InvalidArgument("actor-critic: required " + std::to_string(envs_.size()) +
+                                   " episode positions, got " + std::to_string(positions.size()));
+  }
+  for (size_t e = 0; e < envs_.size(); ++e) {
+    const EpisodePosition& position = positions[e];
+    if (position.state < 0 || position.state >= envs_[e].world.config().num_states() ||
+        position.elapsed_steps < 0 ||
+        position.elapsed_steps >= envs_[e].world.config().time_limit) {
+      return Status::InvalidArgument(
+          "actor-critic: required a state and elapsed steps inside "
+          "the game, got state " +
+          std::to_string(position.state) + " after " + std::to_string(position.elapsed_steps) +
+          " steps");
+    }
+  }
+  // Checked first, then applied: a bad checkpoint leaves the rule as it was.
+  rng_.set_state(states[0]);
+  for (size_t e = 0; e < envs_.size(); ++e) {
+    envs_[e].world.rng().set_state(states[e + 1]);
+    envs_[e].world.SetState(positions[e].state, positions[e].elapsed_steps);
+    envs_[e].state = positions[e].state;
+    envs_[e].episode_return = positions[e].episode_return;
+  }
+  return Status::Ok();
 }
 
 std::vector<std::array<uint64_t, 4>> ActorCritic::rng_states() {

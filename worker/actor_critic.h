@@ -86,6 +86,19 @@ class ActorCritic {
   // starts a new episode.
   Status SetRngStates(const std::vector<std::array<uint64_t, 4>>& states);
 
+  // Where each environment is inside its episode, for checkpoints: with the random streams,
+  // enough for a resumed rule to continue exactly as an uninterrupted one.
+  struct EpisodePosition {
+    int state = 0;
+    int elapsed_steps = 0;
+    double episode_return = 0.0;  // game rewards so far in this episode
+  };
+  std::vector<EpisodePosition> episode_positions() const;
+  // Restores streams saved by rng_states() and the positions saved by episode_positions()
+  // (one per environment): the episodes go on where they were.
+  Status RestoreRollout(const std::vector<std::array<uint64_t, 4>>& states,
+                        const std::vector<EpisodePosition>& positions);
+
  private:
   struct Env {
     TaxiWorld world;

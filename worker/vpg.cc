@@ -2,6 +2,7 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <limits>
 #include <string>
 
 namespace taxirl {
@@ -107,20 +108,42 @@ void Vpg::ComputeGradient(std::span<const float> weights, RolloutGradient* out) 
   // over the episodes.
   const bool learned = options_.baseline == Baseline::kLearned;
   const float inverse_episodes = 1.0f / static_cast<float>(options_.episodes);
+  double policy_loss = 0.0, value_loss = 0.0, entropy = 0.0;
   for (int c = 0; c < column; ++c) {
     const float value = net_.value(c);
     const float advantage = returns_[c] - (learned ? value : 0.0f);
     float* g = net_.output_gradient(c);
-    PolicyLossGradient(net_.output(c), masks_[c], actions_[c], advantage,
-                       static_cast<float>(options_.entropy_beta), g);
+    float log_probability = 0.0f;
+    entropy += PolicyLossGradient(net_.output(c), masks_[c], actions_[c], advantage,
+                                  static_cast<float>(options_.entropy_beta), g, &log_probability);
+    policy_loss -= log_probability * advantage;
+    value_loss += 0.5 * (returns_[c] - value) * (returns_[c] - value);
     g[kValueOutput] =
         learned ? -static_cast<float>(options_.value_coefficient) * (returns_[c] - value) : 0.0f;
     for (int k = 0; k < kNumOutputs; ++k) g[k] *= inverse_episodes;
   }
 
+  out->policy_loss = policy_loss / column;
+  out->value_loss = learned ? value_loss / column : std::numeric_limits<double>::quiet_NaN();
+  out->entropy = entropy / column;
+
   // 4. One backward pass over every step of the batch.
   out->gradient.setZero(net_.num_parameters());
   net_.Backward(column, &out->gradient);
+}
+
+std::vector<std::array<uint64_t, 4>> Vpg::rng_states() {
+  return {rng_.state(), world_.rng().state()};
+}
+
+Status Vpg::SetRngStates(const std::vector<std::array<uint64_t, 4>>& states) {
+  if (states.size() != 2) {
+    return Status::InvalidArgument("vpg: required 2 random streams, got " +
+                                   std::to_string(states.size()));
+  }
+  rng_.set_state(states[0]);
+  world_.rng().set_state(states[1]);
+  return Status::Ok();
 }
 
 }  // namespace taxirl

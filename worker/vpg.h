@@ -10,6 +10,7 @@
 // receives no gradient. Not thread-safe: one Vpg per thread.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -54,6 +55,11 @@ class Vpg {
   // The network's own weight vector. An in-process caller may copy the global weights
   // straight into it and pass it back to ComputeGradient(), which then copies nothing.
   Eigen::VectorXf* weights_buffer() { return &net_.mutable_parameters(); }
+
+  // The random streams (action sampling, then the environment's), for checkpoints. Every
+  // gradient starts new episodes, so the streams are all a resumed rule needs.
+  std::vector<std::array<uint64_t, 4>> rng_states();
+  Status SetRngStates(const std::vector<std::array<uint64_t, 4>>& states);
 
  private:
   VpgOptions options_;

@@ -20,9 +20,11 @@
 
 #include "common/cli.h"
 #include "common/random.h"
+#include "common/stop_signal.h"
 #include "common/transport.h"
 #include "common/wire_codec.h"
 #include "learner/learner_service.h"
+#include "learner/run_folder.h"
 
 namespace taxirl::launcher {
 namespace {
@@ -39,9 +41,6 @@ constexpr std::chrono::seconds kLogProgressPeriod{2};
 constexpr std::chrono::seconds kWorkerGrace{5};
 // After an interrupt the learner has this long to finish its report.
 constexpr std::chrono::seconds kLearnerGrace{10};
-
-std::atomic<bool> interrupted{false};
-void OnSignal(int) { interrupted.store(true); }
 
 struct Child {
   std::string name;
@@ -136,17 +135,19 @@ std::string FindProgram(const std::string& program_dir, const std::string& name,
   return "";
 }
 
-// The training options as a config file the learner reads back (`--config`).
-std::string TrainConfig(const TrainOptions& options) {
+// The run's config: the training options and the worker count, a file both the learner
+// (`--config`) and `taxi train --config` read back.
+std::string RunConfig(const TrainOptions& options, int workers) {
   TrainOptions copy = options;
   CLI::App app;
   AddTrainOptions(&app, &copy);
-  return cli::EffectiveOptions(app);
+  return cli::EffectiveOptions(app) + "workers = " + std::to_string(workers) + "\n";
 }
 
 class ProgressDisplay {
  public:
-  explicit ProgressDisplay(const std::string& endpoint) : terminal_(isatty(STDERR_FILENO)) {
+  ProgressDisplay(const std::string& endpoint, const std::string& run_dir)
+      : terminal_(isatty(STDERR_FILENO)), run_dir_(run_dir) {
     auto client = ConnectZmqClient(endpoint);
     if (client.ok()) client_ = std::move(*client);
   }
@@ -177,7 +178,9 @@ class ProgressDisplay {
   void Draw(const wire::StatsReply& stats) {
     // Nothing to show before the first exact check; the report follows the last one.
     if (stats.evaluations() == 0 || stats.finished()) return;
-    const std::string line = taxirl::ProgressLine(stats);
+    TrainingStats progress = StatsFromWire(stats);
+    progress.run_dir = run_dir_;
+    const std::string line = taxirl::ProgressLine(progress);
     if (terminal_) {
       std::fprintf(stderr, "\r\033[K%s", line.c_str());
       drawn_ = true;
@@ -189,6 +192,7 @@ class ProgressDisplay {
   }
 
   bool terminal_;
+  std::string run_dir_;
   bool drawn_ = false;
   std::unique_ptr<ClientTransport> client_;
   Clock::time_point last_asked_{};
@@ -216,24 +220,12 @@ int RunDistributed(const TrainOptions& options, const LaunchOptions& launch) {
   }
   const std::filesystem::path folder(folder_template);
   const std::string endpoint = "ipc://" + (folder / "learner.sock").string();
-  const std::string config = (folder / "train.conf").string();
-  {
-    std::ofstream out(config);
-    out << TrainConfig(options);
-    if (!out.flush()) {
-      std::cerr << "taxi train: cannot write " << config << "\n";
-      return cli::kExitFailure;
-    }
+  const std::string config = RunPaths{launch.run_dir}.config();
+  if (Status written = WriteTextFile(config, RunConfig(options, launch.workers)); !written.ok()) {
+    std::cerr << "taxi train: " << written.message() << "\n";
+    return cli::kExitFailure;
   }
-
-  struct sigaction action {};
-  action.sa_handler = OnSignal;
-  sigemptyset(&action.sa_mask);
-  struct sigaction old_int {
-  }, old_term{};
-  sigaction(SIGINT, &action, &old_int);
-  sigaction(SIGTERM, &action, &old_term);
-  interrupted.store(false);
+  const std::atomic<bool>& interrupted = *InstallStopSignalHandlers();
 
   int exit_code = cli::kExitOk;
   Child learner{"taxi-learner", -1, std::nullopt};
@@ -250,8 +242,11 @@ int RunDistributed(const TrainOptions& options, const LaunchOptions& launch) {
                                      "--progress-interval",
                                      "0",
                                      "--workers",
-                                     std::to_string(launch.workers)};
+                                     std::to_string(launch.workers),
+                                     "--run-dir",
+                                     launch.run_dir};
     if (launch.json) args.push_back("--json");
+    if (launch.resume == ResumeMode::kContinue) args.push_back("--resume");
     auto pid = Spawn(learner_program, args);
     if (!pid.ok()) {
       std::cerr << "taxi train: " << pid.status().message() << "\n";
@@ -276,7 +271,7 @@ int RunDistributed(const TrainOptions& options, const LaunchOptions& launch) {
   }
 
   if (exit_code == cli::kExitOk) {
-    ProgressDisplay progress(endpoint);
+    ProgressDisplay progress(endpoint, launch.run_dir);
     bool asked_to_stop = false;
     std::optional<Clock::time_point> interrupted_at;
     while (!Reap(&learner)) {
@@ -327,8 +322,6 @@ int RunDistributed(const TrainOptions& options, const LaunchOptions& launch) {
                 << "\n";
     }
   }
-  sigaction(SIGINT, &old_int, nullptr);
-  sigaction(SIGTERM, &old_term, nullptr);
   std::error_code ignored;
   std::filesystem::remove_all(folder, ignored);
   return exit_code;

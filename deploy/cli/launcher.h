@@ -7,12 +7,13 @@
 // returns, also after Ctrl-C or SIGTERM: the learner is asked to stop (SIGINT: it tells
 // the workers), stragglers get SIGTERM and then SIGKILL after a grace period, and each
 // child dies with the launcher (PR_SET_PDEATHSIG) if the launcher itself is killed.
-// Not thread-safe: it installs SIGINT/SIGTERM handlers for its duration.
+// Not thread-safe: it installs the SIGINT/SIGTERM handlers of common/stop_signal.h.
 #pragma once
 
 #include <string>
 
 #include "common/train_options.h"
+#include "learner/trainer.h"
 
 namespace taxirl::launcher {
 
@@ -22,6 +23,9 @@ struct LaunchOptions {
   // Where taxi-learner and taxi-worker are; empty: beside the running `taxi` (installed
   // side by side) or in the build tree's learner/ and worker/ folders next to it.
   std::string program_dir;
+  // The run folder (it must exist): the launcher writes its config, the learner the rest.
+  std::string run_dir;
+  ResumeMode resume = ResumeMode::kFresh;  // kContinue: the learner resumes the run
 };
 
 // Trains `options` with a learner and launch.workers workers; returns the exit status

@@ -2,9 +2,11 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -13,6 +15,7 @@
 namespace {
 
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 using ::taxirl::testutil::kTaxiBinary;
 using ::taxirl::testutil::ProgramResult;
@@ -27,41 +30,79 @@ class CliTrainTest : public ::testing::Test {
   }
   void TearDown() override { std::filesystem::remove_all(folder_); }
 
-  // Runs `taxi train args...`.
-  ProgramResult Train(const std::vector<std::string>& args) {
+  // Runs `taxi train args...`, in a fresh run folder under the test's unless the
+  // arguments name one.
+  ProgramResult Train(std::vector<std::string> args) {
     std::vector<std::string> argv = {kTaxiBinary, "train"};
+    const bool names_folder = std::find(args.begin(), args.end(), "--run-dir") != args.end() ||
+                              std::find(args.begin(), args.end(), "--resume") != args.end();
+    if (!names_folder) {
+      args.push_back("--run-dir");
+      args.push_back(Folder("run" + std::to_string(++runs_)));
+    }
     argv.insert(argv.end(), args.begin(), args.end());
     return RunProgram(argv);
   }
+  std::string Folder(const std::string& name) const { return (folder_ / name).string(); }
+
+  static nlohmann::json Json(const ProgramResult& result) {
+    EXPECT_FALSE(result.out.empty()) << result.err;
+    return nlohmann::json::parse(result.out, nullptr, /*allow_exceptions=*/false);
+  }
 
   std::filesystem::path folder_;
+  int runs_ = 0;
 };
+
+// SPEC 7's keys of `taxi train --json`.
+constexpr const char* kSpecKeys[] = {"algorithm",
+                                     "game",
+                                     "gamma",
+                                     "seed",
+                                     "env_steps",
+                                     "updates",
+                                     "seconds",
+                                     "score",
+                                     "optimal_score",
+                                     "gap",
+                                     "optimal_action_share",
+                                     "solved",
+                                     "workers",
+                                     "steps_per_second",
+                                     "rejected_stale",
+                                     "checkpoint"};
 
 TEST_F(CliTrainTest, InProcessA3cSolvesClassicAndReportsSpec7Json) {
   const ProgramResult r = Train({"--in-process", "--algo", "a3c", "--game", "classic", "--seed",
                                  "1", "--max-steps", "400000", "--json", "--quiet"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  for (const char* key :
-       {"\"algorithm\":\"a3c\"", "\"game\":\"classic\"", "\"gamma\":0.99", "\"seed\":1",
-        "\"env_steps\":", "\"updates\":", "\"seconds\":", "\"score\":7.9", "\"optimal_score\":7.93",
-        "\"gap\":", "\"optimal_action_share\":", "\"solved\":true", "\"steps_per_second\":"}) {
-    EXPECT_THAT(r.out, HasSubstr(key)) << r.out;
-  }
-  EXPECT_EQ(r.out.front(), '{');
-  EXPECT_EQ(r.out.substr(r.out.size() - 2), "}\n");
-  // Progress goes to stderr: steps, rate, episodes, sampled return, exact score and gap.
+  const nlohmann::json report = Json(r);
+  ASSERT_TRUE(report.is_object()) << r.out;
+  for (const char* key : kSpecKeys) EXPECT_TRUE(report.contains(key)) << key;
+  EXPECT_EQ(report["algorithm"], "a3c");
+  EXPECT_EQ(report["game"], "classic");
+  EXPECT_EQ(report["seed"], 1);
+  EXPECT_EQ(report["solved"], true);
+  // Classic's optimal score is 2379 / 300 = 7.93; two computations of it, one tolerance.
+  EXPECT_NEAR(report["optimal_score"].get<double>(), 7.93, 1e-9);
+  EXPECT_LT(report["gap"].get<double>(), 0.01);
+  // Progress goes to stderr: steps, rate, sampled return, exact score and gap, the folder.
   EXPECT_THAT(r.err, HasSubstr("steps/s"));
-  EXPECT_THAT(r.err, HasSubstr("sampled return"));
+  EXPECT_THAT(r.err, HasSubstr("return"));
   EXPECT_THAT(r.err, HasSubstr("gap"));
+  EXPECT_THAT(r.err, HasSubstr(Folder("run1")));
 }
 
 TEST_F(CliTrainTest, StopsAtMaxStepsWithTheHumanReport) {
   const ProgramResult r = Train({"--in-process", "--algo", "a2c", "--game", "three", "--max-steps",
                                  "8000", "--eval-interval", "1000", "--quiet"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_THAT(r.out, HasSubstr("a2c on three passengers"));
-  EXPECT_THAT(r.out, HasSubstr("env steps             8000"));  // 16 envs x 5 steps x 100
-  EXPECT_THAT(r.out, HasSubstr("solved                no"));
+  EXPECT_THAT(r.out, HasSubstr("taxi train: a2c on three passengers"));
+  EXPECT_THAT(r.out, HasSubstr("env steps:      8000 "));  // 16 envs x 5 steps x 100
+  EXPECT_THAT(r.out, HasSubstr("solved:         no (gap "));
+  EXPECT_THAT(r.out, HasSubstr("solved needs < 0.01"));
+  EXPECT_THAT(r.out, HasSubstr("run:            " + Folder("run1")));
+  EXPECT_THAT(r.out, HasSubstr("checkpoint:     " + Folder("run1") + "/checkpoint"));
 }
 
 TEST_F(CliTrainTest, VpgAndOneHotRun) {
@@ -69,15 +110,86 @@ TEST_F(CliTrainTest, VpgAndOneHotRun) {
       Train({"--in-process", "--algo", "vpg", "--game", "classic", "--encoding", "onehot",
              "--activation", "tanh", "--max-steps", "5000", "--json", "--quiet"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_THAT(r.out, HasSubstr("\"algorithm\":\"vpg\""));
+  EXPECT_EQ(Json(r)["algorithm"], "vpg");
 }
 
-TEST_F(CliTrainTest, PrintsTheEffectiveOptionsUnlessQuiet) {
-  const ProgramResult r =
-      Train({"--in-process", "--game", "classic", "--max-steps", "100", "--json"});
+TEST_F(CliTrainTest, StartsWithOneSummaryLineAndPrintConfigListsEveryOption) {
+  ProgramResult r = Train({"--in-process", "--game", "classic", "--max-steps", "100", "--json"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_THAT(r.err, HasSubstr("entropy-beta"));
-  EXPECT_THAT(r.err, HasSubstr("reward-scale"));
+  EXPECT_THAT(r.err, HasSubstr("taxi train: --game classic --max-steps 100"));
+  EXPECT_THAT(r.err, HasSubstr("--print-config lists all"));
+  EXPECT_THAT(r.err, Not(HasSubstr("entropy-beta"))) << "the options are one line now";
+
+  r = RunProgram({kTaxiBinary, "train", "--game", "classic", "--print-config"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("entropy-beta"));
+  EXPECT_THAT(r.out, HasSubstr("reward-scale"));
+  EXPECT_THAT(r.out, HasSubstr("game=\"classic\""));
+}
+
+TEST_F(CliTrainTest, RunFolderRepeatsAndResumesTheRunAndEvalReadsItsCheckpoint) {
+  const std::string run = Folder("first");
+  ProgramResult r = Train({"--in-process", "--game", "classic", "--hidden", "16", "--max-steps",
+                           "2000", "--run-dir", run, "--json", "--quiet"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  for (const char* file : {"config", "checkpoint", "metrics.jsonl", "report.json"}) {
+    EXPECT_TRUE(std::filesystem::exists(std::filesystem::path(run) / file)) << file;
+  }
+  const nlohmann::json first = Json(r);
+  EXPECT_EQ(first["checkpoint"], run + "/checkpoint");
+  EXPECT_EQ(first, nlohmann::json::parse(std::ifstream(run + "/report.json")));
+
+  // `taxi eval` reads the checkpoint the run left.
+  r = RunProgram({kTaxiBinary, "eval", "--checkpoint", run + "/checkpoint", "--json", "--quiet"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(Json(r)["env_steps"], first["env_steps"]);
+
+  // The config repeats the run: the same options, the same numbers.
+  r = Train({"--config", run + "/config", "--run-dir", Folder("again"), "--json", "--quiet"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json again = Json(r);
+  EXPECT_EQ(again["env_steps"], first["env_steps"]);
+  EXPECT_EQ(again["gap"], first["gap"]) << "an in-process run is deterministic";
+
+  // --resume continues it, with its own config and a new limit.
+  r = Train({"--resume", run, "--max-steps", "4000", "--json", "--quiet"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json resumed = Json(r);
+  EXPECT_GE(resumed["env_steps"].get<int64_t>(), 4000);
+  EXPECT_EQ(resumed["game"], "classic");
+  EXPECT_GE(resumed["seconds"].get<double>(), first["seconds"].get<double>());
+  std::ifstream metrics(run + "/metrics.jsonl");
+  int resumes = 0;
+  for (std::string line; std::getline(metrics, line);) {
+    resumes += nlohmann::json::parse(line)["event"] == "resume";
+  }
+  EXPECT_EQ(resumes, 1);
+
+  // A fresh run into a folder that holds one is refused.
+  r = Train({"--in-process", "--game", "classic", "--max-steps", "100", "--run-dir", run});
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_THAT(r.err, HasSubstr("--resume"));
+}
+
+TEST_F(CliTrainTest, InProcessAndDistributedReportTheSameKeys) {
+  const std::vector<std::string> tiny = {"--game",      "classic", "--hidden", "16",
+                                         "--max-steps", "3000",    "--json",   "--quiet"};
+  std::vector<std::string> in_process = tiny, distributed = tiny;
+  in_process.push_back("--in-process");
+  distributed.insert(distributed.end(), {"--workers", "1", "--run-dir", Folder("distributed")});
+  const ProgramResult a = Train(in_process);
+  const ProgramResult b = Train(distributed);
+  ASSERT_EQ(a.exit_code, 0) << a.err;
+  ASSERT_EQ(b.exit_code, 0) << b.err;
+  std::vector<std::string> keys_a, keys_b;
+  for (const auto& [key, value] : Json(a).items()) keys_a.push_back(key);
+  for (const auto& [key, value] : Json(b).items()) keys_b.push_back(key);
+  EXPECT_EQ(keys_a, keys_b);
+  EXPECT_EQ(Json(b)["mode"], "distributed");
+  EXPECT_EQ(Json(b)["checkpoint"], Folder("distributed") + "/checkpoint");
+  for (const char* file : {"config", "checkpoint", "metrics.jsonl", "report.json"}) {
+    EXPECT_TRUE(std::filesystem::exists(folder_ / "distributed" / file)) << file;
+  }
 }
 
 TEST_F(CliTrainTest, BadOptionsExitWithUsageStatusAndSayWhatIsAccepted) {

@@ -13,6 +13,7 @@
 #include <fstream>
 
 #include "common/wire_codec.h"
+#include "learner/training_report.h"
 
 namespace taxirl {
 namespace {
@@ -398,10 +399,10 @@ TEST_F(LearnerServiceTest, CheckpointOnFinishAndResumeRestoreTheRun) {
       std::filesystem::temp_directory_path() / ("taxirl-learner-test-" + std::to_string(getpid()));
   std::filesystem::create_directories(folder);
   TrainOptions options = SmallClassic();
-  options.checkpoint = (folder / "run.ckpt").string();
   options.eval_interval = 1;
   LearnerOptions learner;
   learner.drain = milliseconds(0);
+  learner.run_dir = (folder / "run").string();
   learner.resume = true;  // no file yet: a fresh start
   Start(options, learner);
   auto client = network_.Connect();
@@ -414,19 +415,24 @@ TEST_F(LearnerServiceTest, CheckpointOnFinishAndResumeRestoreTheRun) {
   }
   ASSERT_TRUE(service_->Finish("test").ok());
   ASSERT_TRUE(service_->stats().checkpoint_error.empty());
+  EXPECT_EQ(service_->stats().checkpoint, (folder / "run" / "checkpoint").string());
+  EXPECT_TRUE(std::filesystem::exists(folder / "run" / "checkpoint"));
+  EXPECT_TRUE(std::filesystem::exists(folder / "run" / "report.json"));
   Eigen::VectorXf saved;
   service_->server().CopyWeights(&saved);
   service_.reset();
-  // One JSON line per evaluation beside the checkpoint.
-  std::ifstream metrics(folder / "run.metrics.jsonl");
+  // The run's metrics: a header, then one line per exact check.
+  std::ifstream metrics(folder / "run" / "metrics.jsonl");
   std::string line;
-  int lines = 0;
-  while (std::getline(metrics, line)) {
-    EXPECT_EQ(line.front(), '{');
-    EXPECT_NE(line.find("\"gap\":"), std::string::npos);
-    ++lines;
+  std::vector<nlohmann::json> lines;
+  while (std::getline(metrics, line)) lines.push_back(nlohmann::json::parse(line));
+  ASSERT_EQ(lines.size(), 4u);
+  EXPECT_EQ(lines[0]["event"], "start");
+  for (size_t k = 1; k < lines.size(); ++k) {
+    EXPECT_EQ(lines[k]["event"], "check");
+    EXPECT_TRUE(lines[k]["gap"].is_number());
+    EXPECT_EQ(lines[k]["updates"], static_cast<int>(k));
   }
-  EXPECT_EQ(lines, 3);
 
   FakeNetwork other;
   auto resumed = LearnerService::Create(options, learner, other.Bind());
@@ -448,12 +454,14 @@ TEST_F(LearnerServiceTest, CheckpointOnFinishAndResumeRestoreTheRun) {
 TEST_F(LearnerServiceTest, ReportHasTheSpecKeys) {
   Start(SmallClassic());
   std::ostringstream out;
-  WriteLearnerReport(options_, LearnerOptions{}, service_->stats(), ReportFormat::kJson, out);
+  WriteReport(options_, RunDescription{}, service_->stats(), ReportFormat::kJson, out);
+  const nlohmann::json report = nlohmann::json::parse(out.str());
   for (const char* key : {"algorithm", "game", "gamma", "seed", "env_steps", "updates", "seconds",
                           "score", "optimal_score", "gap", "optimal_action_share", "solved",
                           "workers", "steps_per_second", "rejected_stale", "checkpoint"}) {
-    EXPECT_NE(out.str().find(std::string("\"") + key + "\":"), std::string::npos) << key;
+    EXPECT_TRUE(report.contains(key)) << key;
   }
+  EXPECT_TRUE(report["score"].is_null()) << "no exact check has run yet";
 }
 
 }  // namespace

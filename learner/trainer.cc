@@ -1,0 +1,403 @@
+#include "learner/trainer.h"
+
+#include <spdlog/spdlog.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <sstream>
+
+#ifndef TAXIRL_VERSION
+#define TAXIRL_VERSION "unknown"
+#endif
+
+namespace taxirl {
+namespace {
+
+double SecondsBetween(std::chrono::steady_clock::time_point from,
+                      std::chrono::steady_clock::time_point to) {
+  return std::chrono::duration<double>(to - from).count();
+}
+
+// The `key = value` lines of a config text as a JSON object (values as written).
+nlohmann::ordered_json OptionsObject(const std::string& config_text) {
+  nlohmann::ordered_json object = nlohmann::ordered_json::object();
+  std::istringstream in(config_text);
+  std::string line;
+  while (std::getline(in, line)) {
+    const size_t equals = line.find('=');
+    if (line.empty() || line[0] == '#' || equals == std::string::npos) continue;
+    auto trim = [](std::string text) {
+      const size_t first = text.find_first_not_of(" \t\"");
+      const size_t last = text.find_last_not_of(" \t\"");
+      return first == std::string::npos ? std::string() : text.substr(first, last - first + 1);
+    };
+    object[trim(line.substr(0, equals))] = trim(line.substr(equals + 1));
+  }
+  return object;
+}
+
+std::optional<double> MeanOrNothing(double sum, int64_t count) {
+  if (count == 0) return std::nullopt;
+  return sum / static_cast<double>(count);
+}
+
+}  // namespace
+
+Trainer::Trainer(const TrainOptions& options, const TrainerOptions& trainer)
+    : options_(options),
+      trainer_(trainer),
+      server_(std::make_unique<ParameterServer>(ParameterServerOptions::From(options))),
+      eval_net_(std::make_unique<ActorCriticNet>(options.network_shape(), 1)) {}
+
+Trainer::~Trainer() = default;
+
+Result<std::unique_ptr<Trainer>> Trainer::Create(const TrainOptions& options,
+                                                 const TrainerOptions& trainer) {
+  if (Status status = options.Validate(); !status.ok()) return status;
+  if (!(trainer.checkpoint_interval_seconds >= 0)) {
+    return Status::InvalidArgument("checkpoint-interval: required >= 0 seconds");
+  }
+  std::unique_ptr<Trainer> created(new Trainer(options, trainer));
+  if (Status status = created->Open(); !status.ok()) return status;
+  return created;
+}
+
+Status Trainer::Open() {
+  const RunPaths paths{trainer_.run_dir};
+  const bool has_folder = !trainer_.run_dir.empty();
+  checkpoint_ =
+      options_.checkpoint.empty() && has_folder ? paths.checkpoint() : options_.checkpoint;
+  std::string metrics = trainer_.metrics.empty() && has_folder ? paths.metrics() : trainer_.metrics;
+  if (has_folder) {
+    auto made = MakeRunDir(trainer_.run_dir, RunDirUse::kExisting);
+    if (!made.ok()) return made.status();
+    if (trainer_.resume == ResumeMode::kFresh &&
+        (std::filesystem::exists(paths.checkpoint()) || std::filesystem::exists(paths.metrics()))) {
+      return Status::InvalidArgument("run-dir: " + trainer_.run_dir +
+                                     " already holds a run; required a new folder, or --resume " +
+                                     trainer_.run_dir + " to continue it");
+    }
+    if (!trainer_.config_text.empty()) {
+      if (Status status = WriteTextFile(paths.config(), trainer_.config_text); !status.ok()) {
+        return status;
+      }
+    }
+  }
+  if (trainer_.resume == ResumeMode::kContinue && !checkpoint_.empty() &&
+      std::filesystem::exists(checkpoint_)) {
+    if (Status status = Resume(); !status.ok()) return status;
+  }
+  if (!metrics.empty()) {
+    metrics_.open(metrics, resumed_ ? std::ios::app : std::ios::trunc);
+    if (!metrics_) return Status::IoError("metrics: cannot open " + metrics + " for writing");
+  }
+  const std::string now = UtcTimestamp(std::chrono::system_clock::now());
+  nlohmann::ordered_json head;
+  if (resumed_) {
+    head["event"] = "resume";
+    head["time"] = now;
+    head["seconds"] = seconds_before_resume_;
+    head["env_steps"] = server_->counters().env_steps;
+    head["updates"] = server_->counters().updates;
+  } else {
+    head["event"] = "start";
+    head["taxirl_version"] = TAXIRL_VERSION;
+    head["algorithm"] = AlgorithmName(options_.algorithm);
+    head["game"] = GameName(options_.game.game);
+    head["seed"] = options_.seed;
+    head["mode"] = trainer_.description.mode;
+    head["program"] = trainer_.description.program;
+    head["run_dir"] = trainer_.run_dir.empty() ? nlohmann::ordered_json(nullptr)
+                                               : nlohmann::ordered_json(trainer_.run_dir);
+    head["time"] = now;
+    head["options"] = OptionsObject(trainer_.config_text);
+  }
+  WriteMetricsLine(head);
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    checked_.run_dir = trainer_.run_dir;
+    checked_.checkpoint = checkpoint_;
+    checked_.resumed = resumed_;
+    checked_.score.score = NAN;
+    checked_.score.gap = NAN;
+    checked_.score.optimal_score = server_->scorer().optimal_score();
+  }
+  last_checkpoint_ = Clock::now();
+  return Status::Ok();
+}
+
+Status Trainer::Resume() {
+  auto checkpoint = LoadCheckpoint(
+      checkpoint_,
+      CheckpointExpectations{.game = options_.game, .shape = options_.network_shape()});
+  if (!checkpoint.ok()) return checkpoint.status();
+  ParameterServerState state;
+  state.weights = std::move(checkpoint->weights);
+  state.optimizer_state = std::move(checkpoint->optimizer.state);
+  state.optimizer_steps = checkpoint->optimizer.steps;
+  state.version = checkpoint->weight_version;
+  const CheckpointCounters& c = checkpoint->counters;
+  state.counters.env_steps = c.env_steps;
+  state.counters.episodes = c.episodes;
+  state.counters.episode_return_sum = c.episode_return_sum;
+  state.counters.updates = c.updates;
+  state.counters.rejected_stale = c.rejected_stale;
+  state.counters.rejected_invalid = c.rejected_invalid;
+  if (Status status = server_->RestoreState(std::move(state)); !status.ok()) return status;
+  resumed_rule_state_ = std::move(checkpoint->rng_states);
+  resumed_ = true;
+  updates_at_last_check_ = c.updates;
+  episodes_at_last_check_ = c.episodes;
+  returns_at_last_check_ = c.episode_return_sum;
+  seconds_at_last_check_ = c.seconds;
+  std::lock_guard<std::mutex> lock(mutex_);
+  seconds_before_resume_ = c.seconds;
+  env_steps_at_start_ = c.env_steps;
+  spdlog::info(fmt::runtime("trainer: resumed {} at version {} ({} env steps, {:.1f} s)"),
+               checkpoint_, checkpoint->weight_version, c.env_steps, c.seconds);
+  return Status::Ok();
+}
+
+void Trainer::Start() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (!started_) started_ = Clock::now();
+}
+
+void Trainer::SetPeers(const PeerCounters& peers) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  peers_ = peers;
+}
+
+ApplyResult Trainer::Apply(const RolloutGradient& update, int64_t version,
+                           const std::string& worker) {
+  const ApplyResult result = server_->Apply(update, version);
+  if (!worker.empty()) worker_steps_[worker] += update.env_steps;
+  if (!result.accepted()) return result;
+  gradient_norm_sum_ += result.gradient_norm;
+  ++gradient_norms_;
+  if (std::isfinite(update.policy_loss) && std::isfinite(update.entropy)) {
+    policy_loss_sum_ += update.policy_loss;
+    entropy_sum_ += update.entropy;
+    ++policy_losses_;
+  }
+  if (std::isfinite(update.value_loss)) {
+    value_loss_sum_ += update.value_loss;
+    ++value_losses_;
+  }
+  return result;
+}
+
+double Trainer::SecondsNow() const {
+  if (!started_) return seconds_before_resume_;
+  return seconds_before_resume_ + SecondsBetween(*started_, stopped_.value_or(Clock::now()));
+}
+
+bool Trainer::Periodic() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!checked_.stop_reason.empty()) return true;
+  }
+  const TrainingCounters counters = server_->counters();
+  const bool due = updates_at_last_check_ < 0
+                       ? counters.updates > 0
+                       : counters.updates - updates_at_last_check_ >= options_.eval_interval;
+  if (due) Check();
+  const auto now = Clock::now();
+  std::string reason;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (options_.stop_when_solved == StopWhenSolved::kYes && checked_.evaluations > 0 &&
+        checked_.score.solved) {
+      reason = "solved";
+    } else if (options_.max_steps > 0 && counters.env_steps >= options_.max_steps) {
+      reason = "max-steps";
+    } else if (options_.max_seconds > 0 && started_ && SecondsNow() >= options_.max_seconds) {
+      reason = "max-seconds";
+    }
+    if (!reason.empty()) {
+      checked_.stop_reason = reason;
+      stopped_ = now;
+    }
+  }
+  if (reason.empty() && trainer_.checkpoint_interval_seconds > 0 && !checkpoint_.empty() &&
+      SecondsBetween(last_checkpoint_, now) >= trainer_.checkpoint_interval_seconds) {
+    if (Status status = WriteCheckpoint(); !status.ok()) {
+      spdlog::warn(fmt::runtime("trainer: checkpoint: {}"), status.message());
+    }
+    last_checkpoint_ = now;
+  }
+  return !reason.empty();
+}
+
+void Trainer::Check() {
+  server_->CopyWeights(&eval_net_->mutable_parameters());
+  const NetworkPolicies policies = ComputePolicies(eval_net_.get(), options_.masking);
+  const PolicyScore score = server_->scorer().ScoreDeterministic(policies.greedy);
+  const double stochastic = server_->scorer().ScoreStochastic(policies.probabilities).score;
+  const TrainingCounters counters = server_->counters();
+  const int64_t episodes = counters.episodes - episodes_at_last_check_;
+  const double returns = counters.episode_return_sum - returns_at_last_check_;
+  updates_at_last_check_ = counters.updates;
+  episodes_at_last_check_ = counters.episodes;
+  returns_at_last_check_ = counters.episode_return_sum;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const double seconds = SecondsNow();
+    const double interval = seconds - seconds_at_last_check_;
+    seconds_at_last_check_ = seconds;
+    checked_.score = score;
+    checked_.stochastic_score = stochastic;
+    ++checked_.evaluations;
+    checked_.sampled_return =
+        episodes > 0 ? std::optional<double>(returns / episodes) : std::nullopt;
+    checked_.policy_loss = MeanOrNothing(policy_loss_sum_, policy_losses_);
+    checked_.entropy = MeanOrNothing(entropy_sum_, policy_losses_);
+    checked_.value_loss = MeanOrNothing(value_loss_sum_, value_losses_);
+    checked_.gradient_norm = MeanOrNothing(gradient_norm_sum_, gradient_norms_);
+    checked_.worker_steps_per_second.clear();
+    for (auto& [worker, steps] : worker_steps_) {
+      checked_.worker_steps_per_second[worker] = interval > 0 ? steps / interval : 0.0;
+      steps = 0;
+    }
+  }
+  policy_loss_sum_ = value_loss_sum_ = entropy_sum_ = gradient_norm_sum_ = 0.0;
+  policy_losses_ = value_losses_ = gradient_norms_ = 0;
+  const TrainingStats now = stats();
+  WriteMetricsLine(MetricsCheckLine(now));
+  if (trainer_.progress_seconds > 0 &&
+      now.seconds - last_progress_seconds_ >= trainer_.progress_seconds) {
+    last_progress_seconds_ = now.seconds;
+    std::fprintf(stderr, "%s\n", ProgressLine(now).c_str());
+  }
+}
+
+void Trainer::WriteMetricsLine(const nlohmann::ordered_json& line) {
+  std::string text = line.dump();
+  if (metrics_.is_open()) {
+    metrics_ << text << "\n";
+    metrics_.flush();
+  }
+  std::lock_guard<std::mutex> lock(mutex_);
+  history_.push_back(std::move(text));
+}
+
+void Trainer::Stop(const std::string& reason) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (checked_.finished) return;
+    if (checked_.stop_reason.empty()) checked_.stop_reason = reason;
+    if (!stopped_) stopped_ = Clock::now();
+  }
+  if (server_->counters().updates != updates_at_last_check_) Check();
+  std::lock_guard<std::mutex> lock(mutex_);
+  checked_.finished = true;
+}
+
+Status Trainer::WriteCheckpoint() {
+  ParameterServerState state = server_->SaveState();
+  const TrainingCounters& c = state.counters;
+  const CheckpointCounters counters{c.env_steps,      c.episodes,         c.updates,
+                                    c.rejected_stale, c.rejected_invalid, c.episode_return_sum,
+                                    stats().seconds};
+  std::vector<NamedRngState> rule_state;
+  if (rule_ != nullptr) rule_state = rule_->SaveState();
+  const Checkpoint checkpoint =
+      MakeCheckpoint(options_, std::move(state.weights), std::move(state.optimizer_state),
+                     state.optimizer_steps, state.version, counters, std::move(rule_state));
+  return SaveCheckpoint(checkpoint, checkpoint_);
+}
+
+Status Trainer::Finish() {
+  Status result = Status::Ok();
+  if (!checkpoint_.empty()) {
+    result = WriteCheckpoint();
+    if (!result.ok()) {
+      spdlog::error(fmt::runtime("trainer: final checkpoint: {}"), result.message());
+      std::lock_guard<std::mutex> lock(mutex_);
+      checked_.checkpoint_error = result.message();
+    }
+  }
+  if (!trainer_.run_dir.empty()) {
+    const std::string report = ReportJson(options_, trainer_.description, stats()).dump(2) + "\n";
+    if (Status status = WriteTextFile(RunPaths{trainer_.run_dir}.report(), report); !status.ok()) {
+      spdlog::error(fmt::runtime("trainer: report: {}"), status.message());
+      if (result.ok()) result = status;
+    }
+  }
+  return result;
+}
+
+Result<TrainingStats> Trainer::RunInProcess(LearningRule* rule,
+                                            const std::atomic<bool>* interrupted) {
+  rule_ = rule;
+  if (!resumed_rule_state_.empty()) {
+    if (Status status = rule->RestoreState(resumed_rule_state_); !status.ok()) return status;
+  } else if (resumed_) {
+    spdlog::warn(
+        "trainer: the checkpoint holds no state of an in-process rule (a distributed run's); "
+        "the rule starts from its seed");
+  }
+  SetPeers({.workers_alive = 1, .workers_seen = 1});
+  Start();
+  RolloutGradient update;
+  const std::string worker = "in-process";
+  while (!(interrupted != nullptr && interrupted->load())) {
+    const int64_t version = server_->CopyWeights(rule->weights_buffer());
+    rule->ComputeGradient(&update);
+    const ApplyResult applied = Apply(update, version, worker);
+    if (!applied.accepted()) {
+      // In one process nothing is stale: only a diverged (non-finite) gradient lands here.
+      spdlog::warn(fmt::runtime("trainer: update rejected: {}"), applied.reason);
+    }
+    if (Periodic()) break;
+  }
+  Stop("interrupted");
+  const Status finished = Finish();
+  rule_ = nullptr;
+  TrainingStats final_stats = stats();
+  if (!finished.ok() && final_stats.checkpoint_error.empty()) return finished;
+  return final_stats;
+}
+
+TrainingStats Trainer::stats() const {
+  const TrainingCounters counters = server_->counters();
+  const int64_t version = server_->version();
+  const double rate = server_->learning_rate();
+  std::lock_guard<std::mutex> lock(mutex_);
+  TrainingStats stats = checked_;
+  stats.version = version;
+  stats.env_steps = counters.env_steps;
+  stats.episodes = counters.episodes;
+  stats.updates = counters.updates;
+  stats.rejected_stale = counters.rejected_stale;
+  stats.rejected_invalid = counters.rejected_invalid + peers_.rejected_undecodable;
+  stats.workers_alive = peers_.workers_alive;
+  stats.workers_seen = peers_.workers_seen;
+  stats.malformed_frames = peers_.malformed_frames;
+  stats.learning_rate = rate;
+  stats.seconds = SecondsNow();
+  if (started_) {
+    const double live = SecondsBetween(*started_, stopped_.value_or(Clock::now()));
+    stats.steps_per_second =
+        live > 0 ? static_cast<double>(counters.env_steps - env_steps_at_start_) / live : 0.0;
+  }
+  return stats;
+}
+
+std::string Trainer::stop_reason() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return checked_.stop_reason;
+}
+
+bool Trainer::finished() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return checked_.finished;
+}
+
+std::vector<std::string> Trainer::MetricsHistory() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return history_;
+}
+
+}  // namespace taxirl

@@ -1,0 +1,168 @@
+// Trainer: one training run around a ParameterServer, the same in-process and distributed.
+//
+// It owns the parameter server and everything a run does besides computing gradients:
+//   - Apply(): hands a gradient to the server and keeps what the metrics report about it
+//     (losses, entropy, gradient norm, steps per worker);
+//   - Periodic(): every eval_interval updates an exact check (SPEC 4) of the greedy and the
+//     stochastic policy, one line of metrics.jsonl and the progress line; the stop criteria
+//     (solved, max-steps, max-seconds); a checkpoint every checkpoint_interval_seconds;
+//   - Stop() and Finish(): the last check, the final checkpoint and report.json.
+// `taxi train --in-process` runs RunInProcess() with a LearningRule; the learner service
+// (learner/learner_service.h) calls Apply() for every gradient a worker sends and
+// Periodic() between frames. The files live in the run folder (learner/run_folder.h).
+//
+// Thread safety: one thread (the owner) calls everything except stats() and
+// MetricsHistory(), which any thread may call at any time (the dashboard does).
+#pragma once
+
+#include <Eigen/Core>
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "common/actor_critic_net.h"
+#include "common/checkpoint.h"
+#include "common/learning_rule.h"
+#include "common/status.h"
+#include "common/train_options.h"
+#include "learner/parameter_server.h"
+#include "learner/run_folder.h"
+#include "learner/training_report.h"
+#include "learner/training_stats.h"
+
+namespace taxirl {
+
+enum class ResumeMode { kFresh, kContinue };
+
+struct TrainerOptions {
+  // The run folder. Empty: no folder; then only TrainOptions::checkpoint and `metrics`, if
+  // set, are written (tests, embedding). The programs always give one (DefaultRunDir).
+  std::string run_dir;
+  // kContinue: restore the run from its checkpoint when the file exists (and append to its
+  // metrics); kFresh: a folder that already holds a run is an error.
+  ResumeMode resume = ResumeMode::kFresh;
+  // The effective options in the `--config` format, written to <run>/config and into the
+  // metrics header; empty: the config file is left as it is.
+  std::string config_text;
+  // The metrics file; empty: <run>/metrics.jsonl, or none without a run folder.
+  std::string metrics;
+  // Seconds between checkpoints while training (one is always written at the end); 0: only
+  // at the end.
+  double checkpoint_interval_seconds = 60.0;
+  // Seconds between progress lines on stderr (at exact checks); 0: none.
+  double progress_seconds = 1.0;
+  // Who runs it, for the report.
+  RunDescription description;
+};
+
+// What the process around the trainer knows about its peers (the service's workers).
+struct PeerCounters {
+  int workers_alive = 0;
+  int64_t workers_seen = 0;
+  int64_t rejected_undecodable = 0;  // gradients that did not decode: invalid, not applied
+  int64_t malformed_frames = 0;
+};
+
+class Trainer {
+ public:
+  // Validates the options, makes the run folder's files and, with ResumeMode::kContinue and
+  // an existing checkpoint, restores the server from it (failing if it does not fit).
+  static Result<std::unique_ptr<Trainer>> Create(const TrainOptions& options,
+                                                 const TrainerOptions& trainer);
+  ~Trainer();
+
+  const TrainOptions& options() const { return options_; }
+  const TrainerOptions& trainer_options() const { return trainer_; }
+  ParameterServer& server() { return *server_; }
+  const ParameterServer& server() const { return *server_; }
+  // The checkpoint file ("" when none is written) and the run folder ("" when none).
+  const std::string& checkpoint_path() const { return checkpoint_; }
+  const std::string& run_dir() const { return trainer_.run_dir; }
+  bool resumed() const { return resumed_; }
+
+  // The run's clock starts (the first worker registered, or the in-process loop began).
+  // Later calls do nothing.
+  void Start();
+  // The peers as they are now; stats() and the metrics lines report them.
+  void SetPeers(const PeerCounters& peers);
+
+  // Applies `update` (computed from weight version `version`) to the server and records it;
+  // `worker` names who computed it (its steps/s), empty when it is several workers' mean.
+  ApplyResult Apply(const RolloutGradient& update, int64_t version, const std::string& worker);
+
+  // The exact check when it is due, the stop criteria and the periodic checkpoint. Returns
+  // true once a stop criterion holds (stats().stop_reason says which).
+  bool Periodic();
+  // Ends training: the stop reason (if none held yet), a last check if updates came after
+  // the previous one. Idempotent.
+  void Stop(const std::string& reason);
+  // After Stop(): the final checkpoint and report.json. A checkpoint that cannot be written
+  // is returned as the error and kept in stats().checkpoint_error.
+  Status Finish();
+
+  // The in-process loop: copy the weights into the rule, one gradient, Apply(), Periodic(),
+  // until a stop criterion holds or *interrupted becomes true; then Stop() and Finish().
+  // On a resumed run the rule continues from the checkpoint's rule state.
+  Result<TrainingStats> RunInProcess(LearningRule* rule, const std::atomic<bool>* interrupted);
+
+  // Thread-safe snapshots: the stats now, and every line written to metrics.jsonl so far
+  // (the header, resumes and checks, as JSON text without the newline).
+  TrainingStats stats() const;
+  std::vector<std::string> MetricsHistory() const;
+  // Cheap thread-safe reads of the end: a stop criterion held (the reason, "" before), and
+  // Stop() has run.
+  std::string stop_reason() const;
+  bool finished() const;
+
+ private:
+  using Clock = std::chrono::steady_clock;
+
+  Trainer(const TrainOptions& options, const TrainerOptions& trainer);
+  Status Open();
+  Status Resume();
+  void Check();
+  void WriteMetricsLine(const nlohmann::ordered_json& line);
+  Status WriteCheckpoint();
+  double SecondsNow() const;  // requires mutex_
+
+  const TrainOptions options_;
+  TrainerOptions trainer_;
+  std::string checkpoint_;
+  std::unique_ptr<ParameterServer> server_;
+  std::unique_ptr<ActorCriticNet> eval_net_;
+  LearningRule* rule_ = nullptr;  // the in-process rule, for its state in checkpoints
+  std::vector<NamedRngState> resumed_rule_state_;
+  bool resumed_ = false;
+  std::ofstream metrics_;
+
+  // The owner thread's bookkeeping between checks.
+  int64_t updates_at_last_check_ = -1;
+  int64_t episodes_at_last_check_ = 0;
+  double returns_at_last_check_ = 0.0;
+  double seconds_at_last_check_ = 0.0;
+  double last_progress_seconds_ = -1e300;
+  double policy_loss_sum_ = 0.0, value_loss_sum_ = 0.0, entropy_sum_ = 0.0;
+  int64_t policy_losses_ = 0, value_losses_ = 0;
+  double gradient_norm_sum_ = 0.0;
+  int64_t gradient_norms_ = 0;
+  std::map<std::string, int64_t> worker_steps_;  // env steps since the last check
+  Clock::time_point last_checkpoint_;
+
+  mutable std::mutex mutex_;  // guards everything below
+  std::optional<Clock::time_point> started_;
+  std::optional<Clock::time_point> stopped_;  // the run's seconds end here, not after a drain
+  double seconds_before_resume_ = 0.0;
+  int64_t env_steps_at_start_ = 0;
+  PeerCounters peers_;
+  TrainingStats checked_;  // the fields the last check set, and the end
+  std::vector<std::string> history_;
+};
+
+}  // namespace taxirl

@@ -1,0 +1,177 @@
+// The trainer in-process: run folders, the metrics file, the report, and a resume that
+// continues exactly where the run stopped.
+
+#include "learner/trainer.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "worker/learning_rules.h"
+
+namespace taxirl {
+namespace {
+
+TrainOptions Tiny(Algorithm algorithm, int64_t max_steps) {
+  TrainOptions options;
+  options.algorithm = algorithm;
+  options.game.game = Game::kClassic;
+  options.hidden = {16};
+  options.max_steps = max_steps;
+  options.eval_interval = 25;
+  options.seed = 7;
+  // Stops only at max-steps, so that a split run and a whole one do the same updates.
+  options.stop_when_solved = StopWhenSolved::kNo;
+  return options;
+}
+
+class TrainerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    std::string pattern = (std::filesystem::temp_directory_path() / "taxi-trainer-XXXXXX").string();
+    ASSERT_NE(::mkdtemp(pattern.data()), nullptr);
+    folder_ = pattern;
+  }
+  void TearDown() override { std::filesystem::remove_all(folder_); }
+
+  TrainerOptions InFolder(const std::string& name, ResumeMode resume = ResumeMode::kFresh) {
+    TrainerOptions options;
+    options.run_dir = (folder_ / name).string();
+    options.resume = resume;
+    options.config_text = "game = classic\nseed = 7\n";
+    options.checkpoint_interval_seconds = 0;
+    options.progress_seconds = 0;
+    return options;
+  }
+
+  // Trains in-process to options.max_steps; returns the final weights.
+  Eigen::VectorXf Train(const TrainOptions& options, const TrainerOptions& trainer_options) {
+    auto trainer = Trainer::Create(options, trainer_options);
+    EXPECT_TRUE(trainer.ok()) << trainer.status().message();
+    if (!trainer.ok()) return {};
+    const auto rule = MakeLearningRule(options);
+    auto stats = (*trainer)->RunInProcess(rule.get(), nullptr);
+    EXPECT_TRUE(stats.ok()) << stats.status().message();
+    Eigen::VectorXf weights;
+    (*trainer)->server().CopyWeights(&weights);
+    return weights;
+  }
+
+  static std::vector<nlohmann::json> ReadLines(const std::filesystem::path& path) {
+    std::ifstream in(path);
+    std::vector<nlohmann::json> lines;
+    std::string line;
+    while (std::getline(in, line)) lines.push_back(nlohmann::json::parse(line));
+    return lines;
+  }
+
+  std::filesystem::path folder_;
+};
+
+TEST_F(TrainerTest, InProcessResumeContinuesBitForBit) {
+  for (Algorithm algorithm : {Algorithm::kA3c, Algorithm::kA2c, Algorithm::kVpg}) {
+    const std::string name(AlgorithmName(algorithm));
+    const Eigen::VectorXf whole = Train(Tiny(algorithm, 4000), InFolder(name + "-whole"));
+    Train(Tiny(algorithm, 2000), InFolder(name + "-split"));
+    auto checkpoint = LoadCheckpoint((folder_ / (name + "-split") / "checkpoint").string());
+    ASSERT_TRUE(checkpoint.ok()) << checkpoint.status().message();
+    EXPECT_FALSE(checkpoint->rng_states.empty()) << "the rule's state is saved";
+    const Eigen::VectorXf resumed =
+        Train(Tiny(algorithm, 4000), InFolder(name + "-split", ResumeMode::kContinue));
+    ASSERT_EQ(whole.size(), resumed.size());
+    // The same code path over the same numbers: bit equality is the claim.
+    EXPECT_TRUE(whole == resumed) << name << ": the resumed run differs from the whole one";
+  }
+}
+
+TEST_F(TrainerTest, RunFolderHoldsConfigCheckpointMetricsAndReport) {
+  Train(Tiny(Algorithm::kA3c, 3000), InFolder("run"));
+  const std::filesystem::path run = folder_ / "run";
+  std::ifstream config(run / "config");
+  std::stringstream config_text;
+  config_text << config.rdbuf();
+  EXPECT_EQ(config_text.str(), "game = classic\nseed = 7\n");
+  EXPECT_TRUE(std::filesystem::exists(run / "checkpoint"));
+  const nlohmann::json report = nlohmann::json::parse(std::ifstream(run / "report.json"));
+  EXPECT_EQ(report["algorithm"], "a3c");
+  EXPECT_EQ(report["stop_reason"], "max-steps");
+  EXPECT_EQ(report["checkpoint"], (run / "checkpoint").string());
+  EXPECT_EQ(report["run_dir"], run.string());
+  EXPECT_GE(report["env_steps"].get<int64_t>(), 3000);
+
+  const std::vector<nlohmann::json> lines = ReadLines(run / "metrics.jsonl");
+  ASSERT_GE(lines.size(), 3u);
+  EXPECT_EQ(lines[0]["event"], "start");
+  EXPECT_EQ(lines[0]["algorithm"], "a3c");
+  EXPECT_EQ(lines[0]["options"]["seed"], "7");
+  EXPECT_TRUE(lines[0].contains("taxirl_version"));
+  for (size_t k = 1; k < lines.size(); ++k) {
+    const nlohmann::json& check = lines[k];
+    EXPECT_EQ(check["event"], "check");
+    for (const char* key :
+         {"seconds", "env_steps", "episodes", "updates", "score", "gap", "stochastic_score",
+          "policy_loss", "value_loss", "entropy", "learning_rate", "gradient_norm",
+          "rejected_stale", "rejected_invalid"}) {
+      EXPECT_TRUE(check[key].is_number()) << key << " in line " << k << ": " << check.dump();
+    }
+    EXPECT_TRUE(check["worker_steps_per_second"].contains("in-process"));
+    // Greedy and stochastic scores are two policies: both at most the optimum.
+    EXPECT_LE(check["stochastic_score"].get<double>(),
+              report["optimal_score"].get<double>() + 1e-9);
+  }
+}
+
+TEST_F(TrainerTest, SampledReturnIsNullBeforeAnyEpisodeEnded) {
+  TrainOptions options = Tiny(Algorithm::kA3c, 20);
+  options.eval_interval = 1;  // a check after the first 20-step rollout: no episode ended yet
+  options.game.time_limit = 200;
+  Train(options, InFolder("run"));
+  const std::vector<nlohmann::json> lines = ReadLines(folder_ / "run" / "metrics.jsonl");
+  ASSERT_GE(lines.size(), 2u);
+  EXPECT_TRUE(lines[1]["sampled_return"].is_null()) << lines[1].dump();
+}
+
+TEST_F(TrainerTest, ResumedRunAppendsAResumeLineAndItsSecondsContinue) {
+  Train(Tiny(Algorithm::kA3c, 1000), InFolder("run"));
+  const std::filesystem::path metrics = folder_ / "run" / "metrics.jsonl";
+  const size_t first_part = ReadLines(metrics).size();
+  const double seconds_before = ReadLines(metrics).back()["seconds"].get<double>();
+  Train(Tiny(Algorithm::kA3c, 2000), InFolder("run", ResumeMode::kContinue));
+  const std::vector<nlohmann::json> lines = ReadLines(metrics);
+  ASSERT_GT(lines.size(), first_part + 1);
+  EXPECT_EQ(lines[first_part]["event"], "resume");
+  EXPECT_GE(lines[first_part]["env_steps"].get<int64_t>(), 1000);
+  EXPECT_GE(lines.back()["seconds"].get<double>(), seconds_before);
+  int starts = 0;
+  for (const nlohmann::json& line : lines) starts += line["event"] == "start";
+  EXPECT_EQ(starts, 1);
+}
+
+TEST_F(TrainerTest, FreshRunRefusesAFolderThatHoldsARun) {
+  Train(Tiny(Algorithm::kA3c, 500), InFolder("run"));
+  auto again = Trainer::Create(Tiny(Algorithm::kA3c, 500), InFolder("run"));
+  ASSERT_FALSE(again.ok());
+  EXPECT_NE(again.status().message().find("--resume"), std::string::npos)
+      << again.status().message();
+}
+
+TEST_F(TrainerTest, MetricsHistoryIsTheFileLineForLine) {
+  auto trainer = Trainer::Create(Tiny(Algorithm::kA3c, 1500), InFolder("run"));
+  ASSERT_TRUE(trainer.ok());
+  const auto rule = MakeLearningRule((*trainer)->options());
+  ASSERT_TRUE((*trainer)->RunInProcess(rule.get(), nullptr).ok());
+  const std::vector<std::string> history = (*trainer)->MetricsHistory();
+  std::ifstream in(folder_ / "run" / "metrics.jsonl");
+  std::vector<std::string> file;
+  for (std::string line; std::getline(in, line);) file.push_back(line);
+  EXPECT_EQ(history, file);
+}
+
+}  // namespace
+}  // namespace taxirl
