@@ -7,6 +7,7 @@
 #include <atomic>
 #include <cstdio>
 #include <iostream>
+#include <nlohmann/json.hpp>
 
 #include "common/cli.h"
 #include "common/stop_signal.h"
@@ -69,17 +70,22 @@ int main(int argc, char** argv) {
   const WorkerStats& s = *stats;
   const double waiting_share = s.seconds > 0 ? s.seconds_waiting / s.seconds : 0.0;
   if (json) {
-    std::printf(
-        "{\"worker\":\"%s\",\"stop_reason\":\"%s\",\"pushes\":%lld,\"applied\":%lld,"
-        "\"rejected_stale\":%lld,\"rejected_other\":%lld,\"env_steps\":%lld,\"episodes\":%lld,"
-        "\"registrations\":%lld,\"reconnects\":%lld,\"bytes_pushed\":%lld,\"seconds\":%.6f,"
-        "\"seconds_waiting\":%.6f,\"waiting_share\":%.4f}\n",
-        (*service)->id().c_str(), s.stop_reason.c_str(), static_cast<long long>(s.pushes),
-        static_cast<long long>(s.applied), static_cast<long long>(s.rejected_stale),
-        static_cast<long long>(s.rejected_other), static_cast<long long>(s.env_steps),
-        static_cast<long long>(s.episodes), static_cast<long long>(s.registrations),
-        static_cast<long long>(s.reconnects), static_cast<long long>(s.bytes_pushed), s.seconds,
-        s.seconds_waiting, waiting_share);
+    nlohmann::ordered_json report;
+    report["worker"] = (*service)->id();
+    report["stop_reason"] = s.stop_reason;
+    report["pushes"] = s.pushes;
+    report["applied"] = s.applied;
+    report["rejected_stale"] = s.rejected_stale;
+    report["rejected_other"] = s.rejected_other;
+    report["env_steps"] = s.env_steps;
+    report["episodes"] = s.episodes;
+    report["registrations"] = s.registrations;
+    report["reconnects"] = s.reconnects;
+    report["bytes_pushed"] = s.bytes_pushed;
+    report["seconds"] = s.seconds;
+    report["seconds_waiting"] = s.seconds_waiting;
+    report["waiting_share"] = waiting_share;
+    std::cout << report.dump() << std::endl;
   }
   spdlog::info(fmt::runtime("worker {}: {} ({} pushes, {} applied, {} stale; waited on the "
                             "learner {:.0f}% of {:.2f} s)"),

@@ -1,16 +1,17 @@
 // taxi eval: scores a saved model exactly (SPEC 4): the greedy and the stochastic policy of
 // the checkpoint's network, each with its invalid-action mask, on the game it was trained
 // on. A sampled mean return can be shown beside the exact scores, never instead.
-#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <iostream>
+#include <nlohmann/json.hpp>
 #include <span>
 #include <string>
 #include <vector>
 
 #include "common/actor_critic_net.h"
 #include "common/checkpoint.h"
+#include "common/checkpoint_network.h"
 #include "common/cli.h"
 #include "common/random.h"
 #include "common/taxi_world.h"
@@ -20,47 +21,6 @@
 
 namespace taxirl::commands {
 namespace {
-
-// Shortest text that reads back as the same double; JSON has no NaN or infinity.
-std::string JsonNumber(double value) {
-  if (!std::isfinite(value)) return "null";
-  char buffer[32];
-  const auto [end, error] = std::to_chars(buffer, buffer + sizeof buffer, value);
-  return error == std::errc() ? std::string(buffer, end) : "null";
-}
-
-std::string JsonString(const std::string& text) {
-  std::string quoted = "\"";
-  for (const char c : text) {
-    if (c == '"' || c == '\\') {
-      quoted += '\\';
-      quoted += c;
-    } else if (static_cast<unsigned char>(c) < 0x20) {
-      char escaped[7];
-      std::snprintf(escaped, sizeof escaped, "\\u%04x", static_cast<unsigned char>(c));
-      quoted += escaped;
-    } else {
-      quoted += c;
-    }
-  }
-  return quoted + "\"";
-}
-
-// One flat JSON object, keys in the order they are added.
-class JsonObject {
- public:
-  void Add(const std::string& key, const std::string& json_value) {
-    text_ += (text_.empty() ? "{" : ",") + JsonString(key) + ":" + json_value;
-  }
-  void AddNumber(const std::string& key, double value) { Add(key, JsonNumber(value)); }
-  void AddInteger(const std::string& key, int64_t value) { Add(key, std::to_string(value)); }
-  void AddString(const std::string& key, const std::string& value) { Add(key, JsonString(value)); }
-  void AddBool(const std::string& key, bool value) { Add(key, value ? "true" : "false"); }
-  std::string Close() const { return text_.empty() ? "{}" : text_ + "}"; }
-
- private:
-  std::string text_;
-};
 
 enum class SampledPolicy { kGreedy, kStochastic };
 
@@ -134,10 +94,8 @@ int Eval(int argc, const char* const* argv) {
 
   // One state per forward pass, as the agent acts: a batched product may round the last
   // bits differently, and the scores should not depend on a batch size.
-  ActorCriticNet net(checkpoint->shape, 1);
-  net.SetParameters(std::span<const float>(checkpoint->weights.data(),
-                                           static_cast<size_t>(checkpoint->weights.size())));
-  const NetworkPolicies policies = ComputePolicies(&net, checkpoint->masking);
+  const std::unique_ptr<ActorCriticNet> net = NetworkFromCheckpoint(*checkpoint);
+  const NetworkPolicies policies = ComputePolicies(net.get(), checkpoint->masking);
   const ExactScorer scorer(checkpoint->game, checkpoint->gamma);
   const PolicyScore greedy = scorer.ScoreDeterministic(policies.greedy);
   const PolicyScore stochastic = scorer.ScoreStochastic(policies.probabilities);
@@ -151,33 +109,33 @@ int Eval(int argc, const char* const* argv) {
   }
 
   if (json) {
-    JsonObject report;
-    report.AddString("algorithm", std::string(AlgorithmName(checkpoint->algorithm)));
-    report.AddString("game", std::string(GameName(checkpoint->game.game)));
-    report.AddString("game_config", checkpoint->game.Describe());
-    report.AddNumber("gamma", checkpoint->gamma);
-    report.Add("seed", std::to_string(checkpoint->seed));
-    report.AddNumber("score", greedy.score);
-    report.AddNumber("optimal_score", greedy.optimal_score);
-    report.AddNumber("gap", greedy.gap);
-    report.AddNumber("optimal_action_share", greedy.optimal_action_share);
-    report.AddBool("solved", greedy.solved);
-    report.AddNumber("stochastic_score", stochastic.score);
-    report.AddNumber("stochastic_gap", stochastic.gap);
-    report.AddNumber("stochastic_optimal_action_share", stochastic.optimal_action_share);
-    report.AddString("masking", std::string(MaskingName(checkpoint->masking)));
-    report.AddString("network", checkpoint->shape.Describe());
-    report.Add("weight_version", std::to_string(checkpoint->weight_version));
-    report.AddInteger("env_steps", checkpoint->counters.env_steps);
-    report.AddInteger("updates", checkpoint->counters.updates);
-    report.AddNumber("trained_seconds", checkpoint->counters.seconds);
+    nlohmann::ordered_json report;
+    report["algorithm"] = AlgorithmName(checkpoint->algorithm);
+    report["game"] = GameName(checkpoint->game.game);
+    report["game_config"] = checkpoint->game.Describe();
+    report["gamma"] = checkpoint->gamma;
+    report["seed"] = checkpoint->seed;
+    report["score"] = greedy.score;
+    report["optimal_score"] = greedy.optimal_score;
+    report["gap"] = greedy.gap;
+    report["optimal_action_share"] = greedy.optimal_action_share;
+    report["solved"] = greedy.solved;
+    report["stochastic_score"] = stochastic.score;
+    report["stochastic_gap"] = stochastic.gap;
+    report["stochastic_optimal_action_share"] = stochastic.optimal_action_share;
+    report["masking"] = MaskingName(checkpoint->masking);
+    report["network"] = checkpoint->shape.Describe();
+    report["weight_version"] = checkpoint->weight_version;
+    report["env_steps"] = checkpoint->counters.env_steps;
+    report["updates"] = checkpoint->counters.updates;
+    report["trained_seconds"] = checkpoint->counters.seconds;
     if (sample_episodes > 0) {
-      report.AddInteger("sampled_episodes", sample_episodes);
-      report.AddNumber("sampled_greedy_mean_return", sampled_greedy);
-      report.AddNumber("sampled_stochastic_mean_return", sampled_stochastic);
+      report["sampled_episodes"] = sample_episodes;
+      report["sampled_greedy_mean_return"] = sampled_greedy;
+      report["sampled_stochastic_mean_return"] = sampled_stochastic;
     }
-    report.AddString("checkpoint", checkpoint_path);
-    std::cout << report.Close() << "\n";
+    report["checkpoint"] = checkpoint_path;
+    std::cout << report.dump() << "\n";
   } else {
     const Checkpoint& c = *checkpoint;
     std::cout << "checkpoint " << checkpoint_path << "\n"

@@ -6,8 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <iostream>
-
-#include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 #include "common/cli.h"
 #include "common/transport.h"
@@ -80,18 +79,22 @@ int LearnerStatus(int argc, const char* const* argv) {
     if (!envelope.has_stats_reply()) continue;  // a heartbeat or the like
     const wire::StatsReply& s = envelope.stats_reply();
     if (json) {
-      // Before the first exact check score and gap are NaN, which JSON cannot carry: null.
-      auto number = [](double x) { return std::isfinite(x) ? fmt::format("{:.6g}", x) : "null"; };
-      std::printf(
-          "{\"version\":%llu,\"workers_alive\":%d,\"env_steps\":%lld,\"updates\":%lld,"
-          "\"score\":%s,\"gap\":%s,\"solved\":%s,\"finished\":%s,\"steps_per_second\":%.1f,"
-          "\"rejected_stale\":%lld,\"malformed_frames\":%lld,\"algorithm\":\"%s\","
-          "\"game\":\"%s\"}\n",
-          static_cast<unsigned long long>(s.version()), s.workers_alive(),
-          static_cast<long long>(s.env_steps()), static_cast<long long>(s.updates()),
-          number(s.score()).c_str(), number(s.gap()).c_str(), s.solved() ? "true" : "false", s.finished() ? "true" : "false",
-          s.steps_per_second(), static_cast<long long>(s.rejected_stale()),
-          static_cast<long long>(s.malformed_frames()), s.algorithm().c_str(), s.game().c_str());
+      // Before the first exact check score and gap are NaN, which nlohmann writes as null.
+      nlohmann::ordered_json report;
+      report["version"] = s.version();
+      report["workers_alive"] = s.workers_alive();
+      report["env_steps"] = s.env_steps();
+      report["updates"] = s.updates();
+      report["score"] = s.score();
+      report["gap"] = s.gap();
+      report["solved"] = s.solved();
+      report["finished"] = s.finished();
+      report["steps_per_second"] = s.steps_per_second();
+      report["rejected_stale"] = s.rejected_stale();
+      report["malformed_frames"] = s.malformed_frames();
+      report["algorithm"] = s.algorithm();
+      report["game"] = s.game();
+      std::cout << report.dump() << std::endl;
     } else {
       std::printf(
           "learner at %s: %s on %s%s\n  version %llu, %d workers alive, %lld env steps, "
