@@ -10,6 +10,7 @@
 
 #include "common/actor_critic_net.h"
 #include "common/checkpoint.h"
+#include "common/checkpoint_network.h"
 #include "common/cli.h"
 #include "common/random.h"
 #include "common/render.h"
@@ -61,9 +62,7 @@ int Watch(int argc, const char* const* argv) {
     std::cerr << argv[0] << ": error: " << checkpoint.status().message() << "\n";
     return cli::kExitFailure;
   }
-  ActorCriticNet net(checkpoint->shape, 1);
-  net.SetParameters(std::span<const float>(checkpoint->weights.data(),
-                                           static_cast<size_t>(checkpoint->weights.size())));
+  const std::unique_ptr<ActorCriticNet> net = NetworkFromCheckpoint(*checkpoint);
   const Game game = checkpoint->game.game;
   const ColorMode color = DetectColorMode(stdout);
   const std::chrono::milliseconds delay(delay_ms);
@@ -88,14 +87,14 @@ int Watch(int argc, const char* const* argv) {
     show(title + RenderFrame(game, state, info, color));
     bool terminated = false;
     while (true) {
-      net.ForwardAt(0, state);
+      net->ForwardAt(0, state);
       const ActionMask mask = PolicyMask(state, checkpoint->masking);
       int action = 0;
       if (policy == WatchedPolicy::kGreedy) {
-        action = GreedyAction(net.output(0), mask);
+        action = GreedyAction(net->output(0), mask);
       } else {
         float probabilities[kNumActions];
-        MaskedSoftmax(net.output(0), mask, probabilities);
+        MaskedSoftmax(net->output(0), mask, probabilities);
         action = SampleAction(probabilities, &action_rng);
       }
       const StepResult step = world.Step(action);
