@@ -3,6 +3,8 @@
 #include <cmath>
 #include <cstdio>
 
+#include "common/format.h"
+
 namespace taxirl {
 namespace {
 
@@ -174,11 +176,11 @@ Status GameConfig::Validate() const {
 
 std::string GameConfig::Describe() const {
   char buffer[160];
-  std::snprintf(buffer, sizeof(buffer), "%s, %s, rewards %g/%+g/%g, time limit %d",
-                game == Game::kClassic ? "classic" : "three passengers",
-                rainy() ? ("rainy p=" + std::to_string(move_success_probability)).c_str()
-                        : "dry roads",
-                rewards.step, rewards.delivery, rewards.illegal, time_limit);
+  std::snprintf(
+      buffer, sizeof(buffer), "%s, %s, rewards %g/%+g/%g, time limit %d",
+      game == Game::kClassic ? "classic" : "three passengers",
+      rainy() ? ("rainy p=" + ShortNumber(move_success_probability)).c_str() : "dry roads",
+      rewards.step, rewards.delivery, rewards.illegal, time_limit);
   return buffer;
 }
 
