@@ -13,5 +13,7 @@ int Eval(int argc, const char* const* argv);
 int Watch(int argc, const char* const* argv);
 int LearnerStatus(int argc, const char* const* argv);
 int Keygen(int argc, const char* const* argv);
+int Plot(int argc, const char* const* argv);
+int Sweep(int argc, const char* const* argv);
 
 }  // namespace taxirl::commands

@@ -20,9 +20,12 @@ const Command kCommands[] = {
     {"model", taxirl::commands::Model, "print the full model (every outcome of every action)"},
     {"solve", taxirl::commands::Solve, "run a tabular solver or learner, scored exactly"},
     {"train", taxirl::commands::Train, "train an a3c, a2c or vpg agent (--in-process: no sockets)"},
+    {"sweep", taxirl::commands::Sweep, "train one in-process run per seed; results table, curves"},
+    {"plot", taxirl::commands::Plot, "draw the learning curves of runs (HTML, SVG or PNG)"},
     {"eval", taxirl::commands::Eval, "score a saved model exactly (greedy and stochastic)"},
     {"watch", taxirl::commands::Watch, "show a saved agent driving, step by step"},
-    {"status", taxirl::commands::LearnerStatus, "ask a running learner for its stats (health check)"},
+    {"status", taxirl::commands::LearnerStatus,
+     "ask a running learner for its stats (health check)"},
     {"keygen", taxirl::commands::Keygen, "write a CURVE key pair for learner or worker"},
 };
 
