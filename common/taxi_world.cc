@@ -41,7 +41,8 @@ constexpr auto kOpenMoves = ComputeOpenMoves();
 constexpr std::array<std::array<int8_t, kGridSize>, kGridSize> ComputeStandAt() {
   std::array<std::array<int8_t, kGridSize>, kGridSize> stand{};
   for (auto& row : stand) row.fill(-1);
-  for (int i = 0; i < kNumStands; ++i) stand[kStands[i].row][kStands[i].col] = static_cast<int8_t>(i);
+  for (int i = 0; i < kNumStands; ++i)
+    stand[kStands[i].row][kStands[i].col] = static_cast<int8_t>(i);
   return stand;
 }
 constexpr auto kStandAt = ComputeStandAt();
@@ -265,8 +266,7 @@ namespace {
 // The rare step with chance in a dry game: a delivery that brings the next passenger,
 // sampled from ListOutcomes()' 12 respawns. Kept out of line so that the common step
 // stays small.
-[[gnu::noinline]] Outcome SampleRespawn(const GameConfig& config, int state, int action,
-                                        Rng& rng) {
+[[gnu::noinline]] Outcome SampleRespawn(const GameConfig& config, int state, int action, Rng& rng) {
   OutcomeList outcomes;
   ListOutcomes(config, state, action, &outcomes);
   double u = rng.UniformDouble();
@@ -300,8 +300,8 @@ StepResult TaxiWorld::Step(int action) {
   double reward;
   bool terminal;
   uint8_t mask;
-  if (dry.reward != kDeliveryReward ||
-      !RespawnsAfterDelivery(config_, state_ / kClassicStates)) [[likely]] {
+  if (dry.reward != kDeliveryReward || !RespawnsAfterDelivery(config_, state_ / kClassicStates))
+      [[likely]] {
     state_ = dry.next_state;
     reward = RewardOf(config_.rewards, dry.reward);
     terminal = dry.reward == kDeliveryReward;

@@ -2,6 +2,7 @@
 // envelope), prints them and exits 0 when it answers in time, 1 otherwise. This is the
 // health check of the container image and the Kubernetes probes:
 //   taxi status --connect tcp://127.0.0.1:5555
+
 #include <chrono>
 #include <cmath>
 #include <cstdio>
