@@ -16,6 +16,7 @@
 #include "common/render.h"
 #include "common/taxi_world.h"
 #include "learner/exact_score.h"
+#include "tests/testing/json.h"
 #include "tests/testing/program.h"
 
 namespace taxirl {
@@ -39,27 +40,13 @@ ProgramResult RunTaxi(const std::vector<std::string>& args) {
   return RunProgram(argv);
 }
 
-// The raw JSON text of `key`'s value in a flat object (any spacing around the colon).
 std::string JsonValue(const std::string& json, const std::string& key) {
-  const std::string marker = "\"" + key + "\"";
-  const size_t start = json.find(marker);
-  if (start == std::string::npos) return "";
-  size_t position = json.find_first_not_of(" \t", start + marker.size());
-  if (position == std::string::npos || json[position] != ':') return "";
-  position = json.find_first_not_of(" \t", position + 1);
-  if (position == std::string::npos) return "";
-  if (json[position] == '"') {
-    const size_t end = json.find('"', position + 1);
-    return json.substr(position + 1, end - position - 1);
-  }
-  const size_t end = json.find_first_of(",} \n", position);
-  return json.substr(position, end - position);
+  return testutil::JsonField(json, key);
 }
 
 double JsonDouble(const std::string& json, const std::string& key) {
-  const std::string text = JsonValue(json, key);
-  EXPECT_FALSE(text.empty()) << "no key " << key << " in " << json;
-  return std::strtod(text.c_str(), nullptr);
+  EXPECT_FALSE(JsonValue(json, key).empty()) << "no key " << key << " in " << json;
+  return testutil::JsonNumber(json, key);
 }
 
 // The optimal actions of a game: the lowest-index action attaining max Q* among those the

@@ -32,6 +32,7 @@
 #include "common/random.h"
 #include "common/transport.h"
 #include "common/wire_codec.h"
+#include "tests/testing/json.h"
 
 namespace taxirl {
 namespace {
@@ -120,16 +121,9 @@ class Process {
   std::filesystem::path out_, err_;
 };
 
-// The raw value of "key" in a flat JSON object ("true", "7.93", "\"a3c\"").
-std::string JsonField(const std::string& json, const std::string& key) {
-  const std::regex pattern("\"" + key + "\":\\s*(\"[^\"]*\"|[^,}\\s]+)");
-  std::smatch match;
-  return std::regex_search(json, match, pattern) ? match[1].str() : "";
-}
-double JsonNumber(const std::string& json, const std::string& key) {
-  const std::string value = JsonField(json, key);
-  return value.empty() || value == "null" ? NAN : std::stod(value);
-}
+// The reports are read with the library that writes them (tests/testing/json.h).
+using testutil::JsonField;
+using testutil::JsonNumber;
 
 // Asks the learner at `endpoint` for its stats; nullopt when it does not answer in time.
 std::optional<wire::StatsReply> QueryStats(const std::string& endpoint) {
@@ -203,14 +197,14 @@ TEST_F(DistributedTest, LearnerAndTwoWorkersSolveClassic) {
   ASSERT_TRUE(learner->ExitsCleanly(seconds(120))) << learner->err();
   const std::string report = learner->out();
   EXPECT_EQ(JsonField(report, "solved"), "true") << report;
-  EXPECT_EQ(JsonField(report, "stop_reason"), "\"solved\"") << report;
+  EXPECT_EQ(JsonField(report, "stop_reason"), "solved") << report;
   EXPECT_LT(JsonNumber(report, "gap"), 0.01);
   EXPECT_LE(JsonNumber(report, "env_steps"), 600000 + 1000);
   EXPECT_EQ(JsonNumber(report, "workers"), 2);
   // Both workers hear the stop and exit by themselves.
   EXPECT_TRUE(a->ExitsCleanly(seconds(10))) << a->err();
   EXPECT_TRUE(b->ExitsCleanly(seconds(10))) << b->err();
-  EXPECT_EQ(JsonField(a->out(), "stop_reason"), "\"solved\"");
+  EXPECT_EQ(JsonField(a->out(), "stop_reason"), "solved");
   EXPECT_GT(JsonNumber(a->out(), "applied"), 0);
 }
 
@@ -372,11 +366,11 @@ TEST_F(DistributedTest, LearnerStopsAtItsLimitAndEveryWorkerExitsByItself) {
         kWorker, {"--connect", endpoint, "--seed", std::to_string(seed), "--quiet", "--json"}));
   }
   ASSERT_TRUE(learner->ExitsCleanly(seconds(120))) << learner->err();
-  EXPECT_EQ(JsonField(learner->out(), "stop_reason"), "\"max-steps\"");
+  EXPECT_EQ(JsonField(learner->out(), "stop_reason"), "max-steps");
   EXPECT_GE(JsonNumber(learner->out(), "env_steps"), 20000);
   for (Process* worker : workers) {
     EXPECT_TRUE(worker->ExitsCleanly(seconds(10))) << worker->err();
-    EXPECT_EQ(JsonField(worker->out(), "stop_reason"), "\"max-steps\"") << worker->out();
+    EXPECT_EQ(JsonField(worker->out(), "stop_reason"), "max-steps") << worker->out();
   }
 }
 
@@ -405,11 +399,11 @@ TEST_F(DistributedTest, StatusCommandAnswersWhileTheLearnerRunsAndFailsWithoutIt
   ASSERT_TRUE(WaitForStats([](const auto&) { return true; }, seconds(20)));
   Process* status = Start(kTaxi, {"status", "--connect", endpoint_, "--json"});
   ASSERT_TRUE(status->ExitsCleanly(seconds(10))) << status->err();
-  EXPECT_EQ(JsonField(status->out(), "game"), "\"classic\"") << status->out();
+  EXPECT_EQ(JsonField(status->out(), "game"), "classic") << status->out();
   EXPECT_EQ(JsonNumber(status->out(), "workers_alive"), 0);
   learner->Signal(SIGTERM);
   ASSERT_TRUE(learner->ExitsCleanly(seconds(10))) << learner->err();
-  EXPECT_EQ(JsonField(learner->out(), "stop_reason"), "\"interrupted\"");
+  EXPECT_EQ(JsonField(learner->out(), "stop_reason"), "interrupted");
   Process* orphan = Start(kTaxi, {"status", "--connect", endpoint_, "--timeout-ms", "300"});
   auto exit = orphan->Wait(seconds(10));
   ASSERT_TRUE(exit);
@@ -423,7 +417,7 @@ TEST_F(DistributedTest, A2cOverTheServiceSolvesClassicWithinItsBudget) {
   StartWorker(2);
   ASSERT_TRUE(learner->ExitsCleanly(seconds(120))) << learner->err();
   EXPECT_EQ(JsonField(learner->out(), "solved"), "true") << learner->out();
-  EXPECT_EQ(JsonField(learner->out(), "algorithm"), "\"a2c\"");
+  EXPECT_EQ(JsonField(learner->out(), "algorithm"), "a2c");
 }
 
 TEST_F(DistributedTest, VpgOverTheServiceReachesItsGapWithinItsBudget) {
@@ -433,7 +427,7 @@ TEST_F(DistributedTest, VpgOverTheServiceReachesItsGapWithinItsBudget) {
   StartWorker(2);
   ASSERT_TRUE(learner->ExitsCleanly(seconds(120))) << learner->err();
   EXPECT_LT(JsonNumber(learner->out(), "gap"), 0.5) << learner->out();
-  EXPECT_EQ(JsonField(learner->out(), "algorithm"), "\"vpg\"");
+  EXPECT_EQ(JsonField(learner->out(), "algorithm"), "vpg");
 }
 
 // The processes the launcher left: with this test process as the subreaper, orphans of
