@@ -131,7 +131,7 @@ std::string OptionsSummary(const CLI::App& app) {
     if (option->count() == 0 || option->get_lnames().front() == "print-config") continue;
     // A flag takes no value; an option shows the one it got.
     const std::string value =
-        option->get_type_size_max() == 0 ? "" : " " + option->as<std::string>();
+        option->get_type_size_max() == 0 ? "" : "=" + option->as<std::string>();
     given += " --" + option->get_lnames().front() + value;
   }
   return app.get_name() + ":" + (given.empty() ? " default options" : given) +

@@ -60,7 +60,7 @@ std::optional<int> Parse(CLI::App* app, int argc, const char* const* argv);
 // The `--config` file format: one `option = value` per line, as --print-config prints it.
 std::string EffectiveOptions(const CLI::App& app);
 // One line: the options given (by config file, environment or command line) and how many
-// there are: "taxi train: --game classic --seed 3 (--print-config lists all 45)".
+// there are: "taxi train: --game=classic --seed=3 (--print-config lists all 45)".
 std::string OptionsSummary(const CLI::App& app);
 // Prints OptionsSummary() to stderr unless quiet.
 void PrintEffectiveOptions(const CLI::App& app, bool quiet);

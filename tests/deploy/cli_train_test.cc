@@ -116,7 +116,7 @@ TEST_F(CliTrainTest, VpgAndOneHotRun) {
 TEST_F(CliTrainTest, StartsWithOneSummaryLineAndPrintConfigListsEveryOption) {
   ProgramResult r = Train({"--in-process", "--game", "classic", "--max-steps", "100", "--json"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_THAT(r.err, HasSubstr("taxi train: --game classic --max-steps 100"));
+  EXPECT_THAT(r.err, HasSubstr("taxi train: --game=classic --max-steps=100"));
   EXPECT_THAT(r.err, HasSubstr("--print-config lists all"));
   EXPECT_THAT(r.err, Not(HasSubstr("entropy-beta"))) << "the options are one line now";
 
