@@ -308,8 +308,12 @@ TEST(TaxiOptions, AConfigFileSetsOptions) {
 TEST(TaxiOptions, TheEffectiveOptionsReadBackAsAConfigFile) {
   const RunResult first = RunTaxi({"model", "--game", "classic", "--rainy", "0.5"});
   ASSERT_EQ(first.exit_code, 0) << first.err;
-  // stderr is "# taxi model: effective options" and then the options.
-  const TempFile config(first.err);
+  // stderr is one summary line; --print-config prints every option in the config format.
+  EXPECT_EQ(std::count(first.err.begin(), first.err.end(), '\n'), 1) << first.err;
+  const RunResult printed =
+      RunTaxi({"model", "--game", "classic", "--rainy", "0.5", "--print-config"});
+  ASSERT_EQ(printed.exit_code, 0) << printed.err;
+  const TempFile config(printed.out);
   const RunResult second = RunTaxi({"model", "--config", config.path()});
   ASSERT_EQ(second.exit_code, 0) << second.err;
   EXPECT_EQ(second.out, first.out);
