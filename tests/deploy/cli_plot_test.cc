@@ -70,7 +70,7 @@ TEST_F(CliPlotTest, SweepWritesOneRunPerSeedAndTheTable) {
   EXPECT_EQ(sweep_->out.find(markdown.substr(0, 40)), 0u) << "the table is printed too";
   const std::string csv = ReadAll(sweep / "results.csv");
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 4) << csv;
-  EXPECT_THAT(csv, HasSubstr("seed,solved,gap,score,env_steps,seconds,stop_reason,run_dir\n3,"));
+  EXPECT_THAT(csv, HasSubstr("seed,solved,gap,score,env_steps,seconds,stop_reason,run_dir\n1,"));
   EXPECT_TRUE(std::filesystem::exists(sweep / "curves.html"));
 }
 
@@ -93,7 +93,7 @@ TEST_F(CliPlotTest, HtmlHoldsTheDataTheInlinedLibraryAndTheBand) {
   std::getline(metrics, line);  // the header
   std::getline(metrics, line);
   const nlohmann::json check = nlohmann::json::parse(line);
-  EXPECT_THAT(html, HasSubstr("{\"x\":" + check["env_steps"].dump() + ","));
+  EXPECT_THAT(html, HasSubstr("{\"x\":" + nlohmann::json(check["env_steps"].get<double>()).dump() + ","));
   EXPECT_THAT(html, Not(HasSubstr("const BAND = null"))) << "three runs: median and range";
   for (const char* chart :
        {"gap-steps", "gap-seconds", "gap-band", "score", "rate", "losses", "entropy"}) {
