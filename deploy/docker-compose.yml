@@ -47,10 +47,12 @@ services:
     <<: *taxirl-image
     command: ["taxi-learner"]
     environment:
-      # Fixed by this deployment: the endpoint the workers reach as learner:5555 and the
-      # volume that keeps the checkpoint and the metrics across restarts.
+      # Fixed by this deployment: the endpoint the workers reach as learner:5555, and the
+      # checkpoint and the run folder (config, metrics.jsonl, report.json) on the volume
+      # that keeps them across restarts.
       TAXIRL_BIND: tcp://*:5555
       TAXIRL_CHECKPOINT: /var/lib/taxirl/learner.ckpt
+      TAXIRL_RUN_DIR: /var/lib/taxirl/run
       TAXIRL_RESUME: ${TAXIRL_RESUME:-true}
       # CURVE on: the keys service's files. TAXIRL_INSECURE=true would allow plain TCP.
       TAXIRL_CURVE_KEY: /etc/taxirl/keys/learner.key

@@ -8,6 +8,8 @@ packages=(
   libspdlog-dev libcli11-dev libgtest-dev libgmock-dev googletest libbenchmark-dev
   nlohmann-json3-dev libcpp-httplib-dev libjs-chart.js
   pybind11-dev python3-dev python3-numpy
+  # taxi plot: gnuplot for .svg and .png.
+  gnuplot-nox
   "$@"
 )
 # The Python module's test runner and the deploy tests' tools (tests/deploy);

@@ -5,6 +5,7 @@
 #include <pthread.h>
 
 #include <charconv>
+#include <cmath>
 #include <condition_variable>
 #include <mutex>
 #include <nlohmann/json.hpp>
@@ -57,7 +58,7 @@ Json StatsJson(const LearnerStats& s) {
   json["gap"] = s.score.gap;
   json["optimal_action_share"] = s.score.optimal_action_share;
   json["solved"] = s.score.solved;
-  json["sampled_return"] = s.sampled_return;
+  json["sampled_return"] = s.sampled_return ? Json(*s.sampled_return) : Json(nullptr);
   json["finished"] = s.finished;
   json["stop_reason"] = s.stop_reason;
   return json;
@@ -199,7 +200,7 @@ void Dashboard::State::Sample() {
         .score = s.score.score,
         .gap = s.score.gap,
         .optimal_action_share = s.score.optimal_action_share,
-        .sampled_return = s.sampled_return,
+        .sampled_return = s.sampled_return.value_or(NAN),
         .steps_per_second =
             seconds > 0 ? static_cast<double>(s.env_steps - previous.env_steps) / seconds : 0.0});
     previous = s;

@@ -46,9 +46,12 @@ void AddLearnerOptions(CLI::App* app, LearnerOptions* options) {
                   "Seconds between checkpoints while training (0: only at the end)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
-  app->add_flag("--resume", options->resume, "Resume from --checkpoint when the file exists");
+  app->add_option("--run-dir", options->run_dir,
+                  "Folder of the run: config, checkpoint, metrics.jsonl, report.json "
+                  "(default: runs/<algorithm>-<game>-seed<S>-<UTC time>)");
+  app->add_flag("--resume", options->resume, "Continue the run from its checkpoint if it has one");
   app->add_option("--metrics", options->metrics,
-                  "File for one JSON line per evaluation (default: beside the checkpoint)");
+                  "File for one JSON line per exact check (default: metrics.jsonl of the run)");
   app->add_option("--curve-key", options->curve_key,
                   "CURVE key pair of the learner (taxi keygen); turns encryption on");
   app->add_option("--curve-allowed", options->curve_allowed,

@@ -20,12 +20,14 @@ struct LearnerOptions {
   std::chrono::milliseconds heartbeat_interval = kDefaultHeartbeatInterval;
   int heartbeat_liveness = kDefaultHeartbeatLiveness;
   // Seconds between checkpoints while training (one is always written at the end);
-  // 0: only at the end. No checkpoint at all without TrainOptions::checkpoint.
+  // 0: only at the end.
   double checkpoint_interval_seconds = 60.0;
-  // Resume from TrainOptions::checkpoint when the file exists.
+  // The run folder (learner/run_folder.h); empty: none (taxi-learner's main picks the
+  // default name). Its checkpoint is <run_dir>/checkpoint unless TrainOptions::checkpoint.
+  std::string run_dir;
+  // Resume from the run's checkpoint when the file exists.
   bool resume = false;
-  // One JSON line per evaluation; empty: beside the checkpoint (<checkpoint>.metrics.jsonl),
-  // or none without a checkpoint.
+  // One JSON line per exact check; empty: <run_dir>/metrics.jsonl, or none.
   std::string metrics;
   // CURVE: the learner's key pair file and the file of allowed worker public keys
   // (taxi keygen writes both kinds). Empty: plain TCP.
@@ -45,7 +47,7 @@ struct LearnerOptions {
   Status Validate() const;
 };
 
-// Adds --bind, --heartbeat-ms, --heartbeat-liveness, --checkpoint-interval, --resume,
+// Adds --bind, --heartbeat-ms, --heartbeat-liveness, --checkpoint-interval, --run-dir, --resume,
 // --metrics, --curve-key, --curve-allowed, --workers, --progress-interval and
 // --a2c-deadline-ms.
 void AddLearnerOptions(CLI::App* app, LearnerOptions* options);

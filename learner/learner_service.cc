@@ -19,12 +19,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// The exact checks may take at most this share of the learner's time since the first
-// registration, beyond a first allowance: when they have, the next waits (more updates
-// pass between checks), however fast the pushes come.
-constexpr double kMaxEvaluationShare = 0.1;
-constexpr double kEvaluationAllowanceSeconds = 0.02;
-
 // User and system CPU of this process, every thread (ZeroMQ's I/O thread included).
 double ProcessCpuSeconds() {
   rusage usage{};
@@ -50,43 +44,22 @@ wire::Ack::Verdict ToVerdict(ApplyVerdict verdict) {
   return wire::Ack::VERDICT_INVALID;
 }
 
-// JSON numbers: finite values as %.17g would be noisy; 6 significant digits suffice for a
-// report, and a non-finite value (no score yet) becomes null.
-std::string JsonNumber(double value) {
-  if (!std::isfinite(value)) return "null";
-  char buffer[32];
-  std::snprintf(buffer, sizeof(buffer), "%.6g", value);
-  return buffer;
-}
-
-std::string JsonString(const std::string& text) {
-  std::string out = "\"";
-  for (char c : text) {
-    if (c == '"' || c == '\\') out += '\\';
-    if (static_cast<unsigned char>(c) < 0x20) {
-      char buffer[8];
-      std::snprintf(buffer, sizeof(buffer), "\\u%04x", c);
-      out += buffer;
-      continue;
-    }
-    out += c;
-  }
-  return out + "\"";
-}
+// The exact checks may take at most this share of the learner's time: when pushes come
+// faster than checks can follow, more updates pass between checks.
+constexpr double kMaxCheckShare = 0.1;
 
 }  // namespace
 
 LearnerService::LearnerService(const TrainOptions& options, const LearnerOptions& learner,
-                               std::unique_ptr<ServerTransport> transport)
+                               std::unique_ptr<ServerTransport> transport,
+                               std::unique_ptr<Trainer> trainer)
     : options_(options),
       learner_(learner),
       transport_(std::move(transport)),
-      server_(std::make_unique<ParameterServer>(ParameterServerOptions::From(options))),
+      trainer_(std::move(trainer)),
+      server_(&trainer_->server()),
       shape_(options.network_shape()),
       a2c_step_(learner.a2c_step_deadline) {
-  // A push of R rollouts carries R rollouts' steps: check after as many steps as in-process.
-  const int rollouts = options.algorithm == Algorithm::kA2c ? 1 : options.rollouts_per_push;
-  eval_interval_updates_ = std::max(1, options.eval_interval / rollouts);
   batch_.reserve(kMaxBatch);
   answers_.reserve(kMaxBatch);
 }
@@ -95,37 +68,31 @@ LearnerService::~LearnerService() = default;
 
 Result<std::unique_ptr<LearnerService>> LearnerService::Create(
     const TrainOptions& options, const LearnerOptions& learner,
-    std::unique_ptr<ServerTransport> transport) {
+    std::unique_ptr<ServerTransport> transport, const std::string& config_text) {
   if (Status status = options.Validate(); !status.ok()) return status;
   if (Status status = learner.Validate(); !status.ok()) return status;
+  // A push of R rollouts carries R rollouts' steps: check after as many steps as in-process.
+  const int rollouts = options.algorithm == Algorithm::kA2c ? 1 : options.rollouts_per_push;
+  TrainerOptions trainer_options{
+      .run_dir = learner.run_dir,
+      .resume = learner.resume ? ResumeMode::kContinue : ResumeMode::kFresh,
+      .config_text = config_text,
+      .metrics = learner.metrics,
+      .checkpoint_interval_seconds = learner.checkpoint_interval_seconds,
+      .progress_seconds = learner.progress_seconds,
+      .updates_per_check = std::max(1, options.eval_interval / rollouts),
+      .max_check_share = kMaxCheckShare,
+      .description = {.program = "taxi-learner",
+                      .mode = "distributed",
+                      .launched_workers = learner.launched_workers}};
+  auto trainer = Trainer::Create(options, trainer_options);
+  if (!trainer.ok()) return trainer.status();
   std::unique_ptr<LearnerService> service(
-      new LearnerService(options, learner, std::move(transport)));
-  if (Status status = service->Start(); !status.ok()) return status;
-  return service;
-}
-
-Status LearnerService::Start() {
-  std::string metrics = learner_.metrics;
-  if (metrics.empty() && !options_.checkpoint.empty()) {
-    std::filesystem::path path(options_.checkpoint);
-    metrics = (path.parent_path() / (path.stem().string() + ".metrics.jsonl")).string();
-  }
-  if (!metrics.empty()) {
-    metrics_.open(metrics, std::ios::app);
-    if (!metrics_) return Status::IoError("cannot open the metrics file " + metrics);
-  }
-  if (learner_.resume && !options_.checkpoint.empty() &&
-      std::filesystem::exists(options_.checkpoint)) {
-    if (Status status = Resume(); !status.ok()) return status;
-  }
-  last_checkpoint_ = Clock::now();
-  stats_.score.score = NAN;
-  stats_.score.gap = NAN;
-  stats_.score.optimal_score = server_->scorer().optimal_score();
+      new LearnerService(options, learner, std::move(transport), std::move(*trainer)));
   spdlog::info(fmt::runtime("learner: {} on {} ({}), listening on {}"),
-               AlgorithmName(options_.algorithm), GameName(options_.game.game), shape_.Describe(),
-               transport_->endpoint());
-  return Status::Ok();
+               AlgorithmName(options.algorithm), GameName(options.game.game),
+               service->shape_.Describe(), service->transport_->endpoint());
+  return service;
 }
 
 Result<LearnerStats> LearnerService::Run(const std::atomic<bool>* interrupted) {
@@ -162,8 +129,7 @@ Result<bool> LearnerService::Serve(std::chrono::milliseconds timeout) {
     AnswerPushes();
   }
   Periodic();
-  std::lock_guard<std::mutex> lock(stats_mutex_);
-  return !stats_.stop_reason.empty();
+  return !trainer_->stop_reason().empty();
 }
 
 void LearnerService::Handle(const ServerMessage& message) {
@@ -245,14 +211,15 @@ void LearnerService::HandleRegister(const PeerId& peer, const wire::Register& re
     a2c_answers_.erase(request.worker_id());
   }
   workers_[request.worker_id()] = Worker{peer, now, now, request.seed()};
+  if (!first_registered_) {
+    first_registered_ = now;
+    cpu_seconds_at_start_ = ProcessCpuSeconds();
+  }
+  trainer_->Start();
   {
     std::lock_guard<std::mutex> lock(stats_mutex_);
-    if (!started_) {
-      started_ = now;
-      cpu_seconds_at_start_ = ProcessCpuSeconds();
-    }
-    ++stats_.workers_seen;
-    stats_.workers_alive = static_cast<int>(workers_.size());
+    ++workers_seen_;
+    workers_alive_ = static_cast<int>(workers_.size());
   }
   spdlog::info(fmt::runtime("learner: worker '{}' {} (seed {}), {} alive"), request.worker_id(),
                known ? "registered again" : "registered", request.seed(), workers_.size());
@@ -277,7 +244,7 @@ void LearnerService::HandleGradient(const PeerId& peer, const wire::GradientPush
   ++worker->pushes;
   {
     std::lock_guard<std::mutex> lock(stats_mutex_);
-    ++stats_.pushes;
+    ++pushes_;
   }
   Answer answer{push.worker_id(),
                 wire::Ack::VERDICT_APPLIED,
@@ -303,7 +270,8 @@ void LearnerService::HandleGradient(const PeerId& peer, const wire::GradientPush
   if (options_.algorithm == Algorithm::kA2c) return HandleA2cGradient(push);
 
   // Applied now, in arrival order: the batch changes when answers go, not what is applied.
-  const ApplyResult result = server_->Apply(update_, static_cast<int64_t>(push.version()));
+  const ApplyResult result =
+      trainer_->Apply(update_, static_cast<int64_t>(push.version()), push.worker_id());
   answer.verdict = ToVerdict(result.verdict);
   answer.reason = result.reason;
   answers_.push_back(std::move(answer));
@@ -319,7 +287,8 @@ void LearnerService::HandleA2cGradient(const wire::GradientPush& push) {
                 static_cast<int64_t>(push.held_version())};
   if (age > options_.max_staleness || age < 0) {
     // Hand it to the server anyway, so that the rejection is counted where all are.
-    const ApplyResult result = server_->Apply(update_, static_cast<int64_t>(push.version()));
+    const ApplyResult result =
+        trainer_->Apply(update_, static_cast<int64_t>(push.version()), push.worker_id());
     answer.verdict = ToVerdict(result.verdict);
     answer.reason = result.reason;
     answers_.push_back(std::move(answer));
@@ -344,10 +313,10 @@ void LearnerService::MaybeStepA2c() {
   if (missing > 0 && !a2c_step_.DeadlinePassed(Clock::now())) return;
   if (missing > 0) {
     std::lock_guard<std::mutex> lock(stats_mutex_);
-    stats_.a2c_left_out += missing;
+    a2c_left_out_ += missing;
   }
   const int64_t oldest = a2c_step_.Take(&a2c_mean_, &a2c_contributors_);
-  const ApplyResult result = server_->Apply(a2c_mean_, oldest);
+  const ApplyResult result = trainer_->Apply(a2c_mean_, oldest, "");
   for (const std::string& id : a2c_contributors_) {
     auto it = a2c_answers_.find(id);
     if (it == a2c_answers_.end()) continue;
@@ -398,7 +367,7 @@ const std::shared_ptr<const std::string>& LearnerService::WeightsFrame() {
 
 void LearnerService::SendStop(const PeerId& peer) {
   out_.Clear();
-  out_.mutable_stop()->set_reason(stats().stop_reason);
+  out_.mutable_stop()->set_reason(trainer_->stop_reason());
   Reply(peer, &out_);
 }
 
@@ -466,7 +435,7 @@ void LearnerService::Periodic() {
   }
   if (forgot) {
     std::lock_guard<std::mutex> lock(stats_mutex_);
-    stats_.workers_alive = static_cast<int>(workers_.size());
+    workers_alive_ = static_cast<int>(workers_.size());
   }
   // A forgotten worker, or the deadline, may complete the step.
   if (options_.algorithm == Algorithm::kA2c) {
@@ -476,149 +445,27 @@ void LearnerService::Periodic() {
   PublishWorkers(now);
 
   if (finished_) return;
-  const TrainingCounters counters = server_->counters();
-  if (EvaluationDue(counters.updates, now)) TimedEvaluate();
-  std::string reason;
-  double seconds = 0.0;
-  {
-    std::lock_guard<std::mutex> lock(stats_mutex_);
-    if (options_.stop_when_solved == StopWhenSolved::kYes && stats_.score.solved) {
-      reason = "solved";
-    }
-    if (started_) seconds = seconds_before_resume_ + SecondsBetween(*started_, now);
-  }
-  if (reason.empty() && options_.max_steps > 0 && counters.env_steps >= options_.max_steps) {
-    reason = "max-steps";
-  }
-  if (reason.empty() && options_.max_seconds > 0 && seconds >= options_.max_seconds) {
-    reason = "max-seconds";
-  }
-  if (!reason.empty()) {
-    std::lock_guard<std::mutex> lock(stats_mutex_);
-    stats_.stop_reason = reason;
-    stopped_ = now;
-  }
-  if (learner_.checkpoint_interval_seconds > 0 && !options_.checkpoint.empty() &&
-      SecondsBetween(last_checkpoint_, now) >= learner_.checkpoint_interval_seconds) {
-    if (Status status = WriteCheckpoint(); !status.ok()) {
-      spdlog::warn(fmt::runtime("learner: checkpoint: {}"), status.message());
-    }
-    last_checkpoint_ = now;
-  }
+  trainer_->SetPeers(Peers());
+  trainer_->Periodic();
 }
 
-bool LearnerService::EvaluationDue(int64_t updates, Clock::time_point now) const {
-  if (updates_at_last_eval_ < 0) return updates > 0;
-  if (updates - updates_at_last_eval_ < eval_interval_updates_) return false;
+PeerCounters LearnerService::Peers() const {
   std::lock_guard<std::mutex> lock(stats_mutex_);
-  const double live = started_ ? SecondsBetween(*started_, now) : 0.0;
-  return stats_.evaluation_seconds <= kEvaluationAllowanceSeconds + kMaxEvaluationShare * live;
-}
-
-void LearnerService::TimedEvaluate() {
-  const auto begin = Clock::now();
-  Evaluate();
-  const double seconds = SecondsBetween(begin, Clock::now());
-  std::lock_guard<std::mutex> lock(stats_mutex_);
-  stats_.evaluation_seconds += seconds;
-}
-
-void LearnerService::Evaluate() {
-  const PolicyScore score = server_->Evaluate();
-  const TrainingCounters counters = server_->counters();
-  const int64_t episodes = counters.episodes - episodes_at_last_eval_;
-  const double returns = counters.episode_return_sum - returns_at_last_eval_;
-  updates_at_last_eval_ = counters.updates;
-  episodes_at_last_eval_ = counters.episodes;
-  returns_at_last_eval_ = counters.episode_return_sum;
-  LearnerStats snapshot;
-  {
-    std::lock_guard<std::mutex> lock(stats_mutex_);
-    stats_.score = score;
-    ++stats_.evaluations;
-    if (episodes > 0) stats_.sampled_return = returns / static_cast<double>(episodes);
-  }
-  snapshot = stats();
-  if (learner_.progress_seconds > 0 &&
-      snapshot.seconds - last_progress_seconds_ >= learner_.progress_seconds) {
-    last_progress_seconds_ = snapshot.seconds;
-    wire::StatsReply reply;
-    FillStats(&reply);
-    std::fprintf(stderr, "%s\n", ProgressLine(reply).c_str());
-  }
-  if (metrics_.is_open()) {
-    metrics_ << "{\"seconds\":" << JsonNumber(snapshot.seconds)
-             << ",\"version\":" << snapshot.version << ",\"env_steps\":" << snapshot.env_steps
-             << ",\"updates\":" << snapshot.updates << ",\"workers\":" << snapshot.workers_alive
-             << ",\"steps_per_second\":" << JsonNumber(snapshot.steps_per_second)
-             << ",\"sampled_return\":" << JsonNumber(snapshot.sampled_return)
-             << ",\"score\":" << JsonNumber(score.score) << ",\"gap\":" << JsonNumber(score.gap)
-             << ",\"optimal_action_share\":" << JsonNumber(score.optimal_action_share)
-             << ",\"rejected_stale\":" << snapshot.rejected_stale << "}\n";
-    metrics_.flush();
-  }
-}
-
-Status LearnerService::WriteCheckpoint() {
-  ParameterServerState state = server_->SaveState();
-  const TrainingCounters& c = state.counters;
-  const CheckpointCounters counters{c.env_steps,      c.episodes,         c.updates,
-                                    c.rejected_stale, c.rejected_invalid, c.episode_return_sum,
-                                    stats().seconds};
-  const Checkpoint checkpoint =
-      MakeCheckpoint(options_, std::move(state.weights), std::move(state.optimizer_state),
-                     state.optimizer_steps, state.version, counters);
-  Status saved = SaveCheckpoint(checkpoint, options_.checkpoint);
-  if (saved.ok()) {
-    std::lock_guard<std::mutex> lock(stats_mutex_);
-    stats_.last_checkpoint = std::chrono::system_clock::now();
-  }
-  return saved;
-}
-
-Status LearnerService::Resume() {
-  auto checkpoint = LoadCheckpoint(options_.checkpoint,
-                                   CheckpointExpectations{.game = options_.game, .shape = shape_});
-  if (!checkpoint.ok()) return checkpoint.status();
-  ParameterServerState state;
-  state.weights = std::move(checkpoint->weights);
-  state.optimizer_state = std::move(checkpoint->optimizer.state);
-  state.optimizer_steps = checkpoint->optimizer.steps;
-  state.version = checkpoint->weight_version;
-  const CheckpointCounters& c = checkpoint->counters;
-  state.counters.env_steps = c.env_steps;
-  state.counters.episodes = c.episodes;
-  state.counters.episode_return_sum = c.episode_return_sum;
-  state.counters.updates = c.updates;
-  state.counters.rejected_stale = c.rejected_stale;
-  state.counters.rejected_invalid = c.rejected_invalid;
-  if (Status status = server_->RestoreState(std::move(state)); !status.ok()) return status;
-  seconds_before_resume_ = c.seconds;
-  updates_at_last_eval_ = c.updates;
-  episodes_at_last_eval_ = c.episodes;
-  returns_at_last_eval_ = c.episode_return_sum;
-  spdlog::info(fmt::runtime("learner: resumed {} at version {} ({} env steps)"),
-               options_.checkpoint, checkpoint->weight_version, c.env_steps);
-  return Status::Ok();
+  return {.workers_alive = workers_alive_,
+          .workers_seen = workers_seen_,
+          .rejected_undecodable = invalid_,
+          .malformed_frames = malformed_,
+          .pushes = pushes_,
+          .a2c_left_out = a2c_left_out_};
 }
 
 Status LearnerService::Finish(const std::string& reason) {
-  {
-    std::lock_guard<std::mutex> lock(stats_mutex_);
-    if (stats_.finished) return Status::Ok();
-    if (stats_.stop_reason.empty()) stats_.stop_reason = reason;
-    if (!stopped_) stopped_ = Clock::now();
-  }
-  const TrainingCounters counters = server_->counters();
-  if (counters.updates != updates_at_last_eval_) TimedEvaluate();
-  {
-    std::lock_guard<std::mutex> lock(stats_mutex_);
-    stats_.finished = true;
-  }
+  if (finished_) return Status::Ok();
+  trainer_->SetPeers(Peers());
+  trainer_->Stop(reason);
   finished_ = true;
-  const LearnerStats final_stats = stats();
-  LogCost(final_stats);
-  spdlog::info(fmt::runtime("learner: stopping ({}), telling {} workers"), final_stats.stop_reason,
+  LogCost(stats());
+  spdlog::info(fmt::runtime("learner: stopping ({}), telling {} workers"), trainer_->stop_reason(),
                workers_.size());
   for (const auto& [id, worker] : workers_) SendStop(worker.peer);
   a2c_answers_.clear();
@@ -629,14 +476,10 @@ Status LearnerService::Finish(const std::string& reason) {
     if (!received.ok()) return received.status();
     if (received->has_value()) Handle(**received);
   }
-  if (!options_.checkpoint.empty()) {
-    if (Status status = WriteCheckpoint(); !status.ok()) {
-      spdlog::error(fmt::runtime("learner: final checkpoint: {}"), status.message());
-      std::lock_guard<std::mutex> lock(stats_mutex_);
-      stats_.checkpoint_error = status.message();
-    } else {
-      spdlog::info(fmt::runtime("learner: checkpoint written to {}"), options_.checkpoint);
-    }
+  trainer_->SetPeers(Peers());
+  // A checkpoint that cannot be written is reported in stats().checkpoint_error.
+  if (trainer_->Finish().ok() && !trainer_->checkpoint_path().empty()) {
+    spdlog::info(fmt::runtime("learner: checkpoint written to {}"), trainer_->checkpoint_path());
   }
   return Status::Ok();
 }
@@ -666,7 +509,8 @@ std::vector<WorkerActivity> LearnerService::workers() const {
 void LearnerService::LogCost(const LearnerStats& stats) const {
   const double cpu = ProcessCpuSeconds() - cpu_seconds_at_start_;
   const double pushes = static_cast<double>(std::max<int64_t>(stats.pushes, 1));
-  const double live = std::max(stats.seconds - seconds_before_resume_, 1e-9);
+  const double live =
+      first_registered_ ? std::max(SecondsBetween(*first_registered_, Clock::now()), 1e-9) : 1e-9;
   spdlog::info(fmt::runtime("learner: cost: {} pushes in {:.3f} s, {:.3f} s CPU (all threads), "
                             "{:.2f} us CPU per push; exact checks {:.4f} s ({:.1f}% of the "
                             "run); {} workers left out of a2c steps"),
@@ -675,22 +519,8 @@ void LearnerService::LogCost(const LearnerStats& stats) const {
 }
 
 LearnerStats LearnerService::stats() const {
-  const TrainingCounters counters = server_->counters();
-  std::lock_guard<std::mutex> lock(stats_mutex_);
-  LearnerStats stats = stats_;
-  stats.version = server_->version();
-  stats.env_steps = counters.env_steps;
-  stats.episodes = counters.episodes;
-  stats.updates = counters.updates;
-  stats.rejected_stale = counters.rejected_stale;
-  stats.rejected_invalid = counters.rejected_invalid + invalid_;
-  stats.malformed_frames = malformed_;
-  if (started_) {
-    const double live = SecondsBetween(*started_, stopped_.value_or(Clock::now()));
-    stats.seconds = seconds_before_resume_ + live;
-    stats.steps_per_second = live > 0 ? static_cast<double>(counters.env_steps) / live : 0.0;
-  }
-  return stats;
+  trainer_->SetPeers(Peers());
+  return trainer_->stats();
 }
 
 void LearnerService::FillStats(wire::StatsReply* reply) const {
@@ -705,7 +535,7 @@ void LearnerService::FillStats(wire::StatsReply* reply) const {
   reply->set_malformed_frames(s.malformed_frames);
   reply->set_seconds(s.seconds);
   reply->set_steps_per_second(s.steps_per_second);
-  reply->set_sampled_return(s.sampled_return);
+  reply->set_sampled_return(s.sampled_return.value_or(NAN));
   reply->set_score(s.score.score);
   reply->set_optimal_score(s.score.optimal_score);
   reply->set_gap(s.score.gap);
@@ -715,49 +545,6 @@ void LearnerService::FillStats(wire::StatsReply* reply) const {
   reply->set_game(std::string(GameName(options_.game.game)));
   reply->set_evaluations(s.evaluations);
   reply->set_workers_seen(s.workers_seen);
-}
-
-void WriteLearnerReport(const TrainOptions& options, const LearnerOptions& learner,
-                        const LearnerStats& stats, ReportFormat format, std::ostream& out) {
-  const int workers = learner.launched_workers > 0 ? learner.launched_workers
-                                                   : static_cast<int>(stats.workers_seen);
-  if (format == ReportFormat::kJson) {
-    out << "{\"algorithm\":" << JsonString(std::string(AlgorithmName(options.algorithm)))
-        << ",\"game\":" << JsonString(std::string(GameName(options.game.game)))
-        << ",\"gamma\":" << JsonNumber(options.gamma) << ",\"seed\":" << options.seed
-        << ",\"env_steps\":" << stats.env_steps << ",\"updates\":" << stats.updates
-        << ",\"seconds\":" << JsonNumber(stats.seconds)
-        << ",\"score\":" << JsonNumber(stats.score.score)
-        << ",\"optimal_score\":" << JsonNumber(stats.score.optimal_score)
-        << ",\"gap\":" << JsonNumber(stats.score.gap)
-        << ",\"optimal_action_share\":" << JsonNumber(stats.score.optimal_action_share)
-        << ",\"solved\":" << (stats.score.solved ? "true" : "false") << ",\"workers\":" << workers
-        << ",\"steps_per_second\":" << JsonNumber(stats.steps_per_second)
-        << ",\"rejected_stale\":" << stats.rejected_stale
-        << ",\"rejected_invalid\":" << stats.rejected_invalid
-        << ",\"malformed_frames\":" << stats.malformed_frames << ",\"version\":" << stats.version
-        << ",\"stop_reason\":" << JsonString(stats.stop_reason) << ",\"checkpoint\":"
-        << (options.checkpoint.empty() ? "null" : JsonString(options.checkpoint)) << "}\n";
-    return;
-  }
-  out << std::fixed;
-  out << "taxi train: " << AlgorithmName(options.algorithm) << " on " << options.game.Describe()
-      << ", " << workers << " worker(s)\n"
-      << "  stopped:        " << stats.stop_reason << "\n"
-      << "  solved:         " << (stats.score.solved ? "yes" : "no") << " (gap < "
-      << std::setprecision(2) << kSolvedGap << ")\n"
-      << std::setprecision(3) << "  score:          " << stats.score.score << " (optimal "
-      << stats.score.optimal_score << ", gap " << stats.score.gap << ")\n"
-      << "  optimal action: " << std::setprecision(1) << 100.0 * stats.score.optimal_action_share
-      << "% of reachable states\n"
-      << "  env steps:      " << stats.env_steps << " in " << std::setprecision(2) << stats.seconds
-      << " s (" << std::setprecision(0) << stats.steps_per_second << " steps/s)\n"
-      << "  updates:        " << stats.updates << " (version " << stats.version << ")\n"
-      << "  rejected:       " << stats.rejected_stale << " stale, " << stats.rejected_invalid
-      << " invalid; " << stats.malformed_frames << " malformed frames\n"
-      << "  gamma " << std::setprecision(2) << options.gamma << ", seed " << options.seed << "\n";
-  if (!options.checkpoint.empty()) out << "  checkpoint:     " << options.checkpoint << "\n";
-  out.unsetf(std::ios::floatfield);
 }
 
 std::string PolicyGrid(const TrainOptions& options, const Eigen::VectorXf& weights) {
@@ -786,15 +573,31 @@ std::string PolicyGrid(const TrainOptions& options, const Eigen::VectorXf& weigh
   return out;
 }
 
+TrainingStats StatsFromWire(const wire::StatsReply& reply) {
+  TrainingStats stats;
+  stats.version = static_cast<int64_t>(reply.version());
+  stats.workers_alive = reply.workers_alive();
+  stats.workers_seen = reply.workers_seen();
+  stats.env_steps = reply.env_steps();
+  stats.episodes = reply.episodes();
+  stats.updates = reply.updates();
+  stats.rejected_stale = reply.rejected_stale();
+  stats.rejected_invalid = reply.rejected_invalid();
+  stats.malformed_frames = reply.malformed_frames();
+  stats.seconds = reply.seconds();
+  stats.steps_per_second = reply.steps_per_second();
+  if (std::isfinite(reply.sampled_return())) stats.sampled_return = reply.sampled_return();
+  stats.score.score = reply.score();
+  stats.score.optimal_score = reply.optimal_score();
+  stats.score.gap = reply.gap();
+  stats.score.solved = reply.solved();
+  stats.finished = reply.finished();
+  stats.evaluations = reply.evaluations();
+  return stats;
+}
+
 std::string ProgressLine(const wire::StatsReply& stats) {
-  char line[256];
-  std::snprintf(line, sizeof(line),
-                "version %" PRIu64 " | %" PRId64
-                " steps | %.0f steps/s | %d workers | "
-                "return %.1f | score %.2f | gap %.3f",
-                stats.version(), stats.env_steps(), stats.steps_per_second(), stats.workers_alive(),
-                stats.sampled_return(), stats.score(), stats.gap());
-  return line;
+  return ProgressLine(StatsFromWire(stats));
 }
 
 }  // namespace taxirl

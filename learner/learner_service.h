@@ -19,12 +19,13 @@
 // in arrival order (A3C's order), then every push of the batch is answered, and the
 // weights are encoded once per version and sent to every worker that needs them without
 // a copy (ServerTransport::SendShared).
-// Every eval_interval updates (divided by rollouts_per_push, so the exact check comes
-// after as many env steps as in-process training), as long as the checks so far have taken
-// at most a tenth of the learner's time, it scores the global greedy policy exactly, writes one
-// line of the metrics file and checks the stop criteria (solved, max steps, max seconds); an
-// interrupt (SIGINT/SIGTERM through the flag given to Run) stops it too. When it stops it
-// tells every worker to stop and saves the checkpoint.
+// Everything a run does besides the protocol (the exact checks, the metrics file, the stop
+// criteria, checkpoints, the report) is the Trainer's (learner/trainer.h), the same one
+// `taxi train --in-process` uses. The service checks after eval_interval / rollouts_per_push
+// updates (as many env steps as in-process), and only while the checks have taken at most a
+// tenth of its time. An interrupt (SIGINT/SIGTERM through the flag given to Run) stops it
+// too. When it stops it tells every worker to stop, and the trainer saves the checkpoint
+// and report.json.
 //
 // Thread safety: one thread calls Run() (or Serve()/Finish()); stats() may be called from
 // any thread.
@@ -34,12 +35,10 @@
 #include <atomic>
 #include <chrono>
 #include <cstdint>
-#include <fstream>
 #include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
-#include <ostream>
 #include <string>
 #include <vector>
 
@@ -49,35 +48,15 @@
 #include "learner/a2c_step.h"
 #include "learner/learner_options.h"
 #include "learner/parameter_server.h"
+#include "learner/trainer.h"
+#include "learner/training_stats.h"
 #include "proto/taxirl.pb.h"
 
 namespace taxirl {
 
-// What the learner knows about the run, at any moment.
-struct LearnerStats {
-  int64_t version = 0;
-  int workers_alive = 0;
-  int64_t workers_seen = 0;  // registrations so far
-  int64_t env_steps = 0;
-  int64_t episodes = 0;
-  int64_t updates = 0;
-  int64_t rejected_stale = 0;
-  int64_t rejected_invalid = 0;  // wrong size or not finite
-  int64_t malformed_frames = 0;  // did not parse, empty, multipart, another protocol, ...
-  int64_t evaluations = 0;
-  double seconds = 0.0;  // since the first worker registered
-  double steps_per_second = 0.0;
-  double sampled_return = 0.0;  // mean return of the episodes since the last evaluation
-  PolicyScore score;            // of the last evaluation
-  bool finished = false;
-  std::string stop_reason;          // "solved", "max-steps", "max-seconds", "interrupted"
-  std::string checkpoint_error;     // why the final checkpoint could not be written, if so
-  int64_t pushes = 0;               // gradient pushes received from registered workers
-  int64_t a2c_left_out = 0;         // a2c: live workers left out of a step by its deadline
-  double evaluation_seconds = 0.0;  // spent in the exact checks
-  // When the last checkpoint was written; unset before the first.
-  std::optional<std::chrono::system_clock::time_point> last_checkpoint;
-};
+// What the learner knows about the run, at any moment: the trainer's stats with the
+// service's peers.
+using LearnerStats = TrainingStats;
 
 // One registered worker as the learner sees it (the dashboard's table). Counters start
 // at its registration.
@@ -98,14 +77,19 @@ class LearnerService {
 
   // `options` and `learner` must be valid. With learner.resume and an existing checkpoint
   // file the server state is restored from it (Create fails if the file does not fit).
+  // `config_text` (the effective options) goes to the run folder's config and metrics
+  // header; empty: the config file is left as it is.
   static Result<std::unique_ptr<LearnerService>> Create(const TrainOptions& options,
                                                         const LearnerOptions& learner,
-                                                        std::unique_ptr<ServerTransport> transport);
+                                                        std::unique_ptr<ServerTransport> transport,
+                                                        const std::string& config_text = "");
   ~LearnerService();
 
   const std::string& endpoint() const { return transport_->endpoint(); }
   const TrainOptions& train_options() const { return options_; }
   const ParameterServer& server() const { return *server_; }
+  // The run's trainer: its stats and metrics history may be read from any thread.
+  const Trainer& trainer() const { return *trainer_; }
 
   // Serves until a stop criterion holds or *interrupted becomes true, then Finish()es.
   // Returns the final stats; fails only when the transport itself failed.
@@ -147,8 +131,7 @@ class LearnerService {
   };
 
   LearnerService(const TrainOptions& options, const LearnerOptions& learner,
-                 std::unique_ptr<ServerTransport> transport);
-  Status Start();
+                 std::unique_ptr<ServerTransport> transport, std::unique_ptr<Trainer> trainer);
 
   void Handle(const ServerMessage& message);
   void HandleRegister(const PeerId& peer, const wire::Register& request);
@@ -168,11 +151,7 @@ class LearnerService {
   void Periodic();
   // Copies the workers table for workers(), at most once per kWorkersPublishPeriod.
   void PublishWorkers(std::chrono::steady_clock::time_point now);
-  bool EvaluationDue(int64_t updates, Clock::time_point now) const;
-  void TimedEvaluate();
-  void Evaluate();
-  Status WriteCheckpoint();
-  Status Resume();
+  PeerCounters Peers() const;
   void FillStats(wire::StatsReply* reply) const;
   void LogCost(const LearnerStats& stats) const;
 
@@ -181,9 +160,9 @@ class LearnerService {
   TrainOptions options_;
   LearnerOptions learner_;
   std::unique_ptr<ServerTransport> transport_;
-  std::unique_ptr<ParameterServer> server_;
+  std::unique_ptr<Trainer> trainer_;
+  ParameterServer* server_;  // the trainer's
   NetworkShape shape_;
-  int eval_interval_updates_ = 1;  // eval_interval / rollouts_per_push, at least 1
 
   std::map<std::string, Worker> workers_;  // by worker id
   A2cStep a2c_step_;
@@ -203,39 +182,29 @@ class LearnerService {
   std::shared_ptr<const std::string> weights_frame_;
   int64_t weights_frame_version_ = -1;
 
-  bool finished_ = false;  // mirrors stats_.finished for this thread, without the lock
-  Clock::time_point last_checkpoint_;
-  int64_t updates_at_last_eval_ = -1;
-  int64_t episodes_at_last_eval_ = 0;
-  double returns_at_last_eval_ = 0.0;
-  double seconds_before_resume_ = 0.0;  // set before serving, read-only afterwards
-  double last_progress_seconds_ = -1e9;
+  bool finished_ = false;  // mirrors the trainer's finished(), for this thread
+  std::optional<Clock::time_point> first_registered_;  // the cost log's start
   double cpu_seconds_at_start_ = 0.0;
-  std::ofstream metrics_;
 
   std::chrono::steady_clock::time_point workers_published_{};
   mutable std::mutex workers_mutex_;  // guards published_workers_
   std::vector<WorkerActivity> published_workers_;
 
-  mutable std::mutex stats_mutex_;
-  LearnerStats stats_;                        // guarded by stats_mutex_
-  std::optional<Clock::time_point> started_;  // guarded by stats_mutex_
-  // When a stop criterion first held: the run's seconds end there, not after the drain.
-  std::optional<Clock::time_point> stopped_;  // guarded by stats_mutex_
-  int64_t malformed_ = 0;                     // guarded by stats_mutex_
-  int64_t invalid_ = 0;                       // guarded by stats_mutex_
+  mutable std::mutex stats_mutex_;  // guards the peer counters below
+  int workers_alive_ = 0;
+  int64_t workers_seen_ = 0;
+  int64_t pushes_ = 0;
+  int64_t a2c_left_out_ = 0;
+  int64_t malformed_ = 0;
+  int64_t invalid_ = 0;
 };
-
-// The SPEC 7 report of a finished run: human-readable, or one JSON object.
-enum class ReportFormat { kText, kJson };
-void WriteLearnerReport(const TrainOptions& options, const LearnerOptions& learner,
-                        const LearnerStats& stats, ReportFormat format, std::ostream& out);
 
 // The greedy policy of `weights` on the grid: one action symbol per cell (ActionSymbol)
 // for a passenger waiting at R bound for B, and for the same passenger aboard.
 std::string PolicyGrid(const TrainOptions& options, const Eigen::VectorXf& weights);
 
-// A StatsReply as one progress line: "version 1200 | 24000 steps | ...".
+// A StatsReply as the stats it carries, and as the trainer's progress line.
+TrainingStats StatsFromWire(const wire::StatsReply& stats);
 std::string ProgressLine(const wire::StatsReply& stats);
 
 }  // namespace taxirl

@@ -17,6 +17,7 @@ find_package(pybind11 2.10 CONFIG REQUIRED)
 # themselves, which stay non-PIC for the programs' speed and would bring ZeroMQ, protobuf
 # and spdlog into the module.
 add_library(taxirl_engine_pic STATIC
+  ${TAXIRL_SOURCE_ROOT}/common/format.cc
   ${TAXIRL_SOURCE_ROOT}/common/observation.cc
   ${TAXIRL_SOURCE_ROOT}/common/render.cc
   ${TAXIRL_SOURCE_ROOT}/common/status.cc

@@ -1,4 +1,7 @@
 // taxi: the front door of taxirl. `taxi <command> --help` tells each command's options.
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+
 #include <cstring>
 #include <iostream>
 #include <string>
@@ -20,6 +23,8 @@ const Command kCommands[] = {
     {"model", taxirl::commands::Model, "print the full model (every outcome of every action)"},
     {"solve", taxirl::commands::Solve, "run a tabular solver or learner, scored exactly"},
     {"train", taxirl::commands::Train, "train an a3c, a2c or vpg agent (--in-process: no sockets)"},
+    {"sweep", taxirl::commands::Sweep, "train one in-process run per seed; results table, curves"},
+    {"plot", taxirl::commands::Plot, "draw the learning curves of runs (HTML, SVG or PNG)"},
     {"eval", taxirl::commands::Eval, "score a saved model exactly (greedy and stochastic)"},
     {"watch", taxirl::commands::Watch, "show a saved agent driving, step by step"},
     {"status", taxirl::commands::LearnerStatus,
@@ -41,6 +46,8 @@ void PrintUsage(std::ostream& out) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // Logs go to stderr: stdout carries what a command prints (a report, a model, JSON).
+  spdlog::set_default_logger(spdlog::stderr_color_mt("taxi"));
   if (argc < 2) {
     PrintUsage(std::cerr);
     return taxirl::cli::kExitUsage;

@@ -1,10 +1,10 @@
 #include "deploy/cli/watched_agent.h"
 
 #include <memory>
-#include <span>
 
 #include "common/actor_critic_net.h"
 #include "common/checkpoint.h"
+#include "common/checkpoint_network.h"
 #include "common/train_options.h"
 #include "learner/policy_csv.h"
 
@@ -13,9 +13,7 @@ namespace taxirl::commands {
 Result<Watched> FromCheckpoint(const std::string& path) {
   Result<Checkpoint> checkpoint = LoadCheckpoint(path);
   if (!checkpoint.ok()) return checkpoint.status();
-  auto net = std::make_shared<ActorCriticNet>(checkpoint->shape, 1);
-  net->SetParameters(std::span<const float>(checkpoint->weights.data(),
-                                            static_cast<size_t>(checkpoint->weights.size())));
+  const std::shared_ptr<ActorCriticNet> net = NetworkFromCheckpoint(*checkpoint);
   // The critic learns returns times the reward scale of the run.
   double reward_scale = TrainOptions{}.reward_scale;
   if (auto it = checkpoint->options.find("reward-scale"); it != checkpoint->options.end()) {

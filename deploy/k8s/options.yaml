@@ -12,7 +12,9 @@ metadata:
     app.kubernetes.io/component: learner
 data:
   TAXIRL_BIND: "tcp://*:5555"
+  # The checkpoint and the run folder (config, metrics.jsonl, report.json) on the claim.
   TAXIRL_CHECKPOINT: /var/lib/taxirl/learner.ckpt
+  TAXIRL_RUN_DIR: /var/lib/taxirl/run
   TAXIRL_RESUME: "true"
   # CURVE on (SPEC 6): the files of the taxirl-keys Secret (README, Deploy). The learner
   # lets in the worker key and the status key of its probes.

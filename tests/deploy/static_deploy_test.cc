@@ -874,8 +874,8 @@ TEST(ComposeTopology, EveryComposeVariableIsAnOptionAndEveryOptionAVariable) {
   // Options a compose service must not set for all replicas or that mean nothing there.
   const std::map<std::string, std::set<std::string>> not_in_compose = {
       // --force would overwrite the volume's checkpoint at every restart.
-      {"learner", {"help", "config", "workers", "force"}},
-      {"worker", {"help", "config", "id", "seed"}}};
+      {"learner", {"help", "config", "print-config", "workers", "force"}},
+      {"worker", {"help", "config", "print-config", "id", "seed"}}};
   for (const auto& [service, program] :
        {std::pair<std::string, fs::path>{"learner", kLearner}, {"worker", kWorker}}) {
     SCOPED_TRACE(service);
@@ -964,6 +964,8 @@ Topology PlainProcessTopology(const fs::path& dir) {
   learner_env["TAXIRL_BIND"] = "tcp://127.0.0.1:*";
   topology.checkpoint = dir / fs::path(learner_env["TAXIRL_CHECKPOINT"]).filename();
   learner_env["TAXIRL_CHECKPOINT"] = topology.checkpoint.string();
+  learner_env["TAXIRL_RUN_DIR"] =
+      (dir / fs::path(learner_env["TAXIRL_RUN_DIR"]).filename()).string();
   return topology;
 }
 
