@@ -20,4 +20,10 @@ Result<uint64_t> RaiseOpenFileLimit(uint64_t wanted);
 // What the learner asks for: plenty for thousands of workers, far below typical hard limits.
 inline constexpr uint64_t kWantedOpenFiles = 65536;
 
+// Descriptors the learner keeps out of its connections' reach: a checkpoint write (the
+// temporary file and its folder), the metrics and log files, the dashboard's listener and
+// its threads' connections, and ZeroMQ's own (a mailbox per socket and thread). The
+// learner caps its connections at the soft limit less this (ZmqServerOptions).
+inline constexpr uint64_t kReservedFileDescriptors = 64;
+
 }  // namespace taxirl

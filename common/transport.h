@@ -69,6 +69,9 @@ enum class SendMore { kNo, kYes };
 
 struct ServerMessage {
   PeerId peer;
+  // With CURVE, the Z85 public key the peer's connection authenticated with: its identity,
+  // which no other client can present. Empty without CURVE.
+  std::string peer_key;
   FrameBytes payload;  // the first payload frame
   // Payload frames the peer sent as one message; the protocol allows exactly 1, so any
   // other count is a malformed message (the extra frames are read and discarded).
@@ -99,7 +102,11 @@ class ServerTransport {
     return Send(peer, *frame, more);
   }
 
-  // CURVE handshakes refused because the client key was not on the allowed list.
+  // Connections closed at once because max_connections were open (ZmqServerOptions).
+  virtual int64_t refused_connections() const { return 0; }
+
+  // CURVE handshakes refused because the client key was not on the allowed list. The
+  // transport logs the first and then the count at most once per kRefusedLogPeriod.
   virtual int64_t denied_handshakes() const { return 0; }
 };
 
@@ -120,6 +127,10 @@ class ClientTransport {
   virtual Status Reconnect() = 0;
 };
 
+// How often the server logs the count of refused handshakes at most: a client retrying
+// with a wrong key every few milliseconds must not flood the log.
+inline constexpr std::chrono::seconds kRefusedLogPeriod{10};
+
 struct ServerSecurity {
   // Unset: plain TCP (loopback only, as SPEC 6 allows). Set: CURVE server with these keys.
   std::optional<CurveKeyPair> server_keys;
@@ -136,8 +147,20 @@ struct ClientSecurity {
 
 struct ZmqServerOptions {
   ServerSecurity security;
-  // Frames larger than this are refused by ZeroMQ before they are read into memory.
+  // Frames larger than this are refused by ZeroMQ before they are read into memory (the
+  // sender's connection is dropped). taxi-learner derives it from the network
+  // (common/frame_limits.h).
   int64_t max_message_bytes = int64_t{64} << 20;
+  // Messages queued per connection before ZeroMQ stops reading it: with the frame limit,
+  // what one peer can make the learner hold. A worker has one push and a heartbeat in
+  // flight; a status client one request.
+  int receive_high_water_mark = 16;
+  // Connections held open at most; 0: no cap. Each costs a file descriptor, so
+  // taxi-learner sets its open-file limit less what a checkpoint write and its own files
+  // need (common/process_limits.h): connections can then never make a checkpoint fail.
+  // A connection beyond the cap is closed as soon as it is accepted (and logged, rate-
+  // limited); the ones already open are kept.
+  int max_connections = 0;
   // How long closing waits to deliver queued frames (the final Stop to every worker).
   std::chrono::milliseconds linger{500};
 };

@@ -1,9 +1,18 @@
 // The ZeroMQ transport: the one adapter that turns libzmq's exceptions into Statuses, the
 // ZAP handler that checks CURVE clients against the allowed list, received frames handed
 // out in their zmq::message_t and shared frames sent zero-copy.
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <spdlog/spdlog.h>
+#include <sys/socket.h>
+#include <sys/un.h>
+
 #include <algorithm>
 #include <cerrno>
+#include <chrono>
+#include <cstring>
 #include <set>
+#include <string_view>
 #include <zmq.hpp>
 
 #include "common/transport.h"
@@ -14,6 +23,9 @@ namespace {
 
 // ZeroMQ's fixed address of the authentication handler (RFC 27, ZAP).
 constexpr const char* kZapEndpoint = "inproc://zeromq.zap.01";
+// Where the router's connection events are published (zmq_socket_monitor); one server per
+// context, so the name needs no suffix.
+constexpr const char* kMonitorEndpoint = "inproc://taxirl.router.monitor";
 
 // A received zmq::message_t as FrameBytes: the message moves to the heap, no byte is copied.
 FrameBytes TakeMessage(zmq::message_t* message) {
@@ -68,10 +80,23 @@ class ZmqServer final : public ServerTransport {
       router_ = zmq::socket_t(context_, zmq::socket_type::router);
       router_.set(zmq::sockopt::linger, ToMillis(options_.linger));
       router_.set(zmq::sockopt::maxmsgsize, options_.max_message_bytes);
+      router_.set(zmq::sockopt::rcvhwm, options_.receive_high_water_mark);
       if (security.server_keys) {
         router_.set(zmq::sockopt::curve_server, true);
         router_.set(zmq::sockopt::curve_secretkey, security.server_keys->secret_key);
         router_.set(zmq::sockopt::zap_domain, "taxirl");
+      }
+      if (options_.max_connections > 0) {
+        // Monitored before the bind: no connection may be accepted unseen.
+        if (zmq_socket_monitor(router_.handle(), kMonitorEndpoint,
+                               ZMQ_EVENT_ACCEPTED | ZMQ_EVENT_DISCONNECTED) != 0) {
+          throw zmq::error_t();
+        }
+        monitor_ = zmq::socket_t(context_, zmq::socket_type::pair);
+        monitor_.set(zmq::sockopt::linger, 0);
+        // Unbounded (0): an event dropped would leave a descriptor uncounted.
+        monitor_.set(zmq::sockopt::rcvhwm, 0);
+        monitor_.connect(kMonitorEndpoint);
       }
       router_.bind(requested_endpoint_);
       endpoint_ = router_.get(zmq::sockopt::last_endpoint);
@@ -88,23 +113,36 @@ class ZmqServer final : public ServerTransport {
     try {
       // Frames already queued are taken without a poll: the learner drains a burst of
       // pushes with one wake-up. With CURVE the ZAP socket needs the poll.
+      if (monitor_) TakeConnectionEvents();
       if (!zap_) {
         if (auto message = TryReceive(); message) return message;
       }
       while (true) {
         // On the stack: this runs once per frame on the learner's hot path.
-        zmq::pollitem_t items[2] = {{router_.handle(), 0, ZMQ_POLLIN, 0},
-                                    {zap_ ? zap_.handle() : nullptr, 0, ZMQ_POLLIN, 0}};
+        zmq::pollitem_t items[3] = {{router_.handle(), 0, ZMQ_POLLIN, 0}};
+        int count = 1;
+        int zap_item = -1, monitor_item = -1;
+        if (zap_) {
+          zap_item = count;
+          items[count++] = {zap_.handle(), 0, ZMQ_POLLIN, 0};
+        }
+        if (monitor_) {
+          monitor_item = count;
+          items[count++] = {monitor_.handle(), 0, ZMQ_POLLIN, 0};
+        }
         const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
             deadline - std::chrono::steady_clock::now());
         try {
-          zmq::poll(items, zap_ ? 2 : 1, std::max(left, std::chrono::milliseconds(0)));
+          zmq::poll(items, count, std::max(left, std::chrono::milliseconds(0)));
         } catch (const zmq::error_t& error) {
           // A signal (SIGINT, SIGTERM) interrupts the wait: the caller checks its flags.
           if (error.num() == EINTR) return std::optional<ServerMessage>();
           throw;
         }
-        if (zap_ && (items[1].revents & ZMQ_POLLIN)) AnswerZap();
+        if (monitor_item >= 0 && (items[monitor_item].revents & ZMQ_POLLIN)) {
+          TakeConnectionEvents();
+        }
+        if (zap_item >= 0 && (items[zap_item].revents & ZMQ_POLLIN)) AnswerZap();
         if (items[0].revents & ZMQ_POLLIN) {
           if (auto message = TryReceive(); message) return message;
         }
@@ -144,6 +182,7 @@ class ZmqServer final : public ServerTransport {
   }
 
   int64_t denied_handshakes() const override { return denied_; }
+  int64_t refused_connections() const override { return refused_connections_; }
 
  private:
   static zmq::send_flags Flags(SendMore more) {
@@ -170,6 +209,11 @@ class ZmqServer final : public ServerTransport {
     }
     zmq::message_t payload;
     if (!router_.recv(payload, zmq::recv_flags::dontwait)) return std::nullopt;
+    // The ZAP handler named the connection by its key (below); only CURVE has one.
+    if (zap_) {
+      const char* key = zmq_msg_gets(payload.handle(), "User-Id");
+      if (key != nullptr) message.peer_key = key;
+    }
     message.payload = TakeMessage(&payload);
     message.num_frames = 1 + DrainMore(router_);
     return message;
@@ -185,22 +229,102 @@ class ZmqServer final : public ServerTransport {
       request.push_back(std::move(part));
     } while (zap_.get(zmq::sockopt::rcvmore));
     if (request.size() < 6) return;  // not a ZAP request; libzmq never sends one
-    bool allowed = false;
+    std::string key;
     if (request[5].to_string_view() == "CURVE" && request.size() >= 7 &&
         request[6].size() == kBinaryKeyLength) {
       char z85[kZ85KeyLength + 1];
       zmq_z85_encode(z85, static_cast<const uint8_t*>(request[6].data()), kBinaryKeyLength);
-      allowed = allowed_.count(std::string(z85, kZ85KeyLength)) > 0;
+      key.assign(z85, kZ85KeyLength);
     }
-    if (!allowed) ++denied_;
+    const bool allowed = !key.empty() && allowed_.count(key) > 0;
+    if (!allowed) CountRefused(request[3].to_string(), key);
     const std::string code = allowed ? "200" : "400";
     const std::string text = allowed ? "OK" : "client key not on the allowed list";
     zap_.send(zmq::str_buffer("1.0"), zmq::send_flags::sndmore);
     zap_.send(request[1], zmq::send_flags::sndmore);
     zap_.send(zmq::buffer(code), zmq::send_flags::sndmore);
     zap_.send(zmq::buffer(text), zmq::send_flags::sndmore);
-    zap_.send(zmq::str_buffer(""), zmq::send_flags::sndmore);  // user id
-    zap_.send(zmq::str_buffer(""), zmq::send_flags::none);     // metadata
+    // The user id becomes every message's "User-Id" property: the worker's identity.
+    zap_.send(zmq::buffer(allowed ? key : std::string()), zmq::send_flags::sndmore);
+    zap_.send(zmq::str_buffer(""), zmq::send_flags::none);  // metadata
+  }
+
+  // The monitor's events: [event id (uint16) and value (uint32)][endpoint]. For accepted and
+  // disconnected connections the value is the connection's file descriptor.
+  void TakeConnectionEvents() {
+    while (true) {
+      zmq::message_t event;
+      if (!monitor_.recv(event, zmq::recv_flags::dontwait)) return;
+      zmq::message_t address;
+      if (monitor_.get(zmq::sockopt::rcvmore)) (void)monitor_.recv(address);
+      if (event.size() < 6) continue;
+      uint16_t id;
+      uint32_t value;
+      std::memcpy(&id, event.data(), sizeof(id));
+      std::memcpy(&value, static_cast<const char*>(event.data()) + 2, sizeof(value));
+      const int fd = static_cast<int>(value);
+      if (id == ZMQ_EVENT_DISCONNECTED) {
+        connections_.erase(fd);
+      } else if (id == ZMQ_EVENT_ACCEPTED) {
+        connections_.insert(fd);
+        if (static_cast<int>(connections_.size()) > options_.max_connections) RefuseConnection(fd);
+      }
+    }
+  }
+
+  // Closes the connection just accepted on `fd`: shutting it down makes libzmq see its end
+  // and release the descriptor itself. The descriptor is checked to still be a connection
+  // of this endpoint (not a file or a listening socket that took its number meanwhile).
+  void RefuseConnection(int fd) {
+    int listening = 1;
+    socklen_t length = sizeof(listening);
+    sockaddr_storage local{};
+    socklen_t local_length = sizeof(local);
+    if (::getsockopt(fd, SOL_SOCKET, SO_ACCEPTCONN, &listening, &length) != 0 || listening ||
+        ::getsockname(fd, reinterpret_cast<sockaddr*>(&local), &local_length) != 0 ||
+        !IsOurAddress(local)) {
+      return;
+    }
+    ::shutdown(fd, SHUT_RDWR);
+    ++refused_connections_;
+    const auto now = std::chrono::steady_clock::now();
+    if (refused_connections_ > 1 && now - refused_connections_logged_ < kRefusedLogPeriod) return;
+    refused_connections_logged_ = now;
+    spdlog::warn(fmt::runtime("{}: {} connections open, the most allowed: closed a new one; {} "
+                              "closed so far"),
+                 endpoint_, connections_.size() - 1, refused_connections_);
+  }
+
+  // Whether a socket's local address is this server's endpoint: its TCP port, or for ipc
+  // its path.
+  bool IsOurAddress(const sockaddr_storage& local) const {
+    const std::string_view endpoint = endpoint_;
+    if (local.ss_family == AF_INET || local.ss_family == AF_INET6) {
+      const size_t colon = endpoint.rfind(':');
+      if (!endpoint.starts_with("tcp://") || colon == std::string_view::npos) return false;
+      const uint16_t port = ntohs(local.ss_family == AF_INET
+                                      ? reinterpret_cast<const sockaddr_in&>(local).sin_port
+                                      : reinterpret_cast<const sockaddr_in6&>(local).sin6_port);
+      return endpoint.substr(colon + 1) == std::to_string(port);
+    }
+    if (local.ss_family == AF_UNIX) {
+      const auto& unix_address = reinterpret_cast<const sockaddr_un&>(local);
+      return endpoint.starts_with("ipc://") &&
+             endpoint.substr(6) == std::string_view(unix_address.sun_path);
+    }
+    return false;
+  }
+
+  // Counts a refused handshake; logs the first, then the count at most once per period.
+  void CountRefused(const std::string& address, const std::string& key) {
+    ++denied_;
+    const auto now = std::chrono::steady_clock::now();
+    if (denied_ > 1 && now - refused_logged_ < kRefusedLogPeriod) return;
+    refused_logged_ = now;
+    spdlog::warn(fmt::runtime("{}: refused handshake from {} (key {}): not on the allowed "
+                              "list; {} refused so far"),
+                 endpoint_, address.empty() ? "an unknown address" : address,
+                 key.empty() ? "none" : key, denied_);
   }
 
   std::string requested_endpoint_;
@@ -210,8 +334,13 @@ class ZmqServer final : public ServerTransport {
   zmq::context_t context_;
   zmq::socket_t zap_;
   zmq::socket_t router_;
+  zmq::socket_t monitor_;      // the router's connection events, with max_connections only
+  std::set<int> connections_;  // their file descriptors
+  int64_t refused_connections_ = 0;
+  std::chrono::steady_clock::time_point refused_connections_logged_{};
   std::string endpoint_;
   int64_t denied_ = 0;
+  std::chrono::steady_clock::time_point refused_logged_{};
   bool continuing_ = false;  // the last frame sent said more of its message follows
 };
 

@@ -44,6 +44,22 @@ wire::Ack::Verdict ToVerdict(ApplyVerdict verdict) {
   return wire::Ack::VERDICT_INVALID;
 }
 
+// The worker id a frame names; empty for messages without one.
+std::string ClaimedWorkerId(const wire::Envelope& envelope) {
+  switch (envelope.body_case()) {
+    case wire::Envelope::kRegister:
+      return envelope.register_().worker_id();
+    case wire::Envelope::kWeightsRequest:
+      return envelope.weights_request().worker_id();
+    case wire::Envelope::kGradientPush:
+      return envelope.gradient_push().worker_id();
+    case wire::Envelope::kHeartbeat:
+      return envelope.heartbeat().worker_id();
+    default:
+      return {};
+  }
+}
+
 // The exact checks may take at most this share of the learner's time: when pushes come
 // faster than checks can follow, more updates pass between checks.
 constexpr double kMaxCheckShare = 0.1;
@@ -147,10 +163,20 @@ void LearnerService::Handle(const ServerMessage& message) {
                    status.message());
     return;
   }
+  if (!KeyMayUse(in_, message.peer_key)) {
+    return CountMalformed(
+        peer, wire::Error::ERROR_ID_TAKEN,
+        "worker id '" + ClaimedWorkerId(in_) + "' is registered by another client key");
+  }
   switch (in_.body_case()) {
-    case wire::Envelope::kRegister:
+    case wire::Envelope::kRegister: {
       if (finished_) return SendStop(peer);
-      return HandleRegister(peer, in_.register_());
+      HandleRegister(peer, in_.register_());
+      // With CURVE the id is now this key's (issue 11, identity).
+      auto it = workers_.find(in_.register_().worker_id());
+      if (it != workers_.end() && it->second.peer == peer) it->second.key = message.peer_key;
+      return;
+    }
     case wire::Envelope::kWeightsRequest: {
       Worker* worker = FindWorker(in_.weights_request().worker_id(), peer);
       if (worker == nullptr) {
@@ -396,6 +422,11 @@ void LearnerService::CountMalformed(const PeerId& peer, wire::Error::Code code,
   if (!peer.empty()) SendFrame(peer, EncodeError(code, why));
 }
 
+bool LearnerService::KeyMayUse(const wire::Envelope& envelope, const std::string& peer_key) const {
+  auto it = workers_.find(ClaimedWorkerId(envelope));
+  return it == workers_.end() || it->second.key == peer_key;
+}
+
 LearnerService::Worker* LearnerService::FindWorker(const std::string& worker_id,
                                                    const PeerId& peer) {
   auto it = workers_.find(worker_id);
@@ -545,6 +576,7 @@ void LearnerService::FillStats(wire::StatsReply* reply) const {
   reply->set_game(std::string(GameName(options_.game.game)));
   reply->set_evaluations(s.evaluations);
   reply->set_workers_seen(s.workers_seen);
+  reply->set_refused_handshakes(transport_->denied_handshakes());
 }
 
 std::string PolicyGrid(const TrainOptions& options, const Eigen::VectorXf& weights) {

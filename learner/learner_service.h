@@ -120,6 +120,8 @@ class LearnerService {
     int64_t rejected = 0;
     int64_t env_steps = 0;
     int64_t env_steps_published = 0;  // env_steps at the last PublishWorkers
+    // With CURVE, the client key that registered this id: the only one that may use it.
+    std::string key = {};
   };
   // A push handled in this batch, answered once the batch is done.
   struct Answer {
@@ -146,6 +148,8 @@ class LearnerService {
   void Reply(const PeerId& peer, wire::Envelope* envelope);
   void SendFrame(const PeerId& peer, std::string_view frame, SendMore more = SendMore::kNo);
   void CountMalformed(const PeerId& peer, wire::Error::Code code, const std::string& why);
+  // False when the frame names a live worker id that another client key registered.
+  bool KeyMayUse(const wire::Envelope& envelope, const std::string& peer_key) const;
   // The worker a frame claims to come from, if it is registered at that peer.
   Worker* FindWorker(const std::string& worker_id, const PeerId& peer);
   void Periodic();

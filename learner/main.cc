@@ -4,8 +4,10 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -14,6 +16,7 @@
 #include "common/checkpoint.h"
 #include "common/cli.h"
 #include "common/curve_setup.h"
+#include "common/frame_limits.h"
 #include "common/process_limits.h"
 #include "common/stop_signal.h"
 #include "common/train_flags.h"
@@ -73,6 +76,12 @@ int main(int argc, char** argv) {
       return cli::kExitUsage;
     }
   }
+  // Every gradient is one message: a network whose push cannot be one is refused (row 13).
+  const Result<int64_t> frame_limit = FrameLimitBytes(options.network_shape());
+  if (!frame_limit.ok()) {
+    std::cerr << "taxi-learner: error: " << frame_limit.status().message() << "\n";
+    return cli::kExitUsage;
+  }
   cli::PrintEffectiveOptions(app, quiet);
   // The run's config file: these options, unless they were read from it (taxi train wrote
   // it and launched this learner with --config <run>/config).
@@ -96,16 +105,27 @@ int main(int argc, char** argv) {
   spdlog::set_default_logger(spdlog::stderr_color_mt("taxirl"));
   spdlog::set_level(spdlog::level::from_str(log_level));
 
-  // Connections cost descriptors; a checkpoint write must never be the one that fails.
+  // Connections cost descriptors; a checkpoint write must never be the one that fails: the
+  // limit is raised where it can be, and connections are capped below it (issue 11 row 7).
+  ZmqServerOptions transport_options;
   if (Result<uint64_t> open_files = RaiseOpenFileLimit(kWantedOpenFiles); !open_files.ok()) {
     spdlog::warn(fmt::runtime("cannot raise the open-file limit: {}"),
                  open_files.status().message());
-  } else if (*open_files < 4096) {
-    spdlog::warn(fmt::runtime("open-file limit {}: about that many idle connections would "
-                              "block checkpoint writes (raise the hard limit, ulimit -Hn)"),
-                 *open_files);
+  } else if (*open_files <= 2 * kReservedFileDescriptors) {
+    std::cerr << "taxi-learner: error: open-file limit " << *open_files << "; required more than "
+              << 2 * kReservedFileDescriptors << " (ulimit -n)\n";
+    return cli::kExitFailure;
+  } else {
+    transport_options.max_connections =
+        static_cast<int>(std::min<uint64_t>(*open_files - kReservedFileDescriptors, INT32_MAX));
+    if (*open_files < 4096) {
+      spdlog::warn(fmt::runtime("open-file limit {}: at most {} connections (raise the hard "
+                                "limit, ulimit -Hn, for more)"),
+                   *open_files, transport_options.max_connections);
+    }
   }
-  ZmqServerOptions transport_options;
+  // Frames a few times the run's largest push are refused before they are read (row 6).
+  transport_options.max_message_bytes = *frame_limit;
   Result<ServerSecurity> security = LoadServerSecurity(learner.curve_key, learner.curve_allowed);
   if (!security.ok()) {
     std::cerr << "taxi-learner: error: " << security.status().message() << "\n";

@@ -73,6 +73,12 @@ Result<std::unique_ptr<WorkerService>> WorkerService::Create(
 
 Status WorkerService::Send(wire::Envelope* envelope) {
   EncodeEnvelope(envelope, &frame_);
+  if (static_cast<int64_t>(frame_.size()) > frame_limit_) {
+    return Status::FailedPrecondition("message of " + std::to_string(frame_.size()) +
+                                      " bytes; required <= " + std::to_string(frame_limit_) +
+                                      " (the learner's frame limit for " + shape_.Describe() +
+                                      "): the learner would drop it");
+  }
   last_sent_ = Clock::now();
   Status status = transport_->Send(frame_);
   // A full queue means the learner is not reading: the liveness timer will reconnect.
@@ -164,6 +170,9 @@ Status WorkerService::Register(const wire::RegisterReply& reply) {
       };
     }
   }
+  auto frame_limit = FrameLimitBytes(*shape);
+  if (!frame_limit.ok()) return frame_limit.status();
+  frame_limit_ = *frame_limit;
   shape_ = *shape;
   train_ = train;
   return Status::Ok();

@@ -29,6 +29,7 @@
 #include <string>
 
 #include "common/actor_critic_net.h"
+#include "common/frame_limits.h"
 #include "common/heartbeat.h"
 #include "common/status.h"
 #include "common/train_options.h"
@@ -135,6 +136,9 @@ class WorkerService {
   wire::Envelope in_;
   wire::Envelope out_;
   std::string frame_;
+  // The learner's frame limit for shape_ (common/frame_limits.h): a larger message would be
+  // dropped with the connection, so it is an error here instead of a silent retry loop.
+  int64_t frame_limit_ = kMaxFrameBytes;
   std::chrono::steady_clock::time_point last_sent_;
   std::chrono::milliseconds reconnect_delay_ = kInitialReconnectDelay;
   std::optional<std::chrono::steady_clock::time_point> unreachable_since_;

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "common/cli.h"
+#include "common/frame_limits.h"
 #include "common/stop_signal.h"
 #include "common/train_flags.h"
 #include "common/train_options.h"
@@ -102,6 +103,13 @@ int Train(int argc, const char* const* argv) {
   if (Status status = options.Validate(); !status.ok()) {
     std::cerr << argv[0] << ": error: " << status.message() << "\n";
     return cli::kExitUsage;
+  }
+  // Distributed, every gradient travels as one message: refuse a network whose push cannot.
+  if (!in_process) {
+    if (Result<int64_t> limit = FrameLimitBytes(options.network_shape()); !limit.ok()) {
+      std::cerr << argv[0] << ": error: " << limit.status().message() << "\n";
+      return cli::kExitUsage;
+    }
   }
   cli::PrintEffectiveOptions(app, quiet);
   if (!resume.empty()) {

@@ -8,6 +8,7 @@
 #include <deque>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <set>
 
 #include "common/random.h"
@@ -19,6 +20,7 @@ struct FakeNetwork::State {
     std::chrono::steady_clock::time_point due;
     PeerId peer;
     std::string payload;
+    std::string peer_key;  // the sending client's key, for frames to the server
   };
 
   std::mutex mutex;
@@ -32,9 +34,12 @@ struct FakeNetwork::State {
   std::deque<Frame> to_server;
   std::map<PeerId, std::deque<Frame>> to_client;
   std::set<PeerId> connected;
+  std::optional<std::set<std::string>> allowed_keys;  // unset: every client gets in
+  int64_t refused = 0;
 
   // Applies the fault switches and queues the frame; called with `mutex` held.
-  void Post(std::deque<Frame>* queue, const PeerId& peer, std::string_view payload) {
+  void Post(std::deque<Frame>* queue, const PeerId& peer, std::string_view payload,
+            const std::string& peer_key = {}) {
     if (faults.drop_probability > 0 && rng.UniformDouble() < faults.drop_probability) {
       ++dropped;
       return;
@@ -45,7 +50,8 @@ struct FakeNetwork::State {
       bytes[rng.UniformInt(static_cast<uint32_t>(bytes.size()))] ^= 0x5A;
       ++corrupted;
     }
-    queue->push_back({std::chrono::steady_clock::now() + faults.delay, peer, std::move(bytes)});
+    queue->push_back(
+        {std::chrono::steady_clock::now() + faults.delay, peer, std::move(bytes), peer_key});
     changed.notify_all();
   }
 
@@ -87,7 +93,10 @@ class FakeServer final : public ServerTransport {
     auto frame = state_->Take(lock, &state_->to_server, timeout);
     if (!frame) return std::optional<ServerMessage>();
     return std::optional<ServerMessage>(
-        ServerMessage{std::move(frame->peer), FrameBytes(std::move(frame->payload)), 1});
+        ServerMessage{.peer = std::move(frame->peer),
+                      .peer_key = std::move(frame->peer_key),
+                      .payload = FrameBytes(std::move(frame->payload)),
+                      .num_frames = 1});
   }
 
   // Frames of one message are queued one after the other: the order is what counts here.
@@ -98,6 +107,11 @@ class FakeServer final : public ServerTransport {
     return Status::Ok();
   }
 
+  int64_t denied_handshakes() const override {
+    std::lock_guard<std::mutex> lock(state_->mutex);
+    return state_->refused;
+  }
+
  private:
   std::shared_ptr<FakeNetwork::State> state_;
   std::string endpoint_;
@@ -105,7 +119,8 @@ class FakeServer final : public ServerTransport {
 
 class FakeClient final : public ClientTransport {
  public:
-  explicit FakeClient(std::shared_ptr<FakeNetwork::State> state) : state_(std::move(state)) {
+  FakeClient(std::shared_ptr<FakeNetwork::State> state, std::string key)
+      : state_(std::move(state)), key_(std::move(key)) {
     std::lock_guard<std::mutex> lock(state_->mutex);
     Attach();
   }
@@ -124,7 +139,7 @@ class FakeClient final : public ClientTransport {
   Status Send(std::string_view payload) override {
     std::lock_guard<std::mutex> lock(state_->mutex);
     // Like a DEALER with no server: the frame waits (here, it is lost with no server).
-    if (state_->bound) state_->Post(&state_->to_server, peer_, payload);
+    if (state_->bound && !refused_) state_->Post(&state_->to_server, peer_, payload, key_);
     return Status::Ok();
   }
 
@@ -139,6 +154,9 @@ class FakeClient final : public ClientTransport {
   void Attach() {
     peer_ = "fake-peer-" + std::to_string(state_->next_peer++);
     state_->connected.insert(peer_);
+    // As a CURVE server's handshake: a key not on the list never gets a frame through.
+    refused_ = state_->allowed_keys && !state_->allowed_keys->count(key_);
+    if (refused_) ++state_->refused;
   }
   void Detach() {
     state_->connected.erase(peer_);
@@ -146,7 +164,9 @@ class FakeClient final : public ClientTransport {
   }
 
   std::shared_ptr<FakeNetwork::State> state_;
+  std::string key_;
   PeerId peer_;
+  bool refused_ = false;
 };
 
 }  // namespace
@@ -180,8 +200,13 @@ std::unique_ptr<ServerTransport> FakeNetwork::Bind(const std::string& endpoint) 
   return std::make_unique<FakeServer>(state_, endpoint);
 }
 
-std::unique_ptr<ClientTransport> FakeNetwork::Connect() {
-  return std::make_unique<FakeClient>(state_);
+void FakeNetwork::set_allowed_keys(const std::vector<std::string>& keys) {
+  std::lock_guard<std::mutex> lock(state_->mutex);
+  state_->allowed_keys.emplace(keys.begin(), keys.end());
+}
+
+std::unique_ptr<ClientTransport> FakeNetwork::Connect(const std::string& key) {
+  return std::make_unique<FakeClient>(state_, key);
 }
 
 }  // namespace taxirl

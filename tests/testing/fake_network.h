@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "common/transport.h"
 
@@ -37,8 +38,14 @@ class FakeNetwork {
 
   // The server end; at most one at a time per network.
   std::unique_ptr<ServerTransport> Bind(const std::string& endpoint = "fake://learner");
-  // A new client end, with a new PeerId.
-  std::unique_ptr<ClientTransport> Connect();
+  // From now on only clients whose key is in `keys` get in, as with CURVE: another client's
+  // frames never reach the server, and each of its connections is counted by the server's
+  // denied_handshakes().
+  void set_allowed_keys(const std::vector<std::string>& keys);
+
+  // A new client end, with a new PeerId. `key` plays the CURVE public key it authenticates
+  // with: the server sees it as ServerMessage::peer_key. Empty: a plain client.
+  std::unique_ptr<ClientTransport> Connect(const std::string& key = {});
 
   struct State;  // shared with the transports, which may outlive the network
 
