@@ -23,8 +23,10 @@ int64_t LargestPushBytes(const NetworkShape& shape) {
   push->mutable_counters()->set_env_steps(std::numeric_limits<int64_t>::max());
   push->mutable_counters()->set_episodes(std::numeric_limits<int64_t>::max());
   push->mutable_counters()->set_sum_of_returns(-1.0);
-  // The varint sizes of the envelope's own fields are part of it: measure the real thing.
-  return static_cast<int64_t>(EncodeEnvelope(&envelope).size());
+  // The varint sizes of the envelope's own fields are part of it: measure the real thing
+  // (the size protobuf would serialize, without building the bytes of a large network).
+  envelope.set_protocol_version(kProtocolVersion);
+  return static_cast<int64_t>(envelope.ByteSizeLong());
 }
 
 Result<int64_t> FrameLimitBytes(const NetworkShape& shape) {

@@ -2,6 +2,7 @@
 // implementation on real loopback sockets, with and without CURVE.
 #include "common/transport.h"
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 
@@ -11,6 +12,7 @@
 #include <fstream>
 #include <memory>
 #include <string>
+#include <vector>
 #include <zmq.hpp>
 
 #include "tests/testing/fake_network.h"
@@ -232,6 +234,86 @@ TEST(ZmqTransport, ClientReconnectsToARestartedServer) {
   std::filesystem::remove_all(folder);
 }
 
+TEST(ZmqTransport, PlainPeersHaveNoKey) {
+  auto server = BindZmqServer("tcp://127.0.0.1:*");
+  ASSERT_TRUE(server.ok());
+  auto client = ConnectZmqClient((*server)->endpoint());
+  ASSERT_TRUE(client.ok());
+  ASSERT_TRUE((*client)->Send("hello").ok());
+  auto got = ReceiveOne(server->get());
+  ASSERT_TRUE(got);
+  EXPECT_EQ(got->peer_key, "");
+}
+
+// Issue 11 row 6: a frame over the limit is refused before it is read (the sender's
+// connection is dropped); one at the limit passes, and the server goes on serving.
+TEST(ZmqTransport, FrameOverTheLimitIsDroppedAndOneWithinItArrives) {
+  ZmqServerOptions options;
+  options.max_message_bytes = 100000;
+  auto server = BindZmqServer("tcp://127.0.0.1:*", options);
+  ASSERT_TRUE(server.ok());
+  auto big = ConnectZmqClient((*server)->endpoint());
+  ASSERT_TRUE(big.ok());
+  ASSERT_TRUE((*big)->Send(std::string(100001, 'x')).ok());
+  auto fits = ConnectZmqClient((*server)->endpoint());
+  ASSERT_TRUE(fits.ok());
+  ASSERT_TRUE((*fits)->Send(std::string(100000, 'y')).ok());
+  auto got = ReceiveOne(server->get());
+  ASSERT_TRUE(got);
+  EXPECT_EQ(got->payload.size(), 100000u);
+  EXPECT_EQ(got->payload[0], 'y');
+  EXPECT_FALSE(ReceiveOne(server->get(), milliseconds(300))) << "the oversized frame arrived";
+}
+
+// Issue 11 row 7: connections beyond the cap are closed as they come, the ones open stay.
+TEST(ZmqTransport, ConnectionsBeyondTheCapAreClosedAndTheFirstOnesKept) {
+  ZmqServerOptions options;
+  options.max_connections = 3;
+  auto server = BindZmqServer("tcp://127.0.0.1:*", options);
+  ASSERT_TRUE(server.ok());
+  std::vector<std::unique_ptr<ClientTransport>> clients;
+  for (int i = 0; i < 3; ++i) {
+    auto client = ConnectZmqClient((*server)->endpoint());
+    ASSERT_TRUE(client.ok());
+    ASSERT_TRUE((*client)->Send("first " + std::to_string(i)).ok());
+    // Each is accepted before the next: the kept ones are the first three.
+    ASSERT_TRUE(ReceiveOne(server->get()));
+    clients.push_back(std::move(*client));
+  }
+  EXPECT_EQ((*server)->refused_connections(), 0);
+  auto extra = ConnectZmqClient((*server)->endpoint());
+  ASSERT_TRUE(extra.ok());
+  const auto deadline = std::chrono::steady_clock::now() + kWait;
+  while ((*server)->refused_connections() == 0 && std::chrono::steady_clock::now() < deadline) {
+    ASSERT_TRUE((*server)->Receive(milliseconds(20)).ok());
+  }
+  EXPECT_GE((*server)->refused_connections(), 1);
+  for (int i = 0; i < 3; ++i) {
+    ASSERT_TRUE(clients[i]->Send("still here " + std::to_string(i)).ok());
+    auto got = ReceiveOne(server->get());
+    ASSERT_TRUE(got) << i;
+    EXPECT_THAT(std::string(got->payload.view()), ::testing::StartsWith("still here"));
+  }
+}
+
+TEST(FakeTransport, KeysAreSeenAndStrangersRefusedAndCounted) {
+  FakeNetwork network;
+  auto server = network.Bind();
+  network.set_allowed_keys({"friend"});
+  auto friendly = network.Connect("friend");
+  auto stranger = network.Connect("stranger");
+  ASSERT_TRUE(stranger->Send("let me in").ok());
+  ASSERT_TRUE(friendly->Send("hello").ok());
+  auto got = ReceiveOne(server.get());
+  ASSERT_TRUE(got);
+  EXPECT_EQ(got->payload, "hello");
+  EXPECT_EQ(got->peer_key, "friend");
+  EXPECT_FALSE(ReceiveOne(server.get(), milliseconds(50)));
+  EXPECT_EQ(server->denied_handshakes(), 1);
+  ASSERT_TRUE(stranger->Reconnect().ok());
+  EXPECT_EQ(server->denied_handshakes(), 2);
+}
+
 TEST(ZmqTransport, BadEndpointIsAnErrorNotACrash) {
   auto server = BindZmqServer("nonsense://where");
   ASSERT_FALSE(server.ok());
@@ -276,6 +358,8 @@ TEST_F(CurveTransport, AllowedClientGetsInBothWays) {
   auto got = ReceiveOne(server.get());
   ASSERT_TRUE(got);
   EXPECT_EQ(got->payload, "secret hello");
+  // The connection's identity is the key it authenticated with (issue 11, identity).
+  EXPECT_EQ(got->peer_key, allowed_keys_.public_key);
   ASSERT_TRUE(server->Send(got->peer, "secret reply").ok());
   EXPECT_EQ(ReceiveOne(client.get()), "secret reply");
   EXPECT_EQ(server->denied_handshakes(), 0);

@@ -319,13 +319,24 @@ TEST_F(DistributedTest, MalformedFramesFromAnUnknownPeerAreCountedAndTrainingSti
     EXPECT_EQ(reply->error().code(), wire::Error::ERROR_MALFORMED);
     ++malformed;
   }
-  {  // a huge frame: 8 MiB of noise
-    std::string huge(8 << 20, '\0');
-    for (char& c : huge) c = static_cast<char>(rng.UniformInt(256));
-    send(huge);
+  {  // a large frame within the learner's frame limit (at least 64 KiB): 60 KB of noise
+    std::string large(60000, '\0');
+    for (char& c : large) c = static_cast<char>(rng.UniformInt(256));
+    send(large);
     auto reply = answer();
     ASSERT_TRUE(reply && reply->has_error());
     ++malformed;
+  }
+  {  // 8 MiB of noise, far over the limit (issue 11 row 6): dropped unread, never answered
+    zmq::socket_t flooder(context, zmq::socket_type::dealer);
+    flooder.set(zmq::sockopt::linger, 0);
+    flooder.set(zmq::sockopt::rcvtimeo, 500);
+    flooder.connect(endpoint_);
+    std::string huge(8 << 20, '\0');
+    for (char& c : huge) c = static_cast<char>(rng.UniformInt(256));
+    flooder.send(zmq::buffer(huge), zmq::send_flags::none);
+    zmq::message_t message;
+    EXPECT_FALSE(flooder.recv(message)) << "an oversized frame was read and answered";
   }
   {  // another protocol version
     wire::Envelope future;
