@@ -21,6 +21,7 @@
 #include <regex>
 #include <string>
 #include <vector>
+#include <zmq.hpp>
 
 #include "common/curve_keys.h"
 #include "common/transport.h"
@@ -138,6 +139,66 @@ TEST_F(TransportDefencesTest, ANetworkTooLargeForOneMessageIsRefusedAtStart) {
     EXPECT_THAT(result.err, HasSubstr("required <= "));
     EXPECT_THAT(result.err, HasSubstr("use a smaller --hidden"));
   }
+}
+
+// The peak resident memory of process `pid`, from /proc (VmHWM), in bytes; -1 if unknown.
+int64_t PeakResidentBytes(pid_t pid) {
+  std::ifstream status("/proc/" + std::to_string(pid) + "/status");
+  std::string line;
+  while (std::getline(status, line)) {
+    if (line.rfind("VmHWM:", 0) == 0) return std::stoll(line.substr(6)) * 1024;
+  }
+  return -1;
+}
+
+// Row 6: 48 frames of 60 MB on 8 connections took the learner from 10 MB to 1.85 GB. Now
+// the limit is a few real messages: each frame is refused from its header, unread.
+TEST_F(TransportDefencesTest, HugeFramesAreRefusedUnreadAndTheLearnerStaysSmall) {
+  const std::string endpoint = "ipc://" + (dir_ / "learner.sock").string();
+  BackgroundProcess* learner = Start({kLearner, "--bind", endpoint, "--quiet", "--json",
+                                      "--progress-interval", "0", "--game", "classic"});
+  ASSERT_TRUE(WaitFor([&] { return QueryStats(endpoint).has_value(); }, seconds(30)))
+      << learner->Stderr();
+  // One buffer of 60 MB, sent without a copy by every connection.
+  static const std::string huge(60'000'000, 'x');
+  zmq::context_t context;
+  std::vector<zmq::socket_t> connections;
+  wire::Envelope request;
+  request.mutable_stats_request();
+  const std::string stats_request = EncodeEnvelope(&request);
+  for (int c = 0; c < 8; ++c) {
+    zmq::socket_t& dealer = connections.emplace_back(context, zmq::socket_type::dealer);
+    dealer.set(zmq::sockopt::linger, 0);
+    dealer.set(zmq::sockopt::rcvtimeo, 100);
+    dealer.connect(endpoint);
+    for (int f = 0; f < 6; ++f) {
+      zmq::message_t frame(const_cast<char*>(huge.data()), huge.size(), nullptr);
+      ASSERT_TRUE(dealer.send(frame, zmq::send_flags::none));
+    }
+    // Behind the huge frames: its answer says they have all been tried (each one cost the
+    // connection, and the dealer reconnects to send the next).
+    ASSERT_TRUE(dealer.send(zmq::buffer(stats_request), zmq::send_flags::none));
+  }
+  for (int c = 0; c < 8; ++c) {
+    bool answered = false;
+    ASSERT_TRUE(WaitFor(
+        [&] {
+          zmq::message_t answer;
+          wire::Envelope envelope;
+          answered = connections[c].recv(answer) &&
+                     DecodeEnvelope(answer.to_string_view(), &envelope).ok() &&
+                     envelope.has_stats_reply();
+          return answered || learner->Exited();
+        },
+        seconds(60)));
+    ASSERT_TRUE(answered) << "connection " << c << "\n" << learner->Stderr();
+  }
+  const int64_t peak = PeakResidentBytes(learner->pid());
+  RecordProperty("learner_peak_resident_bytes", std::to_string(peak));
+  EXPECT_GT(peak, 0);
+  EXPECT_LT(peak, int64_t{150} << 20) << "one huge frame alone is 60 MB";
+  EXPECT_TRUE(QueryStats(endpoint).has_value());
+  EXPECT_FALSE(learner->Exited());
 }
 
 // Identity with CURVE: another allowed key cannot take a live worker's id (row 10 with
