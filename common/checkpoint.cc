@@ -7,6 +7,7 @@
 #include <utility>
 
 #include "common/crc32c.h"
+#include "common/shared_proto.h"
 #include "proto/checkpoint.pb.h"
 
 namespace taxirl {
@@ -83,22 +84,6 @@ std::vector<std::string> SlotNames(OptimizerKind kind) {
       return {};
   }
   return {};
-}
-
-pb::GameConfig::Game ToProto(Game game) {
-  return game == Game::kClassic ? pb::GameConfig::GAME_CLASSIC
-                                : pb::GameConfig::GAME_THREE_PASSENGERS;
-}
-pb::NetworkShape::Encoding ToProto(Encoding encoding) {
-  return encoding == Encoding::kOneHot ? pb::NetworkShape::ENCODING_ONEHOT
-                                       : pb::NetworkShape::ENCODING_FEATURES;
-}
-pb::NetworkShape::Activation ToProto(Activation activation) {
-  return activation == Activation::kTanh ? pb::NetworkShape::ACTIVATION_TANH
-                                         : pb::NetworkShape::ACTIVATION_RELU;
-}
-pb::Checkpoint::Masking ToProto(Masking masking) {
-  return masking == Masking::kOn ? pb::Checkpoint::MASKING_ON : pb::Checkpoint::MASKING_OFF;
 }
 
 // --- Invariants -----------------------------------------------------------------------------
@@ -243,25 +228,14 @@ Eigen::VectorXf ToVector(const google::protobuf::RepeatedField<float>& values) {
 }
 
 void ToProto(const Checkpoint& checkpoint, pb::Checkpoint* message) {
-  pb::GameConfig* game = message->mutable_game();
-  game->set_game(ToProto(checkpoint.game.game));
-  game->set_move_success_probability(checkpoint.game.move_success_probability);
-  game->set_step_reward(checkpoint.game.rewards.step);
-  game->set_delivery_reward(checkpoint.game.rewards.delivery);
-  game->set_illegal_reward(checkpoint.game.rewards.illegal);
-  game->set_time_limit(checkpoint.game.time_limit);
+  GameToProto(checkpoint.game, message->mutable_game());
   message->set_gamma(checkpoint.gamma);
   message->set_seed(checkpoint.seed);
   message->set_algorithm(std::string(AlgorithmName(checkpoint.algorithm)));
-  message->set_masking(ToProto(checkpoint.masking));
+  message->set_masking(MaskingToProto(checkpoint.masking));
   for (const auto& [name, value] : checkpoint.options) (*message->mutable_options())[name] = value;
 
-  pb::NetworkShape* shape = message->mutable_shape();
-  shape->set_encoding(ToProto(checkpoint.shape.encoding));
-  for (int width : checkpoint.shape.hidden) shape->add_hidden_widths(width);
-  shape->set_activation(ToProto(checkpoint.shape.activation));
-  shape->set_num_parameters(checkpoint.shape.num_parameters());
-  shape->set_input_width(checkpoint.shape.input_width());
+  ShapeToProto(checkpoint.shape, message->mutable_shape());
   CopyFloats(checkpoint.weights, message->mutable_weights());
 
   pb::OptimizerState* optimizer = message->mutable_optimizer();
@@ -293,23 +267,9 @@ void ToProto(const Checkpoint& checkpoint, pb::Checkpoint* message) {
 // Decodes the enumerations and repeated fields; CheckConsistent() checks the rest.
 Result<Checkpoint> FromProto(const pb::Checkpoint& message) {
   Checkpoint checkpoint;
-  const pb::GameConfig& game = message.game();
-  switch (game.game()) {
-    case pb::GameConfig::GAME_CLASSIC:
-      checkpoint.game.game = Game::kClassic;
-      break;
-    case pb::GameConfig::GAME_THREE_PASSENGERS:
-      checkpoint.game.game = Game::kThreePassengers;
-      break;
-    default:
-      return Status::InvalidArgument("game: required classic or three, got enum value " +
-                                     std::to_string(game.game()));
-  }
-  checkpoint.game.move_success_probability = game.move_success_probability();
-  checkpoint.game.rewards.step = game.step_reward();
-  checkpoint.game.rewards.delivery = game.delivery_reward();
-  checkpoint.game.rewards.illegal = game.illegal_reward();
-  checkpoint.game.time_limit = game.time_limit();
+  auto game = GameFromProto(message.game());
+  if (!game.ok()) return Status::InvalidArgument("game config: " + game.status().message());
+  checkpoint.game = *game;
   checkpoint.gamma = message.gamma();
   checkpoint.seed = message.seed();
 
@@ -324,61 +284,14 @@ Result<Checkpoint> FromProto(const pb::Checkpoint& message) {
     return Status::InvalidArgument("algorithm: required a3c, a2c or vpg, got '" +
                                    message.algorithm() + "'");
   }
-  switch (message.masking()) {
-    case pb::Checkpoint::MASKING_ON:
-      checkpoint.masking = Masking::kOn;
-      break;
-    case pb::Checkpoint::MASKING_OFF:
-      checkpoint.masking = Masking::kOff;
-      break;
-    default:
-      return Status::InvalidArgument("masking: required on or off, got enum value " +
-                                     std::to_string(message.masking()));
-  }
+  auto masking = MaskingFromProto(message.masking());
+  if (!masking.ok()) return masking.status();
+  checkpoint.masking = *masking;
   checkpoint.options.insert(message.options().begin(), message.options().end());
 
-  const pb::NetworkShape& shape = message.shape();
-  checkpoint.shape.game = checkpoint.game.game;
-  switch (shape.encoding()) {
-    case pb::NetworkShape::ENCODING_ONEHOT:
-      checkpoint.shape.encoding = Encoding::kOneHot;
-      break;
-    case pb::NetworkShape::ENCODING_FEATURES:
-      checkpoint.shape.encoding = Encoding::kFeatures;
-      break;
-    default:
-      return Status::InvalidArgument(
-          "network encoding: required onehot or features, got enum "
-          "value " +
-          std::to_string(shape.encoding()));
-  }
-  switch (shape.activation()) {
-    case pb::NetworkShape::ACTIVATION_TANH:
-      checkpoint.shape.activation = Activation::kTanh;
-      break;
-    case pb::NetworkShape::ACTIVATION_RELU:
-      checkpoint.shape.activation = Activation::kRelu;
-      break;
-    default:
-      return Status::InvalidArgument(
-          "network activation: required tanh or relu, got enum "
-          "value " +
-          std::to_string(shape.activation()));
-  }
-  checkpoint.shape.hidden.assign(shape.hidden_widths().begin(), shape.hidden_widths().end());
-  if (Status status = checkpoint.shape.Validate(); !status.ok()) {
-    return Status::InvalidArgument("network shape: " + status.message());
-  }
-  // The stored derived values catch a file written by a build whose layout differs.
-  if (shape.input_width() != checkpoint.shape.input_width() ||
-      shape.num_parameters() != checkpoint.shape.num_parameters()) {
-    return Status::InvalidArgument(
-        "network shape: the file says input width " + std::to_string(shape.input_width()) +
-        " and " + std::to_string(shape.num_parameters()) + " parameters, but " +
-        checkpoint.shape.Describe() + " has input width " +
-        std::to_string(checkpoint.shape.input_width()) + " and " +
-        std::to_string(checkpoint.shape.num_parameters()) + " parameters");
-  }
+  auto shape = ShapeFromProto(message.shape(), checkpoint.game.game);
+  if (!shape.ok()) return shape.status();
+  checkpoint.shape = *shape;
   checkpoint.weights = ToVector(message.weights());
 
   const pb::OptimizerState& optimizer = message.optimizer();

@@ -65,89 +65,6 @@ std::string EncodeError(wire::Error::Code code, const std::string& message) {
   return EncodeEnvelope(&envelope);
 }
 
-void GameToWire(const GameConfig& game, wire::GameConfig* out) {
-  out->set_game(game.game == Game::kClassic ? wire::GameConfig::GAME_CLASSIC
-                                            : wire::GameConfig::GAME_THREE_PASSENGERS);
-  out->set_move_success_probability(game.move_success_probability);
-  out->set_step_reward(game.rewards.step);
-  out->set_delivery_reward(game.rewards.delivery);
-  out->set_illegal_reward(game.rewards.illegal);
-  out->set_time_limit(game.time_limit);
-}
-
-Result<GameConfig> GameFromWire(const wire::GameConfig& in) {
-  GameConfig game;
-  switch (in.game()) {
-    case wire::GameConfig::GAME_CLASSIC:
-      game.game = Game::kClassic;
-      break;
-    case wire::GameConfig::GAME_THREE_PASSENGERS:
-      game.game = Game::kThreePassengers;
-      break;
-    default:
-      return Status::InvalidArgument("wanted game classic or three, got game code " +
-                                     std::to_string(static_cast<int>(in.game())));
-  }
-  game.move_success_probability = in.move_success_probability();
-  game.rewards.step = in.step_reward();
-  game.rewards.delivery = in.delivery_reward();
-  game.rewards.illegal = in.illegal_reward();
-  game.time_limit = in.time_limit();
-  if (Status status = game.Validate(); !status.ok()) return status;
-  return game;
-}
-
-void ShapeToWire(const NetworkShape& shape, wire::NetworkShape* out) {
-  out->set_encoding(shape.encoding == Encoding::kOneHot ? wire::NetworkShape::ENCODING_ONEHOT
-                                                        : wire::NetworkShape::ENCODING_FEATURES);
-  out->clear_hidden_widths();
-  for (int width : shape.hidden) out->add_hidden_widths(width);
-  out->set_activation(shape.activation == Activation::kTanh ? wire::NetworkShape::ACTIVATION_TANH
-                                                            : wire::NetworkShape::ACTIVATION_RELU);
-  out->set_input_width(shape.input_width());
-  out->set_num_parameters(shape.num_parameters());
-}
-
-Result<NetworkShape> ShapeFromWire(const wire::NetworkShape& in, Game game) {
-  NetworkShape shape;
-  shape.game = game;
-  switch (in.encoding()) {
-    case wire::NetworkShape::ENCODING_ONEHOT:
-      shape.encoding = Encoding::kOneHot;
-      break;
-    case wire::NetworkShape::ENCODING_FEATURES:
-      shape.encoding = Encoding::kFeatures;
-      break;
-    default:
-      return Status::InvalidArgument("wanted encoding onehot or features, got code " +
-                                     std::to_string(static_cast<int>(in.encoding())));
-  }
-  switch (in.activation()) {
-    case wire::NetworkShape::ACTIVATION_TANH:
-      shape.activation = Activation::kTanh;
-      break;
-    case wire::NetworkShape::ACTIVATION_RELU:
-      shape.activation = Activation::kRelu;
-      break;
-    default:
-      return Status::InvalidArgument("wanted activation tanh or relu, got code " +
-                                     std::to_string(static_cast<int>(in.activation())));
-  }
-  shape.hidden.assign(in.hidden_widths().begin(), in.hidden_widths().end());
-  if (Status status = shape.Validate(); !status.ok()) return status;
-  if (in.input_width() != shape.input_width()) {
-    return Status::InvalidArgument("wanted input width " + std::to_string(shape.input_width()) +
-                                   " for this game and encoding, got " +
-                                   std::to_string(in.input_width()));
-  }
-  if (in.num_parameters() != shape.num_parameters()) {
-    return Status::InvalidArgument("wanted " + std::to_string(shape.num_parameters()) +
-                                   " parameters for " + shape.Describe() + ", got " +
-                                   std::to_string(in.num_parameters()));
-  }
-  return shape;
-}
-
 void TrainOptionsToWire(const TrainOptions& options, wire::TrainOptions* out) {
   out->set_algorithm(std::string(AlgorithmName(options.algorithm)));
   out->set_gamma(options.gamma);
@@ -159,7 +76,7 @@ void TrainOptionsToWire(const TrainOptions& options, wire::TrainOptions* out) {
   out->set_entropy_beta(options.entropy_beta);
   out->set_value_coefficient(options.value_coefficient);
   out->set_reward_scale(options.reward_scale);
-  out->set_action_masking(options.masking == Masking::kOn);
+  out->set_masking(MaskingToProto(options.masking));
   out->set_rollouts_per_push(options.rollouts_per_push);
 }
 
@@ -184,7 +101,9 @@ Status TrainOptionsFromWire(const wire::TrainOptions& in, TrainOptions* options)
   options->entropy_beta = in.entropy_beta();
   options->value_coefficient = in.value_coefficient();
   options->reward_scale = in.reward_scale();
-  options->masking = in.action_masking() ? Masking::kOn : Masking::kOff;
+  auto masking = MaskingFromProto(in.masking());
+  if (!masking.ok()) return masking.status();
+  options->masking = *masking;
   options->rollouts_per_push = in.rollouts_per_push();
   return options->Validate();
 }

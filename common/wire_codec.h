@@ -17,6 +17,7 @@
 #include <string_view>
 
 #include "common/actor_critic_net.h"
+#include "common/shared_proto.h"
 #include "common/status.h"
 #include "common/taxi_world.h"
 #include "common/train_options.h"
@@ -27,7 +28,9 @@ namespace taxirl {
 // Envelope.protocol_version of this build. Bump on a change an older peer would misread.
 // 2 (issue 10): weights travel as their own WeightsReply frame after an Ack
 // (Ack.weights_follow), pushes say which version the worker holds, rollouts_per_push.
-inline constexpr uint32_t kProtocolVersion = 2;
+// 3 (issue 9): GameConfig and NetworkShape from proto/shared.proto (the checkpoint's field
+// numbers), masking as the shared enum.
+inline constexpr uint32_t kProtocolVersion = 3;
 
 // Stamps kProtocolVersion into *envelope and serializes it into *frame (reusing its
 // capacity).
@@ -43,13 +46,8 @@ Status DecodeEnvelope(std::string_view frame, wire::Envelope* envelope);
 // An Error envelope, ready to send.
 std::string EncodeError(wire::Error::Code code, const std::string& message);
 
-// The game.
-void GameToWire(const GameConfig& game, wire::GameConfig* out);
-Result<GameConfig> GameFromWire(const wire::GameConfig& in);
-
-// The network shape; `game` decides the input width, which must match the message's.
-void ShapeToWire(const NetworkShape& shape, wire::NetworkShape* out);
-Result<NetworkShape> ShapeFromWire(const wire::NetworkShape& in, Game game);
+// The game and the network shape travel as proto/shared.proto's messages:
+// common/shared_proto.h converts them.
 
 // The learning-rule fields of TrainOptions. FromWire overwrites exactly those fields of
 // *options (the game, network and stop criteria come from elsewhere) and validates them.

@@ -196,7 +196,7 @@ void LearnerService::HandleRegister(const PeerId& peer, const wire::Register& re
                           "register: wanted a worker id, got an empty one");
   }
   if (request.has_expected_shape()) {
-    auto shape = ShapeFromWire(request.expected_shape(), options_.game.game);
+    auto shape = ShapeFromProto(request.expected_shape(), options_.game.game);
     if (!shape.ok() || !(*shape == shape_)) {
       return CountMalformed(peer, wire::Error::ERROR_INCOMPATIBLE,
                             "worker '" + request.worker_id() +
@@ -226,8 +226,8 @@ void LearnerService::HandleRegister(const PeerId& peer, const wire::Register& re
 
   out_.Clear();
   wire::RegisterReply* reply = out_.mutable_register_reply();
-  GameToWire(options_.game, reply->mutable_game());
-  ShapeToWire(shape_, reply->mutable_shape());
+  GameToProto(options_.game, reply->mutable_game());
+  ShapeToProto(shape_, reply->mutable_shape());
   TrainOptionsToWire(options_, reply->mutable_train_options());
   reply->set_heartbeat_interval_ms(static_cast<int32_t>(learner_.heartbeat_interval.count()));
   reply->set_heartbeat_liveness(learner_.heartbeat_liveness);

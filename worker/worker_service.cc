@@ -129,9 +129,9 @@ Result<WorkerService::Wait> WorkerService::Await(wire::Envelope::BodyCase wanted
 }
 
 Status WorkerService::Register(const wire::RegisterReply& reply) {
-  auto game = GameFromWire(reply.game());
+  auto game = GameFromProto(reply.game());
   if (!game.ok()) return game.status();
-  auto shape = ShapeFromWire(reply.shape(), game->game);
+  auto shape = ShapeFromProto(reply.shape(), game->game);
   if (!shape.ok()) return shape.status();
   TrainOptions train;
   train.game = *game;

@@ -552,7 +552,8 @@ TEST_F(CheckpointTest, WeightsOfTheWrongSizeAreRejected) {
              }));
   loaded = LoadCheckpoint(path);
   ASSERT_FALSE(loaded.ok());
-  EXPECT_THAT(loaded.status().message(), HasSubstr("network shape: the file says"));
+  EXPECT_THAT(loaded.status().message(),
+              HasSubstr("network shape: stated as input width 19 and 224 parameters"));
 }
 
 TEST_F(CheckpointTest, UnknownEnumerationsAndBadRngStatesAreRejected) {

@@ -94,33 +94,33 @@ TEST(WireCodec, GameRoundTripAndInvalidGameRejected) {
   game.game = Game::kClassic;
   game.move_success_probability = 0.8;
   game.time_limit = 150;
-  wire::GameConfig message;
-  GameToWire(game, &message);
-  auto back = GameFromWire(message);
+  shared::GameConfig message;
+  GameToProto(game, &message);
+  auto back = GameFromProto(message);
   ASSERT_TRUE(back.ok()) << back.status().message();
   EXPECT_EQ(back->game, Game::kClassic);
   EXPECT_DOUBLE_EQ(back->move_success_probability, 0.8);
   EXPECT_EQ(back->time_limit, 150);
 
-  message.set_game(wire::GameConfig::GAME_UNSPECIFIED);
-  EXPECT_FALSE(GameFromWire(message).ok());
-  GameToWire(game, &message);
+  message.set_game(shared::GameConfig::GAME_UNSPECIFIED);
+  EXPECT_FALSE(GameFromProto(message).ok());
+  GameToProto(game, &message);
   message.set_time_limit(0);
-  EXPECT_FALSE(GameFromWire(message).ok());
+  EXPECT_FALSE(GameFromProto(message).ok());
 }
 
 TEST(WireCodec, ShapeRoundTripAndMismatchesRejected) {
   const NetworkShape shape = OneHotShape();
-  wire::NetworkShape message;
-  ShapeToWire(shape, &message);
-  auto back = ShapeFromWire(message, Game::kClassic);
+  shared::NetworkShape message;
+  ShapeToProto(shape, &message);
+  auto back = ShapeFromProto(message, Game::kClassic);
   ASSERT_TRUE(back.ok()) << back.status().message();
   EXPECT_EQ(*back, shape);
 
   // The same message read for the other game has the wrong input width.
-  EXPECT_FALSE(ShapeFromWire(message, Game::kThreePassengers).ok());
+  EXPECT_FALSE(ShapeFromProto(message, Game::kThreePassengers).ok());
   message.set_num_parameters(shape.num_parameters() + 1);
-  auto wrong = ShapeFromWire(message, Game::kClassic);
+  auto wrong = ShapeFromProto(message, Game::kClassic);
   ASSERT_FALSE(wrong.ok());
   EXPECT_NE(wrong.status().message().find("parameters"), std::string::npos);
 }

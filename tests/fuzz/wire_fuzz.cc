@@ -31,8 +31,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   }
   if (envelope.has_register_reply()) {
     const wire::RegisterReply& reply = envelope.register_reply();
-    (void)GameFromWire(reply.game());
-    (void)ShapeFromWire(reply.shape(), Game::kClassic);
+    (void)GameFromProto(reply.game());
+    (void)ShapeFromProto(reply.shape(), Game::kClassic);
     TrainOptions options = kOptions;
     (void)TrainOptionsFromWire(reply.train_options(), &options);
   }

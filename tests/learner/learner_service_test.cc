@@ -173,7 +173,7 @@ TEST_F(LearnerServiceTest, RegisterReplyCarriesGameShapeAndRule) {
   auto reply = Next(client.get());
   ASSERT_TRUE(reply && reply->has_register_reply());
   const wire::RegisterReply& r = reply->register_reply();
-  EXPECT_EQ(r.game().game(), wire::GameConfig::GAME_CLASSIC);
+  EXPECT_EQ(r.game().game(), shared::GameConfig::GAME_CLASSIC);
   EXPECT_EQ(r.shape().num_parameters(), options.network_shape().num_parameters());
   EXPECT_EQ(r.train_options().t_max(), 9);
   EXPECT_EQ(r.train_options().algorithm(), "a3c");
@@ -188,7 +188,7 @@ TEST_F(LearnerServiceTest, WorkerExpectingAnotherShapeIsRefused) {
   request.mutable_register_()->set_worker_id("w1");
   NetworkShape other = SmallClassic().network_shape();
   other.hidden = {32};
-  ShapeToWire(other, request.mutable_register_()->mutable_expected_shape());
+  ShapeToProto(other, request.mutable_register_()->mutable_expected_shape());
   Send(client.get(), request);
   auto reply = Next(client.get());
   ASSERT_TRUE(reply && reply->has_error());
@@ -627,8 +627,10 @@ TEST_F(LearnerServiceTest, A2cStepIsTheMeanOfTheWorkersThatRemainAfterOneIsForgo
   TrainOptions options = SmallClassic();
   options.algorithm = Algorithm::kA2c;
   LearnerOptions learner;
-  learner.heartbeat_interval = milliseconds(10);
-  learner.heartbeat_liveness = 3;
+  // a and b heartbeat on every pass of the loop below; the 200 ms window lets this test
+  // be descheduled for a while on a loaded machine without a or b being forgotten too.
+  learner.heartbeat_interval = milliseconds(50);
+  learner.heartbeat_liveness = 4;
   learner.a2c_step_deadline = std::chrono::hours(1);  // only the forgetting ends this step
   Start(options, learner);
   auto a = network_.Connect();

@@ -104,8 +104,8 @@ class ScriptedLearner {
     ASSERT_TRUE(request && request->has_register_());
     wire::Envelope reply;
     wire::RegisterReply* r = reply.mutable_register_reply();
-    GameToWire(options.game, r->mutable_game());
-    ShapeToWire(options.network_shape(), r->mutable_shape());
+    GameToProto(options.game, r->mutable_game());
+    ShapeToProto(options.network_shape(), r->mutable_shape());
     TrainOptionsToWire(options, r->mutable_train_options());
     r->set_heartbeat_interval_ms(250);
     r->set_heartbeat_liveness(4);
