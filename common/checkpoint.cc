@@ -1,12 +1,12 @@
 #include "common/checkpoint.h"
 
-#include <charconv>
 #include <cmath>
 #include <cstring>
 #include <limits>
 #include <utility>
 
 #include "common/crc32c.h"
+#include "common/format.h"
 #include "proto/checkpoint.pb.h"
 
 namespace taxirl {
@@ -43,12 +43,6 @@ std::string Hex32(uint32_t value) {
   char buffer[11];
   std::snprintf(buffer, sizeof buffer, "0x%08X", value);
   return buffer;
-}
-
-std::string FormatDouble(double value) {
-  char buffer[32];
-  auto [end, error] = std::to_chars(buffer, buffer + sizeof buffer, value);
-  return error == std::errc() ? std::string(buffer, end) : std::to_string(value);
 }
 
 // Printable form of the first bytes of a file that is not a checkpoint.
@@ -125,7 +119,7 @@ Status CheckConsistent(const Checkpoint& checkpoint) {
   }
   if (!(checkpoint.gamma > 0.0 && checkpoint.gamma < 1.0)) {
     return Status::InvalidArgument("gamma: required in (0, 1), got " +
-                                   FormatDouble(checkpoint.gamma));
+                                   ShortNumber(checkpoint.gamma));
   }
   if (Status status = checkpoint.shape.Validate(); !status.ok()) {
     return Status::InvalidArgument("network shape: " + status.message());
@@ -185,7 +179,7 @@ Status CheckConsistent(const Checkpoint& checkpoint) {
         ", updates " + std::to_string(counters.updates) + ", rejected_stale " +
         std::to_string(counters.rejected_stale) + ", rejected_invalid " +
         std::to_string(counters.rejected_invalid) + ", episode_return_sum " +
-        FormatDouble(counters.episode_return_sum) + ", seconds " + FormatDouble(counters.seconds));
+        ShortNumber(counters.episode_return_sum) + ", seconds " + ShortNumber(counters.seconds));
   }
   if (checkpoint.weight_version < 0) {
     return Status::InvalidArgument("weight version: required >= 0, got " +
@@ -201,20 +195,20 @@ std::string DescribeGameMismatch(const GameConfig& got, const GameConfig& wanted
                           std::string(GameName(wanted.game)));
   }
   if (got.move_success_probability != wanted.move_success_probability) {
-    differences.push_back("move success probability " + FormatDouble(got.move_success_probability) +
-                          " instead of " + FormatDouble(wanted.move_success_probability));
+    differences.push_back("move success probability " + ShortNumber(got.move_success_probability) +
+                          " instead of " + ShortNumber(wanted.move_success_probability));
   }
   if (got.rewards.step != wanted.rewards.step) {
-    differences.push_back("step reward " + FormatDouble(got.rewards.step) + " instead of " +
-                          FormatDouble(wanted.rewards.step));
+    differences.push_back("step reward " + ShortNumber(got.rewards.step) + " instead of " +
+                          ShortNumber(wanted.rewards.step));
   }
   if (got.rewards.delivery != wanted.rewards.delivery) {
-    differences.push_back("delivery reward " + FormatDouble(got.rewards.delivery) + " instead of " +
-                          FormatDouble(wanted.rewards.delivery));
+    differences.push_back("delivery reward " + ShortNumber(got.rewards.delivery) + " instead of " +
+                          ShortNumber(wanted.rewards.delivery));
   }
   if (got.rewards.illegal != wanted.rewards.illegal) {
-    differences.push_back("illegal reward " + FormatDouble(got.rewards.illegal) + " instead of " +
-                          FormatDouble(wanted.rewards.illegal));
+    differences.push_back("illegal reward " + ShortNumber(got.rewards.illegal) + " instead of " +
+                          ShortNumber(wanted.rewards.illegal));
   }
   if (got.time_limit != wanted.time_limit) {
     differences.push_back("time limit " + std::to_string(got.time_limit) + " instead of " +

@@ -5,6 +5,8 @@
 #include <cstdlib>
 #include <cstring>
 
+#include "common/format.h"
+
 namespace taxirl {
 namespace {
 
@@ -31,12 +33,6 @@ void AppendPainted(std::string* out, std::string_view text, const std::string& p
 }
 
 std::string StandName(int stand) { return std::string(1, kStandLetters[stand]); }
-
-std::string FormatNumber(double value) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof(buffer), "%g", value);
-  return buffer;
-}
 
 }  // namespace
 
@@ -118,9 +114,9 @@ std::string RenderFrame(Game game, int state, const FrameInfo& info, ColorMode m
     out += "none";
   } else {
     out +=
-        std::string(ActionName(info.last_action)) + "   Reward: " + FormatNumber(info.last_reward);
+        std::string(ActionName(info.last_action)) + "   Reward: " + RoundedNumber(info.last_reward);
   }
-  out += "   Return: " + FormatNumber(info.total_return) + '\n';
+  out += "   Return: " + RoundedNumber(info.total_return) + '\n';
   out += "[ ] taxi   { } taxi with passenger   * * passenger   ( ) destination\n";
   return out;
 }

@@ -1,9 +1,9 @@
 #include "common/train_options.h"
 
-#include <charconv>
 #include <cmath>
-#include <cstdio>
 #include <string>
+
+#include "common/format.h"
 
 namespace taxirl {
 
@@ -11,12 +11,6 @@ namespace {
 
 Status Required(const std::string& option, const std::string& wanted, const std::string& got) {
   return Status::InvalidArgument(option + ": required " + wanted + ", got " + got);
-}
-
-std::string ToString(double value) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof(buffer), "%g", value);
-  return buffer;
 }
 
 }  // namespace
@@ -67,29 +61,29 @@ LearningRateSchedule TrainOptions::schedule() const {
 
 Status TrainOptions::Validate() const {
   if (Status s = game.Validate(); !s.ok()) return s;
-  if (!(gamma > 0.0 && gamma < 1.0)) return Required("gamma", "(0, 1)", ToString(gamma));
+  if (!(gamma > 0.0 && gamma < 1.0)) return Required("gamma", "(0, 1)", ShortNumber(gamma));
   if (Status s = network_shape().Validate(); !s.ok()) return s;
   if (Status s = optimizer_options().Validate(); !s.ok()) return s;
   if (Status s = schedule().Validate(); !s.ok()) return s;
   if (!(grad_clip >= 0.0) || !std::isfinite(grad_clip)) {
-    return Required("grad-clip", ">= 0 (0: off)", ToString(grad_clip));
+    return Required("grad-clip", ">= 0 (0: off)", ShortNumber(grad_clip));
   }
   if (t_max < 1) return Required("t-max", ">= 1", std::to_string(t_max));
   if (a2c_envs < 1) return Required("a2c-envs", ">= 1", std::to_string(a2c_envs));
   if (a2c_steps < 1) return Required("a2c-steps", ">= 1", std::to_string(a2c_steps));
   if (vpg_episodes < 1) return Required("vpg-episodes", ">= 1", std::to_string(vpg_episodes));
   if (!(entropy_beta >= 0.0) || !std::isfinite(entropy_beta)) {
-    return Required("entropy-beta", ">= 0", ToString(entropy_beta));
+    return Required("entropy-beta", ">= 0", ShortNumber(entropy_beta));
   }
   if (!(value_coefficient >= 0.0) || !std::isfinite(value_coefficient)) {
-    return Required("value-coefficient", ">= 0", ToString(value_coefficient));
+    return Required("value-coefficient", ">= 0", ShortNumber(value_coefficient));
   }
   if (!(reward_scale > 0.0) || !std::isfinite(reward_scale)) {
-    return Required("reward-scale", "> 0", ToString(reward_scale));
+    return Required("reward-scale", "> 0", ShortNumber(reward_scale));
   }
   if (max_steps < 0) return Required("max-steps", ">= 0 (0: no limit)", std::to_string(max_steps));
   if (!(max_seconds >= 0.0)) {
-    return Required("max-seconds", ">= 0 (0: no limit)", ToString(max_seconds));
+    return Required("max-seconds", ">= 0 (0: no limit)", ShortNumber(max_seconds));
   }
   if (eval_interval < 1) {
     return Required("eval-interval", ">= 1", std::to_string(eval_interval));
@@ -110,16 +104,6 @@ Status TrainOptions::Validate() const {
 }
 
 std::map<std::string, std::string> TrainOptions::OptionValues() const {
-  auto number = [](double value) {
-    char buffer[32];
-    const auto [end, error] = std::to_chars(buffer, buffer + sizeof buffer, value);
-    return error == std::errc() ? std::string(buffer, end) : ToString(value);
-  };
-  auto single = [](float value) {
-    char buffer[32];
-    const auto [end, error] = std::to_chars(buffer, buffer + sizeof buffer, value);
-    return error == std::errc() ? std::string(buffer, end) : ToString(value);
-  };
   std::string widths = "[";
   for (size_t i = 0; i < hidden.size(); ++i) {
     if (i > 0) widths += ',';
@@ -129,37 +113,37 @@ std::map<std::string, std::string> TrainOptions::OptionValues() const {
   return {
       {"algo", std::string(AlgorithmName(algorithm))},
       {"game", std::string(GameName(game.game))},
-      {"rainy", game.rainy() ? number(game.move_success_probability) : "off"},
-      {"step-reward", number(game.rewards.step)},
-      {"delivery-reward", number(game.rewards.delivery)},
-      {"illegal-reward", number(game.rewards.illegal)},
+      {"rainy", game.rainy() ? ShortNumber(game.move_success_probability) : "off"},
+      {"step-reward", ShortNumber(game.rewards.step)},
+      {"delivery-reward", ShortNumber(game.rewards.delivery)},
+      {"illegal-reward", ShortNumber(game.rewards.illegal)},
       {"time-limit", std::to_string(game.time_limit)},
-      {"gamma", number(gamma)},
+      {"gamma", ShortNumber(gamma)},
       {"seed", std::to_string(seed)},
       {"encoding", std::string(EncodingName(encoding))},
       {"hidden", widths},
       {"activation", std::string(ActivationName(activation))},
       {"optimizer", std::string(OptimizerName(optimizer))},
-      {"learning-rate", number(learning_rate)},
+      {"learning-rate", ShortNumber(learning_rate)},
       {"lr-schedule", std::string(ScheduleName(lr_schedule))},
       {"lr-decay-steps", std::to_string(lr_decay_steps)},
-      {"rmsprop-alpha", single(rmsprop_alpha)},
-      {"rmsprop-epsilon", single(rmsprop_epsilon)},
-      {"adam-beta1", single(adam_beta1)},
-      {"adam-beta2", single(adam_beta2)},
-      {"adam-epsilon", single(adam_epsilon)},
-      {"grad-clip", number(grad_clip)},
+      {"rmsprop-alpha", ShortNumber(rmsprop_alpha)},
+      {"rmsprop-epsilon", ShortNumber(rmsprop_epsilon)},
+      {"adam-beta1", ShortNumber(adam_beta1)},
+      {"adam-beta2", ShortNumber(adam_beta2)},
+      {"adam-epsilon", ShortNumber(adam_epsilon)},
+      {"grad-clip", ShortNumber(grad_clip)},
       {"t-max", std::to_string(t_max)},
       {"a2c-envs", std::to_string(a2c_envs)},
       {"a2c-steps", std::to_string(a2c_steps)},
       {"vpg-episodes", std::to_string(vpg_episodes)},
       {"vpg-baseline", std::string(BaselineName(vpg_baseline))},
-      {"entropy-beta", number(entropy_beta)},
-      {"value-coefficient", number(value_coefficient)},
-      {"reward-scale", number(reward_scale)},
+      {"entropy-beta", ShortNumber(entropy_beta)},
+      {"value-coefficient", ShortNumber(value_coefficient)},
+      {"reward-scale", ShortNumber(reward_scale)},
       {"masking", std::string(MaskingName(masking))},
       {"max-steps", std::to_string(max_steps)},
-      {"max-seconds", number(max_seconds)},
+      {"max-seconds", ShortNumber(max_seconds)},
       {"eval-interval", std::to_string(eval_interval)},
       {"stop-when-solved", stop_when_solved == StopWhenSolved::kYes ? "yes" : "no"},
       {"max-staleness", std::to_string(max_staleness)},

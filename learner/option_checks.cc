@@ -1,27 +1,19 @@
 #include "learner/option_checks.h"
 
-#include <cstdio>
 #include <string>
 
+#include "common/format.h"
+
 namespace taxirl {
-namespace {
-
-std::string Short(double value) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof(buffer), "%g", value);
-  return buffer;
-}
-
-}  // namespace
-
 Status CheckGamma(double gamma) {
   if (gamma > 0.0 && gamma <= 1.0) return Status::Ok();
-  return Status::InvalidArgument("gamma: required a number in (0, 1], got " + Short(gamma));
+  return Status::InvalidArgument("gamma: required a number in (0, 1], got " + ShortNumber(gamma));
 }
 
 Status CheckTolerance(double tolerance) {
   if (tolerance >= 0.0) return Status::Ok();
-  return Status::InvalidArgument("tolerance: required a number >= 0, got " + Short(tolerance));
+  return Status::InvalidArgument("tolerance: required a number >= 0, got " +
+                                 ShortNumber(tolerance));
 }
 
 Status CheckAtLeast(std::string_view name, int64_t value, int64_t minimum) {

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <string>
 
+#include "common/format.h"
 #include "common/status.h"
 
 namespace taxirl {
@@ -34,26 +35,19 @@ struct Schedule {
   Status Validate(const std::string& name, double low, double high) const {
     for (double value : {initial, final}) {
       if (!(value >= low && value <= high)) {
-        return Status::InvalidArgument(name + ": required a number in [" + Format(low) + ", " +
-                                       Format(high) + "], got " + Format(value));
+        return Status::InvalidArgument(name + ": required a number in [" + ShortNumber(low) + ", " +
+                                       ShortNumber(high) + "], got " + ShortNumber(value));
       }
     }
     if (kind == Kind::kExponential && !(initial > 0.0 && final > 0.0)) {
       return Status::InvalidArgument(name + ": an exponential schedule required values > 0, got " +
-                                     Format(initial) + " and " + Format(final));
+                                     ShortNumber(initial) + " and " + ShortNumber(final));
     }
     if (!(horizon > 0.0 && horizon <= 1.0)) {
       return Status::InvalidArgument(name + " horizon: required a fraction in (0, 1], got " +
-                                     Format(horizon));
+                                     ShortNumber(horizon));
     }
     return Status::Ok();
-  }
-
- private:
-  static std::string Format(double value) {
-    char buffer[32];
-    std::snprintf(buffer, sizeof(buffer), "%g", value);
-    return buffer;
   }
 };
 

@@ -5,6 +5,8 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "common/format.h"
+
 namespace taxirl {
 namespace {
 
@@ -128,7 +130,7 @@ void DrawValueGrid(std::span<const double> values, std::span<const int> actions,
 void WriteSolveText(const TabularSolveOptions& options, const TabularSolveResult& result,
                     const GridSituation& shown, std::ostream& out) {
   out << TabularAlgorithmName(options.algorithm) << " on " << options.game.Describe() << ", gamma "
-      << Printf("%g", options.gamma) << "\n";
+      << ShortNumber(options.gamma) << "\n";
   if (result.iterations) out << "  iterations            " << *result.iterations << "\n";
   if (result.converged && !*result.converged) {
     out << "  converged             no: stopped at --max-iterations " << *result.iterations
@@ -149,7 +151,7 @@ void WriteSolveText(const TabularSolveOptions& options, const TabularSolveResult
       result.reachable_states,
       result.score.solved ? "solved"
                           : ("not solved (gap " + Printf("%.4f", gap) + ", solved below " +
-                             Printf("%g", kSolvedGap) + ")")
+                             ShortNumber(kSolvedGap) + ")")
                                 .c_str());
   if (options.record_sweeps) WriteSweeps(options, result, out);
   WritePicture(options, result, shown, out);

@@ -2,20 +2,14 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <span>
 
+#include "common/format.h"
 #include "learner/bellman_model.h"
 #include "learner/policy_evaluation.h"
 
 namespace taxirl {
 namespace {
-
-std::string FormatNumber(double value) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof(buffer), "%g", value);
-  return buffer;
-}
 
 // An algorithm's failure that the user's choices caused (gamma = 1 with values that
 // diverge, a cap too low) is bad usage, not a broken program.
@@ -294,12 +288,11 @@ Status GridSituation::Validate(const GameConfig& game, std::string_view prefix) 
 Status TabularSolveOptions::Validate() const {
   if (Status status = game.Validate(); !status.ok()) return status;
   if (!(gamma > 0.0 && gamma <= 1.0)) {
-    return Status::InvalidArgument("gamma: required a number in (0, 1], got " +
-                                   FormatNumber(gamma));
+    return Status::InvalidArgument("gamma: required a number in (0, 1], got " + ShortNumber(gamma));
   }
   if (!(tolerance >= 0.0)) {
     return Status::InvalidArgument("tolerance: required a number >= 0, got " +
-                                   FormatNumber(tolerance));
+                                   ShortNumber(tolerance));
   }
   if (max_iterations < 0) {
     return Status::InvalidArgument("max-iterations: required a number >= 0, got " +

@@ -17,6 +17,7 @@
 #include <string_view>
 
 #include "common/cli.h"
+#include "common/format.h"
 #include "common/render.h"
 #include "common/taxi_world.h"
 #include "deploy/cli/commands.h"
@@ -106,12 +107,6 @@ void WriteAll(const std::string& text) {
     if (n <= 0) return;
     done += static_cast<size_t>(n);
   }
-}
-
-std::string FormatScore(double value) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof(buffer), "%g", value);
-  return buffer;
 }
 
 // A shorter help line for a narrow terminal.
@@ -227,7 +222,7 @@ class Session {
         info_.total_return += r.reward;
         if (r.terminated || r.truncated) {
           over_message_ = std::string(r.terminated ? "All delivered!" : "Time is up.") +
-                          " Final score " + FormatScore(info_.total_return) + " in " +
+                          " Final score " + RoundedNumber(info_.total_return) + " in " +
                           std::to_string(info_.steps) + " steps. r: new game, q: quit.";
           best_score_ =
               finished_games_ == 0 ? info_.total_return : std::max(best_score_, info_.total_return);
@@ -258,8 +253,8 @@ class Session {
     const bool wide = !size || size->ws_col >= std::string_view(kHelpLine).size();
     screen += "taxi play: " + config_.Describe() + "\n";
     screen += "Game " + std::to_string(games_) + " (seed " + std::to_string(seed_) + ")   Score " +
-              FormatScore(info_.total_return) + "   Steps " + std::to_string(info_.steps) + " of " +
-              std::to_string(config_.time_limit) + "\n";
+              RoundedNumber(info_.total_return) + "   Steps " + std::to_string(info_.steps) +
+              " of " + std::to_string(config_.time_limit) + "\n";
     screen += RenderFrame(config_.game, world_.state(), info_, color_);
     screen += std::string(wide ? kHelpLine : kShortHelpLine) + "\n";
     screen += event_ + "\n";
@@ -318,7 +313,7 @@ int Play(int argc, const char* const* argv) {
     sigaction(SIGWINCH, &old_resize, nullptr);
   }
   std::cout << "taxi play: " << session.games() << (session.games() == 1 ? " game" : " games");
-  if (session.any_finished()) std::cout << ", best score " << FormatScore(session.best_score());
+  if (session.any_finished()) std::cout << ", best score " << RoundedNumber(session.best_score());
   std::cout << " (seed " << seed << ")\n";
   return cli::kExitOk;
 }
