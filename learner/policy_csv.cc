@@ -51,7 +51,7 @@ Result<std::vector<int>> ReadPolicyCsv(const std::string& path, int num_states) 
   return std::move(table->actions);
 }
 
-Result<int> CountPolicyRows(const std::string& path) {
+Result<GamePolicyTable> ReadGamePolicyTable(const std::string& path) {
   std::ifstream in(path);
   if (!in) return Status::InvalidArgument("required a readable CSV file, got " + path);
   std::string line;
@@ -59,7 +59,16 @@ Result<int> CountPolicyRows(const std::string& path) {
   while (std::getline(in, line)) {
     rows += !line.empty() && line != "\r" && std::isdigit(static_cast<unsigned char>(line[0]));
   }
-  return rows;
+  if (rows != kClassicStates && rows != 3 * kClassicStates) {
+    return Status::InvalidArgument(path + ": required one row per state of a game (500: classic, " +
+                                   "1500: three), got " + std::to_string(rows));
+  }
+  GamePolicyTable policy;
+  policy.game = rows == kClassicStates ? Game::kClassic : Game::kThreePassengers;
+  Result<PolicyTable> table = ReadPolicyTable(path, rows);
+  if (!table.ok()) return table.status();
+  policy.table = std::move(*table);
+  return policy;
 }
 
 Result<PolicyTable> ReadPolicyTable(const std::string& path, int num_states) {

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "common/status.h"
+#include "common/taxi_world.h"
 
 namespace taxirl {
 
@@ -33,8 +34,14 @@ struct PolicyTable {
 };
 Result<PolicyTable> ReadPolicyTable(const std::string& path, int num_states);
 
-// The states a policy file lists (its data lines), to tell the game it was made for.
-Result<int> CountPolicyRows(const std::string& path);
+// A policy file of either game, which its number of data lines tells (500: classic, 1500:
+// three passengers). InvalidArgument for another count ("PATH: required one row per state
+// of a game (500: classic, 1500: three), got 7") and as ReadPolicyTable.
+struct GamePolicyTable {
+  Game game = Game::kClassic;
+  PolicyTable table;
+};
+Result<GamePolicyTable> ReadGamePolicyTable(const std::string& path);
 
 // `values` and `policy` have one entry per state. IoError when the file cannot be written.
 Status WriteStateTableCsv(const std::string& path, std::span<const double> values,

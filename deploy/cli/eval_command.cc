@@ -1,57 +1,59 @@
-// taxi eval: scores a saved model exactly (SPEC 4): the greedy and the stochastic policy of
-// the checkpoint's network, each with its invalid-action mask, on the game it was trained
-// on. A sampled mean return can be shown beside the exact scores, never instead.
-#include <cmath>
+// taxi eval: scores a policy exactly (the expected return from the model, not a sample):
+// the greedy and the stochastic policy of a checkpoint's network, each with its
+// invalid-action mask, or a tabular policy from `taxi solve --out`. It is scored on the game
+// it was trained on, or in another rain with --rainy. A sampled mean return can be shown
+// beside the exact scores, never instead.
 #include <cstdio>
 #include <iostream>
 #include <nlohmann/json.hpp>
-#include <span>
+#include <optional>
 #include <string>
-#include <vector>
 
-#include "common/actor_critic_net.h"
 #include "common/checkpoint.h"
-#include "common/checkpoint_network.h"
 #include "common/cli.h"
-#include "common/random.h"
+#include "common/format.h"
 #include "common/taxi_world.h"
 #include "deploy/cli/commands.h"
+#include "deploy/cli/scored_policy.h"
 #include "learner/exact_score.h"
-#include "learner/sampled_evaluation.h"
 
 namespace taxirl::commands {
 namespace {
 
-enum class SampledPolicy { kGreedy, kStochastic };
+// Everything the command line sets.
+struct EvalFlags {
+  std::string checkpoint;
+  std::string policy;
+  std::optional<double> rainy;
+  double gamma = 0.99;  // a policy file's; a checkpoint has its own
+  bool json = false;
+  int sample_episodes = 0;
+  uint64_t sample_seed = 1;
+};
 
-// Mean undiscounted return over `episodes` episodes of a policy table, in the game's own
-// rewards; every episode ends by termination or by the time limit.
-double SampledMeanReturn(const GameConfig& game, const NetworkPolicies& policies,
-                         SampledPolicy which, int episodes, uint64_t seed) {
-  TaxiWorld world(game);
-  Rng action_rng(Rng::DeriveSeed(seed, 1));
-  double total = 0.0;
-  for (int episode = 0; episode < episodes; ++episode) {
-    int state = episode == 0 ? world.Reset(seed).state : world.Reset().state;
-    while (true) {
-      const int action =
-          which == SampledPolicy::kGreedy
-              ? policies.greedy[state]
-              : SampleAction(&policies.probabilities[static_cast<size_t>(state) * kNumActions],
-                             &action_rng);
-      const StepResult step = world.Step(action);
-      total += step.reward;
-      state = step.state;
-      if (step.terminated || step.truncated) break;
-    }
-  }
-  return total / episodes;
-}
-
-std::string Percent(double share) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "%.1f%%", 100.0 * share);
-  return buffer;
+void AddEvalOptions(CLI::App* app, EvalFlags* flags) {
+  CLI::Option* checkpoint =
+      app->add_option("--checkpoint", flags->checkpoint, "Checkpoint file written by taxi train");
+  CLI::Option* policy = app->add_option("--policy", flags->policy,
+                                        "Or a tabular policy: the CSV file of taxi solve --out");
+  checkpoint->excludes(policy);
+  app->add_option("--rainy", flags->rainy,
+                  "Score in this rain (probability that a move goes as intended; 1: dry) "
+                  "instead of the game it was trained on")
+      ->check(CLI::Range(0.0, 1.0));
+  app->add_option("--gamma", flags->gamma,
+                  "With --policy: the discount of Q* for the optimal-action share (a checkpoint "
+                  "uses its own)")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  app->add_flag("--json", flags->json, "Print one JSON object on stdout instead of the report");
+  app->add_option("--sample-episodes", flags->sample_episodes,
+                  "Also show the mean return of this many sampled episodes of each policy "
+                  "(0: none)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  app->add_option("--sample-seed", flags->sample_seed, "Seed of the sampled episodes")
+      ->capture_default_str();
 }
 
 std::string Fixed(double value, int digits) {
@@ -60,105 +62,139 @@ std::string Fixed(double value, int digits) {
   return buffer;
 }
 
+// "score 7.9300, gap 0.0000, optimal actions 100.0%, solved", or "..., not solved (needs
+// gap < 0.01)".
+std::string ScoreLine(const PolicyScore& score, bool with_verdict) {
+  std::string line = "score " + Fixed(score.score, 4) + ", gap " + Fixed(score.gap, 4) +
+                     ", optimal actions " + Fixed(100.0 * score.optimal_action_share, 1) + "%";
+  if (!with_verdict) return line;
+  return line +
+         (score.solved ? ", solved" : ", not solved (needs gap < " + ShortNumber(kSolvedGap) + ")");
+}
+
+// Where the policy was scored, and whether that is where it was trained.
+std::string ScoredOn(const ScoredPolicy& scored) {
+  if (!scored.trained_on) {
+    return scored.game.Describe() + " (the policy file's game, dry unless --rainy)";
+  }
+  if (scored.trained_on->Describe() == scored.game.Describe()) {
+    return scored.game.Describe() + " (as trained)";
+  }
+  return scored.game.Describe() + " (--rainy; trained on " + scored.trained_on->Describe() + ")";
+}
+
+nlohmann::ordered_json Maybe(const std::optional<double>& value) {
+  return value ? nlohmann::ordered_json(*value) : nlohmann::ordered_json(nullptr);
+}
+
+void WriteJson(const EvalFlags& flags, const ScoredPolicy& scored, const PolicyScores& scores) {
+  const Checkpoint* c = scored.checkpoint ? &*scored.checkpoint : nullptr;
+  nlohmann::ordered_json report;
+  report["algorithm"] = c ? nlohmann::ordered_json(AlgorithmName(c->algorithm)) : "tabular";
+  report["game"] = GameName(scored.game.game);
+  report["game_config"] = scored.game.Describe();
+  report["trained_game_config"] = scored.trained_on
+                                      ? nlohmann::ordered_json(scored.trained_on->Describe())
+                                      : nlohmann::ordered_json(nullptr);
+  report["rainy"] = scored.game.rainy()
+                        ? nlohmann::ordered_json(scored.game.move_success_probability)
+                        : nlohmann::ordered_json(nullptr);
+  report["gamma"] = scored.gamma;
+  if (c) report["seed"] = c->seed;
+  report["score"] = scores.greedy.score;
+  report["optimal_score"] = scores.greedy.optimal_score;
+  report["gap"] = scores.greedy.gap;
+  report["optimal_action_share"] = scores.greedy.optimal_action_share;
+  report["solved"] = scores.greedy.solved;
+  if (scores.stochastic) {
+    report["stochastic_score"] = scores.stochastic->score;
+    report["stochastic_gap"] = scores.stochastic->gap;
+    report["stochastic_optimal_action_share"] = scores.stochastic->optimal_action_share;
+  }
+  if (c) {
+    report["masking"] = MaskingName(c->masking);
+    report["network"] = c->shape.Describe();
+    report["weight_version"] = c->weight_version;
+    report["env_steps"] = c->counters.env_steps;
+    report["updates"] = c->counters.updates;
+    report["trained_seconds"] = c->counters.seconds;
+  }
+  if (flags.sample_episodes > 0) {
+    report["sampled_episodes"] = flags.sample_episodes;
+    report["sampled_greedy_mean_return"] = Maybe(scores.sampled_greedy);
+    if (scores.stochastic)
+      report["sampled_stochastic_mean_return"] = Maybe(scores.sampled_stochastic);
+  }
+  if (c) {
+    report["checkpoint"] = flags.checkpoint;
+  } else {
+    report["policy"] = flags.policy;
+  }
+  std::cout << report.dump() << "\n";
+}
+
+void WriteText(const EvalFlags& flags, const ScoredPolicy& scored, const PolicyScores& scores) {
+  std::cout << scored.source << "\n";
+  if (const Checkpoint* c = scored.checkpoint ? &*scored.checkpoint : nullptr) {
+    std::cout << "  trained:    " << AlgorithmName(c->algorithm) << " on " << c->game.Describe()
+              << "; gamma " << ShortNumber(c->gamma) << ", seed " << c->seed << "\n"
+              << "  network:    " << c->shape.Describe() << ", masking " << MaskingName(c->masking)
+              << "\n"
+              << "  progress:   weight version " << c->weight_version << ", "
+              << c->counters.env_steps << " env steps, " << c->counters.updates << " updates, "
+              << Fixed(c->counters.seconds, 2) << " s\n";
+  }
+  std::cout << "  scored on:  " << ScoredOn(scored) << "\n"
+            << "exact scores (optimal " << Fixed(scores.greedy.optimal_score, 4) << ")\n"
+            << "  greedy:     " << ScoreLine(scores.greedy, true) << "\n";
+  if (scores.stochastic) {
+    std::cout << "  stochastic: " << ScoreLine(*scores.stochastic, false) << "\n";
+  }
+  if (scores.sampled_greedy) {
+    std::cout << "sampled mean return over " << flags.sample_episodes << " episodes (seed "
+              << flags.sample_seed << "): greedy " << Fixed(*scores.sampled_greedy, 3);
+    if (scores.sampled_stochastic)
+      std::cout << ", stochastic " << Fixed(*scores.sampled_stochastic, 3);
+    std::cout << "\n";
+  }
+}
+
 }  // namespace
 
 int Eval(int argc, const char* const* argv) {
   CLI::App app(
-      "Score a saved model exactly (SPEC 4): the greedy and the stochastic policy of the "
-      "checkpoint's network on the game it was trained on.",
+      "Score a policy exactly, from the model: the greedy and the stochastic policy of a "
+      "checkpoint's network, or a tabular policy of taxi solve, on the game it was trained on "
+      "or in another rain.",
       argv[0]);
   bool quiet = false;
-  std::string checkpoint_path;
-  bool json = false;
-  int sample_episodes = 0;
-  uint64_t sample_seed = 1;
+  EvalFlags flags;
   cli::AddStandardOptions(&app, &quiet);
-  app.add_option("--checkpoint", checkpoint_path, "Checkpoint file written by taxi train")
-      ->required();
-  app.add_flag("--json", json, "Print one JSON object on stdout instead of the report");
-  app.add_option("--sample-episodes", sample_episodes,
-                 "Also show the mean return of this many sampled episodes of each policy "
-                 "(0: none)")
-      ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
-  app.add_option("--sample-seed", sample_seed, "Seed of the sampled episodes")
-      ->capture_default_str();
+  AddEvalOptions(&app, &flags);
   if (auto exit_code = cli::Parse(&app, argc, argv)) return *exit_code;
+  if (flags.checkpoint.empty() == flags.policy.empty()) {
+    std::cerr << argv[0] << ": error: --checkpoint, --policy: required one of them\n";
+    return cli::kExitUsage;
+  }
+  if (!flags.policy.empty() && !(flags.gamma > 0.0)) {
+    std::cerr << argv[0] << ": error: --gamma: required a number in (0, 1], got "
+              << ShortNumber(flags.gamma) << "\n";
+    return cli::kExitUsage;
+  }
   cli::PrintEffectiveOptions(app, quiet);
 
-  Result<Checkpoint> checkpoint = LoadCheckpoint(checkpoint_path);
-  if (!checkpoint.ok()) {
-    std::cerr << argv[0] << ": error: " << checkpoint.status().message() << "\n";
-    return cli::kExitFailure;
+  Result<ScoredPolicy> scored = flags.checkpoint.empty() ? LoadPolicyFile(flags.policy, flags.gamma)
+                                                         : LoadCheckpointPolicy(flags.checkpoint);
+  if (!scored.ok()) {
+    std::cerr << argv[0] << ": error: " << scored.status().message() << "\n";
+    return flags.policy.empty() ? cli::kExitFailure : cli::kExitUsage;
   }
-
-  // One state per forward pass, as the agent acts: a batched product may round the last
-  // bits differently, and the scores should not depend on a batch size.
-  const std::unique_ptr<ActorCriticNet> net = NetworkFromCheckpoint(*checkpoint);
-  const NetworkPolicies policies = ComputePolicies(net.get(), checkpoint->masking);
-  const ExactScorer scorer(checkpoint->game, checkpoint->gamma);
-  const PolicyScore greedy = scorer.ScoreDeterministic(policies.greedy);
-  const PolicyScore stochastic = scorer.ScoreStochastic(policies.probabilities);
-  double sampled_greedy = 0.0;
-  double sampled_stochastic = 0.0;
-  if (sample_episodes > 0) {
-    sampled_greedy = SampledMeanReturn(checkpoint->game, policies, SampledPolicy::kGreedy,
-                                       sample_episodes, sample_seed);
-    sampled_stochastic = SampledMeanReturn(checkpoint->game, policies, SampledPolicy::kStochastic,
-                                           sample_episodes, sample_seed);
-  }
-
-  if (json) {
-    nlohmann::ordered_json report;
-    report["algorithm"] = AlgorithmName(checkpoint->algorithm);
-    report["game"] = GameName(checkpoint->game.game);
-    report["game_config"] = checkpoint->game.Describe();
-    report["gamma"] = checkpoint->gamma;
-    report["seed"] = checkpoint->seed;
-    report["score"] = greedy.score;
-    report["optimal_score"] = greedy.optimal_score;
-    report["gap"] = greedy.gap;
-    report["optimal_action_share"] = greedy.optimal_action_share;
-    report["solved"] = greedy.solved;
-    report["stochastic_score"] = stochastic.score;
-    report["stochastic_gap"] = stochastic.gap;
-    report["stochastic_optimal_action_share"] = stochastic.optimal_action_share;
-    report["masking"] = MaskingName(checkpoint->masking);
-    report["network"] = checkpoint->shape.Describe();
-    report["weight_version"] = checkpoint->weight_version;
-    report["env_steps"] = checkpoint->counters.env_steps;
-    report["updates"] = checkpoint->counters.updates;
-    report["trained_seconds"] = checkpoint->counters.seconds;
-    if (sample_episodes > 0) {
-      report["sampled_episodes"] = sample_episodes;
-      report["sampled_greedy_mean_return"] = sampled_greedy;
-      report["sampled_stochastic_mean_return"] = sampled_stochastic;
-    }
-    report["checkpoint"] = checkpoint_path;
-    std::cout << report.dump() << "\n";
+  if (flags.rainy) scored->game.move_success_probability = *flags.rainy;
+  const PolicyScores scores = ScorePolicy(*scored, flags.sample_episodes, flags.sample_seed);
+  if (flags.json) {
+    WriteJson(flags, *scored, scores);
   } else {
-    const Checkpoint& c = *checkpoint;
-    std::cout << "checkpoint " << checkpoint_path << "\n"
-              << "  trained:    " << AlgorithmName(c.algorithm) << " on " << c.game.Describe()
-              << "; gamma " << c.gamma << ", seed " << c.seed << "\n"
-              << "  network:    " << c.shape.Describe() << ", masking " << MaskingName(c.masking)
-              << "\n"
-              << "  progress:   weight version " << c.weight_version << ", " << c.counters.env_steps
-              << " env steps, " << c.counters.updates << " updates, "
-              << Fixed(c.counters.seconds, 2) << " s\n"
-              << "exact scores (optimal " << Fixed(greedy.optimal_score, 4) << ")\n"
-              << "  greedy:     score " << Fixed(greedy.score, 4) << ", gap "
-              << Fixed(greedy.gap, 4) << ", optimal actions "
-              << Percent(greedy.optimal_action_share) << ", "
-              << (greedy.solved ? "solved" : "not solved") << "\n"
-              << "  stochastic: score " << Fixed(stochastic.score, 4) << ", gap "
-              << Fixed(stochastic.gap, 4) << ", optimal actions "
-              << Percent(stochastic.optimal_action_share) << "\n";
-    if (sample_episodes > 0) {
-      std::cout << "sampled mean return over " << sample_episodes << " episodes (seed "
-                << sample_seed << "): greedy " << Fixed(sampled_greedy, 3) << ", stochastic "
-                << Fixed(sampled_stochastic, 3) << "\n";
-    }
+    WriteText(flags, *scored, scores);
   }
   std::cout.flush();
   return std::cout ? cli::kExitOk : cli::kExitFailure;

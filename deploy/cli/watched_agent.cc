@@ -39,17 +39,11 @@ Result<Watched> FromCheckpoint(const std::string& path) {
 }
 
 Result<Watched> FromPolicyCsv(const std::string& path) {
-  Result<int> rows = CountPolicyRows(path);
-  if (!rows.ok()) return rows.status();
+  Result<GamePolicyTable> read = ReadGamePolicyTable(path);
+  if (!read.ok()) return read.status();
   Watched watched;
-  if (*rows != kClassicStates && *rows != 3 * kClassicStates) {
-    return Status::InvalidArgument(path + ": required one row per state of a game (500: classic, " +
-                                   "1500: three), got " + std::to_string(*rows));
-  }
-  watched.game.game = *rows == kClassicStates ? Game::kClassic : Game::kThreePassengers;
-  Result<PolicyTable> table = ReadPolicyTable(path, *rows);
-  if (!table.ok()) return table.status();
-  auto policy = std::make_shared<PolicyTable>(std::move(*table));
+  watched.game.game = read->game;
+  auto policy = std::make_shared<PolicyTable>(std::move(read->table));
   watched.description = "tabular policy " + path;
   watched.agent = [policy](int state) {
     StateView view;

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -347,6 +348,106 @@ TEST_F(CliEvalTest, WatchRunsSeveralStochasticEpisodesToTheirEnd) {
   EXPECT_THAT(run.out, HasSubstr("episode 1: return "));
   EXPECT_THAT(run.out, HasSubstr("episode 2: return "));
   EXPECT_THAT(run.out, HasSubstr("mean return over 2 episodes: "));
+}
+
+// ---- a tabular policy and another rain ----------------------------------------------
+
+// Both programs score with learner/exact_score.h, but in their own process and after their
+// own reading of the file; 1e-9 (absolute, on scores of size ~10-300) leaves room for a
+// different summation order and nothing else.
+constexpr double kSameScore = 1e-9;
+
+TEST_F(CliEvalTest, TabularPolicyScoresAsSolveScoresIt) {
+  // A short Q-learning budget leaves a policy that is far from optimal, so the scores say
+  // something about this policy and not only about the optimum.
+  const std::string policy = (folder_ / "q.csv").string();
+  const ProgramResult solved =
+      RunTaxi({"solve", "--algo", "q-learning", "--game", "classic", "--max-steps", "20000",
+               "--keep-going", "--out", policy, "--json", "--quiet"});
+  ASSERT_EQ(solved.exit_code, 0) << solved.err;
+  ASSERT_GT(JsonDouble(solved.out, "gap"), 1.0) << solved.out;
+
+  const ProgramResult dry = RunTaxi({"eval", "--policy", policy, "--json", "--quiet"});
+  ASSERT_EQ(dry.exit_code, 0) << dry.err;
+  EXPECT_EQ(JsonValue(dry.out, "algorithm"), "tabular");
+  EXPECT_EQ(JsonValue(dry.out, "game"), "classic");
+  EXPECT_EQ(JsonValue(dry.out, "policy"), policy);
+  for (const char* key : {"score", "optimal_score", "gap", "optimal_action_share"}) {
+    EXPECT_NEAR(JsonDouble(dry.out, key), JsonDouble(solved.out, key), kSameScore) << key;
+  }
+  EXPECT_EQ(JsonValue(dry.out, "solved"), "false");
+  EXPECT_EQ(JsonValue(dry.out, "stochastic_score"), "") << "a tabular policy is deterministic";
+
+  // In the rain: as `taxi solve` evaluates the same file on the rainy game.
+  const ProgramResult evaluated =
+      RunTaxi({"solve", "--algo", "direct-evaluation", "--policy", policy, "--game", "classic",
+               "--rainy", "0.8", "--episodes", "10", "--json", "--quiet"});
+  ASSERT_EQ(evaluated.exit_code, 0) << evaluated.err;
+  const ProgramResult rainy =
+      RunTaxi({"eval", "--policy", policy, "--rainy", "0.8", "--json", "--quiet"});
+  ASSERT_EQ(rainy.exit_code, 0) << rainy.err;
+  EXPECT_THAT(JsonValue(rainy.out, "game_config"), HasSubstr("rainy p=0.8"));
+  EXPECT_DOUBLE_EQ(JsonDouble(rainy.out, "rainy"), 0.8);
+  for (const char* key : {"score", "optimal_score", "gap", "optimal_action_share"}) {
+    EXPECT_NEAR(JsonDouble(rainy.out, key), JsonDouble(evaluated.out, key), kSameScore) << key;
+  }
+  EXPECT_GT(std::abs(JsonDouble(rainy.out, "optimal_score") - JsonDouble(dry.out, "optimal_score")),
+            1.0)
+      << "the rain changes the game";
+
+  const ProgramResult text = RunTaxi({"eval", "--policy", policy, "--rainy", "0.8"});
+  ASSERT_EQ(text.exit_code, 0) << text.err;
+  EXPECT_THAT(text.out, HasSubstr("tabular policy " + policy));
+  EXPECT_THAT(text.out, HasSubstr("scored on:  classic, rainy p=0.8"));
+  EXPECT_THAT(text.out, HasSubstr("not solved (needs gap < 0.01)"));
+}
+
+TEST_F(CliEvalTest, RainyScoresACheckpointInAnotherRainAndSaysWhereItWasTrained) {
+  GameConfig dry;
+  dry.game = Game::kClassic;
+  const Checkpoint checkpoint =
+      PolicyCheckpoint(dry, OptimalActions(ExactScorer(dry, 0.99)), 20.0f);
+  const std::string path = Save(checkpoint, "dry.ckpt");
+  GameConfig rain = dry;
+  rain.move_success_probability = 0.7;
+  ActorCriticNet net(checkpoint.shape, 1);
+  net.SetParameters(std::span<const float>(checkpoint.weights.data(), checkpoint.weights.size()));
+  const NetworkPolicies policies = ComputePolicies(&net, checkpoint.masking);
+  const ExactScorer scorer(rain, checkpoint.gamma);
+  const PolicyScore greedy = scorer.ScoreDeterministic(policies.greedy);
+  const PolicyScore stochastic = scorer.ScoreStochastic(policies.probabilities);
+
+  const ProgramResult run =
+      RunTaxi({"eval", "--checkpoint", path, "--rainy", "0.7", "--json", "--quiet"});
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_NEAR(JsonDouble(run.out, "score"), greedy.score, kSameScore);
+  EXPECT_NEAR(JsonDouble(run.out, "optimal_score"), greedy.optimal_score, kSameScore);
+  EXPECT_NEAR(JsonDouble(run.out, "stochastic_score"), stochastic.score, kSameScore);
+  EXPECT_THAT(JsonValue(run.out, "game_config"), HasSubstr("rainy p=0.7"));
+  EXPECT_THAT(JsonValue(run.out, "trained_game_config"), HasSubstr("dry roads"));
+
+  const ProgramResult text = RunTaxi({"eval", "--checkpoint", path, "--rainy", "0.7"});
+  ASSERT_EQ(text.exit_code, 0) << text.err;
+  EXPECT_THAT(text.out, HasSubstr("scored on:  classic, rainy p=0.7"));
+  EXPECT_THAT(text.out, HasSubstr("(--rainy; trained on classic, dry roads"));
+  const ProgramResult own = RunTaxi({"eval", "--checkpoint", path});
+  EXPECT_THAT(own.out, HasSubstr("(as trained)"));
+}
+
+TEST_F(CliEvalTest, NeedsExactlyOnePolicyAndAPolicyFileOfAGame) {
+  const std::string checkpoint = Save(InitializedCheckpoint(Game::kClassic), "run.ckpt");
+  const std::string policy = (folder_ / "short.csv").string();
+  std::ofstream(policy) << "state,action\n0,1\n1,2\n";
+  ProgramResult run = RunTaxi({"eval", "--checkpoint", checkpoint, "--policy", policy});
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_THAT(run.err, HasSubstr("excludes"));
+  run = RunTaxi({"eval", "--policy", policy});
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_THAT(run.err, HasSubstr("required one row per state of a game"));
+  EXPECT_EQ(run.out, "");
+  run = RunTaxi({"eval", "--checkpoint", checkpoint, "--rainy", "1.5"});
+  EXPECT_EQ(run.exit_code, 2);
+  EXPECT_THAT(run.err, HasSubstr("--rainy"));
 }
 
 }  // namespace
