@@ -9,15 +9,179 @@
 #include <string_view>
 
 #include "common/config_file.h"
+#include "common/format.h"
+#include "common/suggest.h"
 
 extern char** environ;
 
-#include "common/format.h"
-
 namespace taxirl::cli {
 
+namespace {
+
+std::string Joined(const std::vector<std::string>& names, const std::string& separator) {
+  std::string out;
+  for (const std::string& name : names) out += (out.empty() ? "" : separator) + name;
+  return out;
+}
+
+// --help as people read it: each option with a short value name ("--gamma X", "--game
+// {classic,three}", "--time-limit N in [1, 1000000]") instead of CLI11's type names and
+// per-option environment names, the default and any exclusion after the description, and
+// descriptions wrapped beside the names.
+class HelpFormatter : public CLI::Formatter {
+ public:
+  std::string make_option(const CLI::Option* option, bool is_positional) const override {
+    std::vector<std::string> notes;
+    if (!option->get_default_str().empty() && option->get_type_size() != 0) {
+      notes.push_back("default " + option->get_default_str());
+    }
+    for (const CLI::Option* other : option->get_excludes()) {
+      notes.push_back("not with " + other->get_name());
+    }
+    std::string description = make_option_desc(option);
+    if (option->get_required()) description = "Required. " + description;
+    if (!notes.empty()) description += " (" + Joined(notes, "; ") + ")";
+    return Wrapped("  " + make_option_name(option, is_positional) + make_option_opts(option),
+                   kNameColumn, description);
+  }
+
+  // As CLI11's, with one blank line between groups (CLI11 puts two); no subcommands here.
+  std::string make_help(const CLI::App* app, std::string name,
+                        CLI::AppFormatMode mode) const override {
+    return make_description(app) + make_usage(app, name) + make_positionals(app) +
+           Groups(app, mode) + "\n" + make_footer(app);
+  }
+
+  std::string Groups(const CLI::App* app, CLI::AppFormatMode mode) const {
+    std::string out;
+    for (const std::string& group : app->get_groups()) {
+      const std::vector<const CLI::Option*> options =
+          app->get_options([&](const CLI::Option* option) {
+            return option->get_group() == group && option->nonpositional() &&
+                   (mode != CLI::AppFormatMode::Sub ||
+                    (option != app->get_help_ptr() && option != app->get_help_all_ptr()));
+          });
+      if (!group.empty() && !options.empty()) out += make_group(group, false, options);
+    }
+    return out;
+  }
+
+  std::string make_footer(const CLI::App* app) const override {
+    return app->get_footer().empty() ? "" : Wrapped("", 0, app->get_footer());
+  }
+
+  std::string make_option_opts(const CLI::Option* option) const override {
+    if (!option->get_option_text().empty()) return " " + option->get_option_text();
+    if (option->get_type_size() == 0) return "";
+    std::string value = " " + ValueName(option->get_type_name());
+    if (option->get_expected_max() == CLI::detail::expected_max_vector_size) value += ",...";
+    return value;
+  }
+
+ private:
+  static constexpr size_t kNameColumn = 34;
+  static constexpr size_t kWidth = 100;
+
+  // CLI11's "FLOAT:FLOAT in [0 - 1]" as "X in [0, 1]"; a set of choices as itself; a
+  // type name an option set itself ("P|off") as is.
+  static std::string ValueName(const std::string& type_name) {
+    const size_t colon = type_name.find(':');
+    const std::string type = type_name.substr(0, colon);
+    const std::string checks = colon == std::string::npos ? "" : type_name.substr(colon + 1);
+    std::string name;
+    if (type == "INT" || type == "UINT") {
+      name = "N";
+    } else if (type == "FLOAT") {
+      name = "X";
+    } else if (type == "TEXT") {
+      name = "VALUE";
+    } else {
+      return type;
+    }
+    if (!checks.empty() && checks.front() == '{') return checks;
+    if (const size_t range = checks.find(" in ["); range != std::string::npos) {
+      std::string bounds = checks.substr(range);
+      if (const size_t dash = bounds.find(" - "); dash != std::string::npos) {
+        bounds.replace(dash, 3, ", ");
+      }
+      return name + bounds;
+    }
+    if (checks == "POSITIVE") return name + " > 0";
+    if (checks == "NONNEGATIVE") return name + " >= 0";
+    return name;
+  }
+
+  // `left`, then `text` from column `indent` on, wrapped at kWidth.
+  static std::string Wrapped(const std::string& left, size_t indent, const std::string& text) {
+    std::string out = left;
+    size_t column = left.size();
+    if (column > 0 && column + 1 > indent) {
+      out += "\n";
+      column = 0;
+    }
+    out += std::string(indent - column, ' ');
+    column = indent;
+    size_t start = 0;
+    while (start < text.size()) {
+      size_t end = text.find(' ', start);
+      if (end == std::string::npos) end = text.size();
+      const std::string word = text.substr(start, end - start);
+      if (column > indent && column + 1 + word.size() > kWidth) {
+        out += "\n" + std::string(indent, ' ');
+        column = indent;
+      } else if (column > indent) {
+        out += ' ';
+        ++column;
+      }
+      out += word;
+      column += word.size();
+      start = end + 1;
+    }
+    return out + "\n";
+  }
+};
+
+bool EqualIgnoringCase(std::string_view a, std::string_view b) {
+  return a.size() == b.size() && std::equal(a.begin(), a.end(), b.begin(), [](char x, char y) {
+           return std::tolower(static_cast<unsigned char>(x)) ==
+                  std::tolower(static_cast<unsigned char>(y));
+         });
+}
+
+}  // namespace
+
+HelpGroup::HelpGroup(CLI::App* app, const std::string& group)
+    : app_(app), previous_(app->option_defaults()->get_group()) {
+  app_->option_defaults()->group(group);
+}
+
+HelpGroup::~HelpGroup() { app_->option_defaults()->group(previous_); }
+
+CLI::Validator ChoiceOf(std::vector<std::string> names) {
+  const std::string set = "{" + Joined(names, ",") + "}";
+  return CLI::Validator(
+      [names = std::move(names)](std::string& given) -> std::string {
+        for (const std::string& name : names) {
+          if (EqualIgnoringCase(given, name)) {
+            given = name;
+            return "";
+          }
+        }
+        const std::string near = ClosestName(given, names);
+        return "required one of " + Joined(names, ", ") + ", got '" + PrintableExcerpt(given) +
+               "'" + (near.empty() ? "" : " (did you mean '" + near + "'?)");
+      },
+      set);
+}
+
 void AddStandardOptions(CLI::App* app, bool* quiet) {
-  app->set_config("--config", "", "Read options from FILE: one `option = value` per line");
+  app->formatter(std::make_shared<HelpFormatter>());
+  app->footer(
+      "Every option can also be given in a --config file (one `option = value` per line, as "
+      "--print-config prints them) or as an environment variable TAXIRL_<OPTION> (upper case, "
+      "- as _: TAXIRL_MAX_STEPS=100000). Choices may be written in any case.");
+  app->set_config("--config", "", "Read options from FILE: one `option = value` per line")
+      ->type_name("FILE");
   app->add_flag("--quiet", *quiet, "Do not print the options summary at start");
   // Read back by its count in Parse(); not a config key itself.
   app->add_flag_callback(
@@ -27,6 +191,7 @@ void AddStandardOptions(CLI::App* app, bool* quiet) {
 }
 
 void AddGameOptions(CLI::App* app, GameConfig* config) {
+  const HelpGroup group(app, kGameGroup);
   // Enumerations are parsed from their names, so the effective options print names and
   // can be read back as a config file.
   AddChoiceOption(app, "--game", {{"classic", Game::kClassic}, {"three", Game::kThreePassengers}},
@@ -38,8 +203,8 @@ void AddGameOptions(CLI::App* app, GameConfig* config) {
            config->move_success_probability = value == "off" ? 1.0 : std::stod(value);
          },
          "Rainy roads: a move goes the intended way with probability P (Gymnasium's is "
-         "0.8); off by default")
-      ->check(CLI::IsMember({"off"}) | CLI::Range(0.0, 1.0))
+         "0.8)")
+      ->transform(ChoiceOf({"off"}) | CLI::Range(0.0, 1.0))
       ->type_name("P|off")
       ->default_str(config->rainy() ? ShortNumber(config->move_success_probability) : "off");
   app->add_option("--step-reward", config->rewards.step, "Reward of every ordinary step")
@@ -94,6 +259,25 @@ std::string EnvironmentSource(const CLI::App& app, const CLI::ParseError& error,
     if (value != nullptr && message.rfind(flag + ":", 0) == 0 && !on_command_line(flag)) {
       return " (from " + variable + "=" + value + ")";
     }
+  }
+  return "";
+}
+
+// " (did you mean --gamma?)" for the first long option on the command line that `app`
+// does not have, when one of its options is near; CLI11 only says it was not expected.
+std::string UnknownOptionSuggestion(const CLI::App& app, int argc, const char* const* argv) {
+  std::vector<std::string> known;
+  for (const CLI::Option* option : app.get_options()) {
+    for (const std::string& name : option->get_lnames()) known.push_back("--" + name);
+  }
+  for (int i = 1; i < argc; ++i) {
+    const std::string_view arg = argv[i];
+    if (arg == "--") break;
+    if (arg.rfind("--", 0) != 0) continue;
+    const std::string flag(arg.substr(0, arg.find('=')));
+    if (std::find(known.begin(), known.end(), flag) != known.end()) continue;
+    const std::string near = ClosestName(flag, known);
+    if (!near.empty()) return " (did you mean " + near + "?)";
   }
   return "";
 }
@@ -213,6 +397,11 @@ std::optional<int> Parse(CLI::App* app, int argc, const char* const* argv) {
   } catch (const CLI::CallForAllHelp&) {
     std::cout << app->help("", CLI::AppFormatMode::All);
     return kExitOk;
+  } catch (const CLI::ExtrasError& error) {
+    std::cerr << app->get_name() << ": error: " << error.what()
+              << UnknownOptionSuggestion(*app, argc, argv) << "\n"
+              << "Run '" << app->get_name() << " --help' for the options and what they accept.\n";
+    return kExitUsage;
   } catch (const CLI::ParseError& error) {
     std::cerr << app->get_name() << ": error: " << ShortenHugeNumbers(error.what())
               << EnvironmentSource(*app, error, argc, argv) << "\n"

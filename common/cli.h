@@ -1,4 +1,4 @@
-// Command-line conventions shared by `taxi`, `taxi-learner` and `taxi-worker` (SPEC 7).
+// Command-line conventions shared by `taxi`, `taxi-learner` and `taxi-worker`.
 //
 // Every option reads, in increasing priority, its default, a config file (`--config FILE`,
 // `key = value` lines named as the long option), the environment variable
@@ -21,15 +21,44 @@ inline constexpr int kExitOk = 0;
 inline constexpr int kExitFailure = 1;
 inline constexpr int kExitUsage = 2;
 
-// Adds --config and --quiet. Call first.
+// Adds --config, --quiet, --print-config and --help, and the help's layout: options under
+// their group's heading, values shown short ("--gamma X (default 0.99)", "--game
+// {classic,three}"), and a footer on the config file and the TAXIRL_* variables. Call first.
 void AddStandardOptions(CLI::App* app, bool* quiet);
 
 // --game classic|three, --rainy P, --step-reward, --delivery-reward, --illegal-reward,
-// --time-limit.
+// --time-limit, under the heading kGameGroup.
 void AddGameOptions(CLI::App* app, GameConfig* config);
 
-// Adds an option that takes one of `choices` by name, stores the matching value and shows
-// the current value's name as its default.
+// The headings --help lists options under, in this order after the standard options.
+inline constexpr char kGameGroup[] = "Game";
+inline constexpr char kNetworkGroup[] = "Network";
+inline constexpr char kLearningRuleGroup[] = "Learning rule";
+inline constexpr char kRunGroup[] = "Run";
+inline constexpr char kServiceGroup[] = "Service";
+inline constexpr char kOutputGroup[] = "Output";
+
+// While it lives, the options added to `app` are listed under `group` in --help; then the
+// heading in use before it applies again. Scopes nest.
+class HelpGroup {
+ public:
+  HelpGroup(CLI::App* app, const std::string& group);
+  ~HelpGroup();
+  HelpGroup(const HelpGroup&) = delete;
+  HelpGroup& operator=(const HelpGroup&) = delete;
+
+ private:
+  CLI::App* app_;
+  std::string previous_;
+};
+
+// A transform that accepts one of `names` in any case and passes it on as written in
+// `names` ("Classic" -> "classic"); anything else is "required one of classic, three, got
+// 'four'", with "(did you mean 'three'?)" when a name is near. Its help text is the set.
+CLI::Validator ChoiceOf(std::vector<std::string> names);
+
+// Adds an option that takes one of `choices` by name (ChoiceOf: in any case), stores the
+// matching value and shows the current value's name as its default.
 template <typename T>
 CLI::Option* AddChoiceOption(CLI::App* app, const std::string& name,
                              const std::vector<std::pair<std::string, T>>& choices, T* value,
@@ -49,7 +78,7 @@ CLI::Option* AddChoiceOption(CLI::App* app, const std::string& name,
             }
           },
           description)
-      ->check(CLI::IsMember(names))
+      ->transform(ChoiceOf(std::move(names)))
       ->default_str(default_name);
 }
 

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "common/file_system.h"
+#include "common/suggest.h"
 
 namespace taxirl {
 namespace {
@@ -21,33 +22,9 @@ bool IsKeyCharacter(char c) {
          c == '_';
 }
 
-// Levenshtein distance, capped: only "is it within 2" matters for a suggestion.
-size_t EditDistance(std::string_view a, std::string_view b) {
-  std::vector<size_t> row(b.size() + 1);
-  for (size_t j = 0; j <= b.size(); ++j) row[j] = j;
-  for (size_t i = 1; i <= a.size(); ++i) {
-    size_t diagonal = row[0];
-    row[0] = i;
-    for (size_t j = 1; j <= b.size(); ++j) {
-      const size_t above = row[j];
-      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
-      diagonal = above;
-    }
-  }
-  return row[b.size()];
-}
-
 std::string Suggestion(std::string_view key, const std::set<std::string>& known_options) {
-  std::string best;
-  size_t best_distance = 3;  // suggest only within 2 edits
-  for (const std::string& option : known_options) {
-    if (key.size() > option.size() + 2 || option.size() > key.size() + 2) continue;
-    const size_t distance = EditDistance(key, option);
-    if (distance < best_distance) {
-      best_distance = distance;
-      best = option;
-    }
-  }
+  const std::vector<std::string> known(known_options.begin(), known_options.end());
+  const std::string best = ClosestName(key, known);
   return best.empty() ? "" : " (did you mean '" + best + "'?)";
 }
 

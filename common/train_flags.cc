@@ -1,20 +1,24 @@
 #include "common/train_flags.h"
 
+#include <optional>
+
 #include "common/cli.h"
 
 namespace taxirl {
 
 void AddTrainOptions(CLI::App* app, TrainOptions* o) {
+  cli::AddGameOptions(app, &o->game);
+  // Each emplace ends the heading before it; the last ends with the function.
+  std::optional<cli::HelpGroup> group;
+  group.emplace(app, cli::kLearningRuleGroup);
   cli::AddChoiceOption(
       app, "--algo", {{"a3c", Algorithm::kA3c}, {"a2c", Algorithm::kA2c}, {"vpg", Algorithm::kVpg}},
       &o->algorithm,
       "a3c: n-step actor-critic, asynchronous; a2c: the same, synchronous over "
       "--a2c-envs environments; vpg: REINFORCE over whole episodes");
-  cli::AddGameOptions(app, &o->game);
   app->add_option("--gamma", o->gamma, "Discount of the returns, in (0, 1)")->capture_default_str();
-  app->add_option("--seed", o->seed, "Seed of every random stream of the run")
-      ->capture_default_str();
 
+  group.emplace(app, cli::kNetworkGroup);
   cli::AddChoiceOption(app, "--encoding",
                        {{"features", Encoding::kFeatures}, {"onehot", Encoding::kOneHot}},
                        &o->encoding,
@@ -27,6 +31,7 @@ void AddTrainOptions(CLI::App* app, TrainOptions* o) {
                        {{"relu", Activation::kRelu}, {"tanh", Activation::kTanh}}, &o->activation,
                        "Nonlinearity of the hidden layers");
 
+  group.emplace(app, cli::kLearningRuleGroup);
   cli::AddChoiceOption(app, "--optimizer",
                        {{"rmsprop", OptimizerKind::kRmsProp},
                         {"adam", OptimizerKind::kAdam},
@@ -70,6 +75,9 @@ void AddTrainOptions(CLI::App* app, TrainOptions* o) {
   cli::AddChoiceOption(app, "--masking", {{"on", Masking::kOn}, {"off", Masking::kOff}},
                        &o->masking, "Invalid-action masking in acting, loss and the greedy policy");
 
+  group.emplace(app, cli::kRunGroup);
+  app->add_option("--seed", o->seed, "Seed of every random stream of the run")
+      ->capture_default_str();
   app->add_option("--max-steps", o->max_steps, "Stop after this many env steps (0: no limit)")
       ->capture_default_str();
   app->add_option("--max-seconds", o->max_seconds, "Stop after this wall time (0: no limit)")
@@ -80,6 +88,7 @@ void AddTrainOptions(CLI::App* app, TrainOptions* o) {
   cli::AddChoiceOption(app, "--stop-when-solved",
                        {{"yes", StopWhenSolved::kYes}, {"no", StopWhenSolved::kNo}},
                        &o->stop_when_solved, "Stop at the first exact check with gap < 0.01");
+  group.emplace(app, cli::kServiceGroup);
   app->add_option("--max-staleness", o->max_staleness,
                   "Distributed: reject gradients more than this many versions old")
       ->capture_default_str();
@@ -90,6 +99,7 @@ void AddTrainOptions(CLI::App* app, TrainOptions* o) {
                   "Distributed: send a worker fresh weights only when its copy is more than "
                   "this many versions old")
       ->capture_default_str();
+  group.emplace(app, cli::kOutputGroup);
   app->add_option("--checkpoint", o->checkpoint, "Save the final model to this file")
       ->capture_default_str();
 }

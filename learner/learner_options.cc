@@ -1,6 +1,9 @@
 #include "learner/learner_options.h"
 
+#include <optional>
 #include <string>
+
+#include "common/cli.h"
 
 namespace taxirl {
 
@@ -29,6 +32,8 @@ Status LearnerOptions::Validate() const {
 }
 
 void AddLearnerOptions(CLI::App* app, LearnerOptions* options) {
+  std::optional<cli::HelpGroup> group;
+  group.emplace(app, cli::kServiceGroup);
   app->add_option("--bind", options->bind,
                   "Endpoint to listen on: tcp://HOST:PORT (PORT * picks a free one), ipc://PATH")
       ->capture_default_str();
@@ -42,6 +47,22 @@ void AddLearnerOptions(CLI::App* app, LearnerOptions* options) {
                   "Missed heartbeats after which a worker is forgotten")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
+  app->add_option("--curve-key", options->curve_key,
+                  "CURVE key pair of the learner (taxi keygen); turns encryption on");
+  app->add_option("--curve-allowed", options->curve_allowed,
+                  "File of the worker public keys let in (their .pub files, concatenated)");
+  app->add_option("--workers", options->launched_workers,
+                  "Workers the run is launched with (reported)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  app->add_option_function<int64_t>(
+         "--a2c-deadline-ms",
+         [options](int64_t ms) { options->a2c_step_deadline = std::chrono::milliseconds(ms); },
+         "a2c: milliseconds a synchronous step waits for every live worker")
+      ->check(CLI::PositiveNumber)
+      ->default_str(std::to_string(options->a2c_step_deadline.count()));
+
+  group.emplace(app, cli::kOutputGroup);
   app->add_option("--checkpoint-interval", options->checkpoint_interval_seconds,
                   "Seconds between checkpoints while training (0: only at the end)")
       ->check(CLI::NonNegativeNumber)
@@ -52,24 +73,10 @@ void AddLearnerOptions(CLI::App* app, LearnerOptions* options) {
   app->add_flag("--resume", options->resume, "Continue the run from its checkpoint if it has one");
   app->add_option("--metrics", options->metrics,
                   "File for one JSON line per exact check (default: metrics.jsonl of the run)");
-  app->add_option("--curve-key", options->curve_key,
-                  "CURVE key pair of the learner (taxi keygen); turns encryption on");
-  app->add_option("--curve-allowed", options->curve_allowed,
-                  "File of the worker public keys let in (their .pub files, concatenated)");
-  app->add_option("--workers", options->launched_workers,
-                  "Workers the run is launched with (reported)")
-      ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
   app->add_option("--progress-interval", options->progress_seconds,
                   "Seconds between progress lines on stderr (0: none)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
-  app->add_option_function<int64_t>(
-         "--a2c-deadline-ms",
-         [options](int64_t ms) { options->a2c_step_deadline = std::chrono::milliseconds(ms); },
-         "a2c: milliseconds a synchronous step waits for every live worker")
-      ->check(CLI::PositiveNumber)
-      ->default_str(std::to_string(options->a2c_step_deadline.count()));
 }
 
 }  // namespace taxirl

@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <optional>
 
 #include "common/checkpoint.h"
 #include "common/cli.h"
@@ -40,18 +41,22 @@ int main(int argc, char** argv) {
   cli::AddStandardOptions(&app, &quiet);
   AddTrainOptions(&app, &options);
   AddLearnerOptions(&app, &learner);
-  app.add_flag("--insecure", insecure,
-               "Allow a plain (unauthenticated, unencrypted) bind to a non-loopback address");
+  std::optional<cli::HelpGroup> group;
+  group.emplace(&app, cli::kOutputGroup);
   app.add_flag("--force", force, "Overwrite an existing --checkpoint file (without --resume)");
   app.add_flag("--json", json, "End with one JSON object on stdout instead of the report");
   app.add_option("--log-level", log_level, "Log level on stderr")
-      ->check(CLI::IsMember({"debug", "info", "warn", "error"}))
+      ->transform(cli::ChoiceOf({"debug", "info", "warn", "error"}))
       ->capture_default_str();
+  group.emplace(&app, cli::kServiceGroup);
+  app.add_flag("--insecure", insecure,
+               "Allow a plain (unauthenticated, unencrypted) bind to a non-loopback address");
   app.add_option("--http", http,
                  "Serve the live dashboard, /metrics and /healthz at ADDRESS:PORT (loopback, "
                  "e.g. 127.0.0.1:8080; port 0 picks a free one and logs it)");
   app.add_flag("--http-public", http_public,
                "Allow --http on a non-loopback address (needs --curve-key)");
+  group.reset();
   if (auto exit_code = cli::Parse(&app, argc, argv)) return *exit_code;
   DashboardOptions dashboard_options;
   if (!http.empty()) {

@@ -26,10 +26,13 @@ int main(int argc, char** argv) {
   WorkerOptions options;
   cli::AddStandardOptions(&app, &quiet);
   AddWorkerOptions(&app, &options);
-  app.add_flag("--json", json, "End with one JSON object of this worker's counters on stdout");
-  app.add_option("--log-level", log_level, "Log level on stderr")
-      ->check(CLI::IsMember({"debug", "info", "warn", "error"}))
-      ->capture_default_str();
+  {
+    const cli::HelpGroup output(&app, cli::kOutputGroup);
+    app.add_flag("--json", json, "End with one JSON object of this worker's counters on stdout");
+    app.add_option("--log-level", log_level, "Log level on stderr")
+        ->transform(cli::ChoiceOf({"debug", "info", "warn", "error"}))
+        ->capture_default_str();
+  }
   if (auto exit_code = cli::Parse(&app, argc, argv)) return *exit_code;
   if (Status status = options.Validate(); !status.ok()) {
     std::cerr << "taxi-worker: error: " << status.message() << "\n";

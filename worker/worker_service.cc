@@ -38,10 +38,14 @@ Status WorkerOptions::Validate() const {
 }
 
 void AddWorkerOptions(CLI::App* app, WorkerOptions* options) {
+  {
+    const cli::HelpGroup run(app, cli::kRunGroup);
+    app->add_option("--seed", options->seed, "Seed of this worker's games and actions")
+        ->capture_default_str();
+  }
+  const cli::HelpGroup service(app, cli::kServiceGroup);
   app->add_option("--connect", options->connect, "The learner's endpoint")->capture_default_str();
   app->add_option("--id", options->id, "Worker name, unique per worker (default: host and pid)");
-  app->add_option("--seed", options->seed, "Seed of this worker's games and actions")
-      ->capture_default_str();
   cli::AddChoiceOption(
       app, "--gradient-encoding",
       {{"auto", GradientEncoding::kSparseWhenSmaller}, {"dense", GradientEncoding::kDense}},

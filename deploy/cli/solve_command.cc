@@ -44,6 +44,7 @@ int Failure(const char* program, const std::string& message) {
 
 void AddRunOptions(CLI::App* app, TabularSolveOptions* options) {
   cli::AddGameOptions(app, &options->game);
+  const cli::HelpGroup group(app, "Algorithm");
   cli::AddChoiceOption(app, "--algo", TabularAlgorithmNames(), &options->algorithm,
                        "value-iteration, policy-iteration, modified-policy-iteration (on the "
                        "model); direct-evaluation, td (evaluate --policy from samples); "
@@ -87,6 +88,7 @@ void AddRunOptions(CLI::App* app, TabularSolveOptions* options) {
 }
 
 void AddSampledLearnerOptions(CLI::App* app, TabularSolveOptions* options) {
+  const cli::HelpGroup group(app, "Sampled learners (td, q-learning, sarsa, expected-sarsa)");
   app->add_option("--max-steps", options->max_steps,
                   "td and control: budget of environment steps (default 2000000)")
       ->check(CLI::PositiveNumber);
@@ -104,7 +106,7 @@ void AddSampledLearnerOptions(CLI::App* app, TabularSolveOptions* options) {
            }
          },
          "constant, linear or exponential (default constant; td: linear)")
-      ->check(CLI::IsMember({"constant", "linear", "exponential"}));
+      ->transform(cli::ChoiceOf({"constant", "linear", "exponential"}));
   app->add_option("--epsilon", options->epsilon,
                   "control: exploration rate at the start, in [0, 1]")
       ->check(CLI::Range(0.0, 1.0))
@@ -126,6 +128,7 @@ void AddSampledLearnerOptions(CLI::App* app, TabularSolveOptions* options) {
 }
 
 void AddOutputOptions(CLI::App* app, SolveOutput* output) {
+  const cli::HelpGroup group(app, cli::kOutputGroup);
   app->add_flag("--json", output->json, "Print one JSON object on stdout instead of the report");
   app->add_option("--out", output->out,
                   "Write state,row,col,passenger,destination,delivered,value,action for every "

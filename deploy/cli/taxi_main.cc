@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "common/cli.h"
+#include "common/suggest.h"
 #include "deploy/cli/commands.h"
 
 namespace {
@@ -66,7 +67,11 @@ int main(int argc, char** argv) {
       return command.run(static_cast<int>(args.size()), args.data());
     }
   }
-  std::cerr << "taxi: unknown command '" << name << "'\n\n";
+  std::vector<std::string> names;
+  for (const Command& command : kCommands) names.emplace_back(command.name);
+  const std::string near = taxirl::ClosestName(name, names);
+  std::cerr << "taxi: unknown command '" << name << "'"
+            << (near.empty() ? "" : " (did you mean '" + near + "'?)") << "\n\n";
   PrintUsage(std::cerr);
   return taxirl::cli::kExitUsage;
 }

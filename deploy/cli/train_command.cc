@@ -7,6 +7,7 @@
 
 #include <chrono>
 #include <iostream>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -71,23 +72,27 @@ int Train(int argc, const char* const* argv) {
   TrainOptions options;
   cli::AddStandardOptions(&app, &quiet);
   AddTrainOptions(&app, &options);
+  std::optional<cli::HelpGroup> group;
+  group.emplace(&app, cli::kServiceGroup);
   app.add_flag("--in-process", in_process,
                "Run the learning rule and the optimiser in this process, without sockets");
   app.add_option("--workers", workers, "Worker processes (distributed training), 1 to 256")
       ->check(CLI::Range(1, 256))
       ->capture_default_str();
-  app.add_flag("--json", json, "End with one JSON object on stdout instead of the report");
   launcher::LaunchOptions launch;
   app.add_option("--http", launch.http,
                  "Distributed: the learner serves its live dashboard at ADDRESS:PORT "
                  "(loopback, e.g. 127.0.0.1:8080; port 0 picks a free one)");
   app.add_flag("--http-public", launch.http_public,
                "Allow --http on a non-loopback address (needs the learner's CURVE)");
+  group.emplace(&app, cli::kOutputGroup);
+  app.add_flag("--json", json, "End with one JSON object on stdout instead of the report");
   app.add_option("--run-dir", run_dir,
                  "Folder of the run: config, checkpoint, metrics.jsonl, report.json "
                  "(default: runs/<algorithm>-<game>-seed<S>-<UTC time>)");
   app.add_option("--resume", resume, "Continue the run in this folder (with its config)")
       ->excludes("--run-dir");
+  group.reset();
   const std::vector<std::string> args = WithResumedConfig(argc, argv);
   std::vector<const char*> arg_pointers;
   for (const std::string& arg : args) arg_pointers.push_back(arg.c_str());
