@@ -1,10 +1,9 @@
-// taxi play: a person drives the taxi in the terminal.
+// taxi play: a person drives the taxi in the terminal: the game loop and its screen. The
+// keys are play_keys.h, the terminal's size and resizes play_screen.h.
 //
 // The terminal goes to raw-ish mode (no line buffering, no echo) on the alternate screen,
 // and is put back on every way out: return, Q, end of input, and the signals that end a
 // program (SIGINT from Ctrl-C, SIGTERM, SIGHUP, SIGQUIT).
-#include <signal.h>
-#include <sys/ioctl.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -21,107 +20,14 @@
 #include "common/render.h"
 #include "common/taxi_world.h"
 #include "deploy/cli/commands.h"
+#include "deploy/cli/play_keys.h"
+#include "deploy/cli/play_screen.h"
 #include "deploy/cli/raw_terminal.h"
 
 namespace taxirl::commands {
 namespace {
 
-constexpr const char* kHelpLine =
-    "Move: arrows or w a s d   Pickup: p   Dropoff: D (shift-d) or o   New game: r   Quit: q";
 constexpr const char* kClearScreen = "\x1b[H\x1b[J";
-
-enum class Command { kNone, kMove, kPickup, kDropoff, kNewGame, kQuit };
-
-struct Key {
-  Command command = Command::kNone;
-  int action = -1;  // for kMove, kPickup and kDropoff
-};
-
-// Turns bytes into keys. Arrow keys come as ESC [ A..D (or ESC O A..D) and may be split
-// across reads, so the decoder keeps its place between bytes.
-class KeyDecoder {
- public:
-  Key Feed(unsigned char byte) {
-    if (escape_ == 1) {
-      escape_ = (byte == '[' || byte == 'O') ? 2 : 0;
-      return {};
-    }
-    if (escape_ == 2) {
-      escape_ = 0;
-      switch (byte) {
-        case 'A':
-          return {Command::kMove, kNorth};
-        case 'B':
-          return {Command::kMove, kSouth};
-        case 'C':
-          return {Command::kMove, kEast};
-        case 'D':
-          return {Command::kMove, kWest};
-        default:
-          return {};
-      }
-    }
-    switch (byte) {
-      case 0x1b:
-        escape_ = 1;
-        return {};
-      case 'w':
-      case 'W':
-        return {Command::kMove, kNorth};
-      case 's':
-      case 'S':
-        return {Command::kMove, kSouth};
-      case 'a':
-      case 'A':
-        return {Command::kMove, kWest};
-      case 'd':
-        return {Command::kMove, kEast};
-      case 'p':
-      case 'P':
-        return {Command::kPickup, kPickup};
-      case 'D':
-      case 'o':
-      case 'O':
-        return {Command::kDropoff, kDropoff};
-      case 'r':
-      case 'R':
-        return {Command::kNewGame, -1};
-      case 'q':
-      case 'Q':
-      case 0x03:
-        return {Command::kQuit, -1};  // 0x03: Ctrl-C as a byte
-      default:
-        return {};
-    }
-  }
-
- private:
-  int escape_ = 0;  // 0 none, 1 after ESC, 2 after ESC [
-};
-
-void WriteAll(const std::string& text) {
-  size_t done = 0;
-  while (done < text.size()) {
-    const ssize_t n = write(STDOUT_FILENO, text.data() + done, text.size() - done);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) return;
-    done += static_cast<size_t>(n);
-  }
-}
-
-// A shorter help line for a narrow terminal.
-constexpr std::string_view kShortHelpLine = "wasd/arrows move  p pickup  D dropoff  r new  q quit";
-// The lines a frame takes: title, score, the map and status lines, help, event, message.
-constexpr unsigned kScreenLines = 16;
-
-volatile sig_atomic_t g_resized = 0;
-void OnResize(int) { g_resized = 1; }
-
-std::optional<winsize> TerminalSize() {
-  winsize size{};
-  if (ioctl(STDOUT_FILENO, TIOCGWINSZ, &size) != 0 || size.ws_row == 0) return std::nullopt;
-  return size;
-}
 
 std::string_view DirectionName(int move) {
   switch (move) {
@@ -170,23 +76,26 @@ class Session {
     world_.Reset(seed);
   }
 
+  // Reads keys until Quit or the end of input, redrawing after each key that changes
+  // something and after each resize of the terminal.
   void Run() {
-    KeyDecoder decoder;
+    const ResizeWatch resize_watch;
+    PlayKeyDecoder decoder;
     Draw();
     unsigned char buffer[64];
     for (;;) {
-      const ssize_t n = read(STDIN_FILENO, buffer, sizeof(buffer));
-      if (n < 0 && errno == EINTR) {
-        if (g_resized) {
-          g_resized = 0;
-          Draw();
-        }
+      const ResizeWatch::Event event = resize_watch.WaitForKeys();
+      if (event == ResizeWatch::Event::kResized) {
+        Draw();
         continue;
       }
-      if (n <= 0) return;  // the terminal went away
+      if (event == ResizeWatch::Event::kClosed) return;  // the terminal went away
+      const ssize_t n = read(STDIN_FILENO, buffer, sizeof(buffer));
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) return;
       for (ssize_t i = 0; i < n; ++i) {
-        const Key key = decoder.Feed(buffer[i]);
-        if (key.command == Command::kQuit) return;
+        const PlayKey key = decoder.Feed(buffer[i]);
+        if (key.command == PlayCommand::kQuit) return;
         if (Handle(key)) Draw();
       }
     }
@@ -198,22 +107,22 @@ class Session {
 
  private:
   // Returns true when the screen must be redrawn.
-  bool Handle(const Key& key) {
+  bool Handle(const PlayKey& key) {
     switch (key.command) {
-      case Command::kNewGame:
+      case PlayCommand::kNewGame:
         world_.Reset();
         info_ = FrameInfo{};
         event_.clear();
         over_message_.clear();
         ++games_;
         return true;
-      case Command::kMove:
-      case Command::kPickup:
-      case Command::kDropoff: {
+      case PlayCommand::kMove:
+      case PlayCommand::kPickup:
+      case PlayCommand::kDropoff: {
         if (!over_message_.empty()) return false;  // the episode ended: r or q
         const TaxiState before = DecodeState(world_.state());
         const StepResult r = world_.Step(key.action);
-        event_ = key.command == Command::kMove
+        event_ = key.command == PlayCommand::kMove
                      ? DescribeMove(before, DecodeState(r.state), key.action, config_.rainy())
                      : "";
         info_.steps = world_.elapsed_steps();
@@ -230,8 +139,8 @@ class Session {
         }
         return true;
       }
-      case Command::kNone:
-      case Command::kQuit:
+      case PlayCommand::kNone:
+      case PlayCommand::kQuit:
         return false;
     }
     return false;
@@ -239,27 +148,23 @@ class Session {
 
   void Draw() const {
     std::string screen = kClearScreen;
-    const std::optional<winsize> size = TerminalSize();
+    const std::optional<ScreenSize> size = TerminalSize();
     // The board needs its lines; a smaller terminal gets a message instead of a board that
     // scrolls away.
-    if (size && (size->ws_row < kScreenLines || size->ws_col < kShortHelpLine.size())) {
-      screen += "The terminal is " + std::to_string(size->ws_col) + "x" +
-                std::to_string(size->ws_row) + "; taxi play needs " +
-                std::to_string(kShortHelpLine.size()) + "x" + std::to_string(kScreenLines) +
-                ".\nEnlarge it, or q to quit.\n";
-      WriteAll(screen);
+    if (const std::string too_small = size ? TooSmallMessage(*size) : ""; !too_small.empty()) {
+      WriteScreen(screen + too_small);
       return;
     }
-    const bool wide = !size || size->ws_col >= std::string_view(kHelpLine).size();
+    const bool wide = !size || size->columns >= std::string_view(kPlayKeysLine).size();
     screen += "taxi play: " + config_.Describe() + "\n";
     screen += "Game " + std::to_string(games_) + " (seed " + std::to_string(seed_) + ")   Score " +
               RoundedNumber(info_.total_return) + "   Steps " + std::to_string(info_.steps) +
               " of " + std::to_string(config_.time_limit) + "\n";
     screen += RenderFrame(config_.game, world_.state(), info_, color_);
-    screen += std::string(wide ? kHelpLine : kShortHelpLine) + "\n";
+    screen += std::string(wide ? kPlayKeysLine : kPlayKeysShortLine) + "\n";
     screen += event_ + "\n";
     if (!over_message_.empty()) screen += over_message_ + "\n";
-    WriteAll(screen);
+    WriteScreen(screen);
   }
 
   GameConfig config_;
@@ -277,7 +182,7 @@ class Session {
 }  // namespace
 
 int Play(int argc, const char* const* argv) {
-  CLI::App app("Drive the taxi yourself in the terminal.\n" + std::string(kHelpLine), argv[0]);
+  CLI::App app("Drive the taxi yourself in the terminal.\n" + std::string(kPlayKeysLine), argv[0]);
   bool quiet = false;
   GameConfig game;
   uint64_t seed = 0;
@@ -303,14 +208,8 @@ int Play(int argc, const char* const* argv) {
 
   Session session(game, seed, DetectColorMode(stdout));
   {
-    RawTerminal terminal;
-    struct sigaction resize {
-    }, old_resize{};
-    resize.sa_handler = OnResize;  // no SA_RESTART: the key read returns to redraw
-    sigemptyset(&resize.sa_mask);
-    sigaction(SIGWINCH, &resize, &old_resize);
+    const RawTerminal terminal;
     session.Run();
-    sigaction(SIGWINCH, &old_resize, nullptr);
   }
   std::cout << "taxi play: " << session.games() << (session.games() == 1 ? " game" : " games");
   if (session.any_finished()) std::cout << ", best score " << RoundedNumber(session.best_score());

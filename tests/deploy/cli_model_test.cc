@@ -20,6 +20,7 @@
 #include <fstream>
 #include <map>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <variant>
@@ -378,13 +379,16 @@ TEST(TaxiUsage, HelpExitsZero) {
 
 // `taxi play ...` on a fresh pseudo-terminal, as a person's terminal would run it: the
 // child is a session leader with the pty as its controlling terminal, so Ctrl-C typed
-// into it raises SIGINT. The destructor kills and reaps the child if the test did not.
+// into it raises SIGINT. `size`, when given, is the terminal's window size from the start.
+// The destructor kills and reaps the child if the test did not.
 class PlaySession {
  public:
   explicit PlaySession(const std::vector<std::string>& args,
-                       const std::vector<std::string>& extra_env = {}) {
+                       const std::vector<std::string>& extra_env = {},
+                       std::optional<winsize> size = std::nullopt) {
     primary_ = posix_openpt(O_RDWR | O_NOCTTY | O_CLOEXEC);
     if (primary_ < 0 || grantpt(primary_) != 0 || unlockpt(primary_) != 0) return;
+    if (size && ioctl(primary_, TIOCSWINSZ, &*size) != 0) return;
     const char* name = ptsname(primary_);
     if (name == nullptr) return;
     const std::string secondary_name = name;
@@ -427,6 +431,12 @@ class PlaySession {
   }
 
   bool started() const { return pid_ > 0 && primary_ >= 0; }
+
+  // A new window size; the kernel sends the game SIGWINCH, as a terminal emulator does.
+  void Resize(unsigned short rows, unsigned short columns) {
+    const winsize size{rows, columns, 0, 0};
+    ASSERT_EQ(ioctl(primary_, TIOCSWINSZ, &size), 0);
+  }
 
   void Type(const std::string& keys) {
     ASSERT_EQ(write(primary_, keys.data(), keys.size()), static_cast<ssize_t>(keys.size()));
@@ -554,6 +564,25 @@ TEST(TaxiPlay, NewGameStartsOverAndMovesAfterTheEndAreIgnored) {
   EXPECT_EQ(WEXITSTATUS(status), 0);
   EXPECT_NE(play.screen().find("taxi play: 2 games, best score -2"), std::string::npos)
       << play.screen();
+}
+
+TEST(TaxiPlay, ASmallTerminalGetsAMessageUntilEnlargedAndAWallIsSaid) {
+  PlaySession play({"--game", "classic", "--seed", "5", "--quiet"}, {"NO_COLOR=1"},
+                   winsize{10, 40, 0, 0});
+  ASSERT_TRUE(play.started());
+  ASSERT_TRUE(play.WaitFor("The terminal is 40x10; taxi play needs 52x16.")) << play.screen();
+  ASSERT_TRUE(play.WaitFor("Enlarge it, or q to quit.")) << play.screen();
+  EXPECT_EQ(play.screen().find("Steps 0 of 200"), std::string::npos) << "no board that scrolls";
+  play.Resize(40, 120);
+  ASSERT_TRUE(play.WaitFor("Steps 0 of 200")) << play.screen();
+  // Seed 5 starts the taxi at (1,2), with a wall to its west.
+  play.Type("a");
+  ASSERT_TRUE(play.WaitFor("Steps 1 of 200")) << play.screen();
+  ASSERT_TRUE(play.WaitFor("Bump! A wall is in the way west.")) << play.screen();
+  play.Type("q");
+  const int status = play.WaitForExit();
+  ASSERT_TRUE(WIFEXITED(status)) << "status " << status;
+  EXPECT_EQ(WEXITSTATUS(status), 0);
 }
 
 TEST(TaxiPlay, WithoutATerminalExitsTwoWithAClearMessage) {
