@@ -67,15 +67,8 @@ Result<pid_t> Spawn(const std::string& program, const std::vector<std::string>& 
     // The child dies with the launcher, however the launcher ends.
     prctl(PR_SET_PDEATHSIG, SIGKILL);
     if (getppid() != parent) _exit(127);
-    // Stops stay pending until the program has its handlers (it unblocks them then):
-    // an early Ctrl-C must not kill it before it can tell its workers.
-    signal(SIGINT, SIG_DFL);
-    signal(SIGTERM, SIG_DFL);
-    sigset_t stops;
-    sigemptyset(&stops);
-    sigaddset(&stops, SIGINT);
-    sigaddset(&stops, SIGTERM);
-    sigprocmask(SIG_BLOCK, &stops, nullptr);
+    // An early Ctrl-C must not kill the program before it can tell its workers.
+    BlockStopSignalsForExec();
     execv(program.c_str(), argv.data());
     std::fprintf(stderr, "taxi train: cannot run %s: %s\n", program.c_str(), std::strerror(errno));
     _exit(127);
