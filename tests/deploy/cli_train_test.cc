@@ -194,6 +194,18 @@ TEST_F(CliTrainTest, InProcessAndDistributedReportTheSameKeys) {
   }
 }
 
+TEST_F(CliTrainTest, DistributedHumanReportIsHeadedByTheLearnerAndStatesGapAndBar) {
+  const ProgramResult r =
+      Train({"--game", "classic", "--hidden", "16", "--max-steps", "3000", "--eval-interval", "20",
+             "--workers", "1", "--run-dir", Folder("learner"), "--quiet"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("taxi-learner: a3c on classic"));
+  EXPECT_THAT(r.out, HasSubstr(", distributed, "));
+  EXPECT_THAT(r.out, ::testing::Not(HasSubstr("taxi train:")));
+  EXPECT_THAT(r.out, HasSubstr("solved:         no (gap "));
+  EXPECT_THAT(r.out, HasSubstr("solved needs < 0.01"));
+}
+
 TEST_F(CliTrainTest, BadOptionsExitWithUsageStatusAndSayWhatIsAccepted) {
   ProgramResult r = Train({"--in-process", "--algo", "ppo"});
   EXPECT_EQ(r.exit_code, 2);
