@@ -14,6 +14,7 @@
 #include "common/format.h"
 #include "common/taxi_world.h"
 #include "deploy/cli/commands.h"
+#include "deploy/cli/policy_source.h"
 #include "deploy/cli/scored_policy.h"
 #include "learner/exact_score.h"
 
@@ -22,9 +23,7 @@ namespace {
 
 // Everything the command line sets.
 struct EvalFlags {
-  std::string checkpoint;
-  std::string policy;
-  std::optional<double> rainy;
+  PolicySource source;
   double gamma = 0.99;  // a policy file's; a checkpoint has its own
   bool json = false;
   int sample_episodes = 0;
@@ -32,15 +31,7 @@ struct EvalFlags {
 };
 
 void AddEvalOptions(CLI::App* app, EvalFlags* flags) {
-  CLI::Option* checkpoint =
-      app->add_option("--checkpoint", flags->checkpoint, "Checkpoint file written by taxi train");
-  CLI::Option* policy = app->add_option("--policy", flags->policy,
-                                        "Or a tabular policy: the CSV file of taxi solve --out");
-  checkpoint->excludes(policy);
-  app->add_option("--rainy", flags->rainy,
-                  "Score in this rain (probability that a move goes as intended; 1: dry) "
-                  "instead of the game it was trained on")
-      ->check(CLI::Range(0.0, 1.0));
+  AddPolicySourceOptions(app, &flags->source, "Score");
   app->add_option("--gamma", flags->gamma,
                   "With --policy: the discount of Q* for the optimal-action share (a checkpoint "
                   "uses its own)")
@@ -126,9 +117,9 @@ void WriteJson(const EvalFlags& flags, const ScoredPolicy& scored, const PolicyS
       report["sampled_stochastic_mean_return"] = Maybe(scores.sampled_stochastic);
   }
   if (c) {
-    report["checkpoint"] = flags.checkpoint;
+    report["checkpoint"] = flags.source.checkpoint;
   } else {
-    report["policy"] = flags.policy;
+    report["policy"] = flags.source.policy;
   }
   std::cout << report.dump() << "\n";
 }
@@ -172,24 +163,25 @@ int Eval(int argc, const char* const* argv) {
   cli::AddStandardOptions(&app, &quiet);
   AddEvalOptions(&app, &flags);
   if (auto exit_code = cli::Parse(&app, argc, argv)) return *exit_code;
-  if (flags.checkpoint.empty() == flags.policy.empty()) {
-    std::cerr << argv[0] << ": error: --checkpoint, --policy: required one of them\n";
+  if (const std::string error = PolicySourceError(flags.source); !error.empty()) {
+    std::cerr << argv[0] << ": error: " << error << "\n";
     return cli::kExitUsage;
   }
-  if (!flags.policy.empty() && !(flags.gamma > 0.0)) {
+  if (!flags.source.policy.empty() && !(flags.gamma > 0.0)) {
     std::cerr << argv[0] << ": error: --gamma: required a number in (0, 1], got "
               << ShortNumber(flags.gamma) << "\n";
     return cli::kExitUsage;
   }
   cli::PrintEffectiveOptions(app, quiet);
 
-  Result<ScoredPolicy> scored = flags.checkpoint.empty() ? LoadPolicyFile(flags.policy, flags.gamma)
-                                                         : LoadCheckpointPolicy(flags.checkpoint);
+  Result<ScoredPolicy> scored = flags.source.checkpoint.empty()
+                                    ? LoadPolicyFile(flags.source.policy, flags.gamma)
+                                    : LoadCheckpointPolicy(flags.source.checkpoint);
   if (!scored.ok()) {
     std::cerr << argv[0] << ": error: " << scored.status().message() << "\n";
-    return flags.policy.empty() ? cli::kExitFailure : cli::kExitUsage;
+    return flags.source.policy.empty() ? cli::kExitFailure : cli::kExitUsage;
   }
-  if (flags.rainy) scored->game.move_success_probability = *flags.rainy;
+  flags.source.ApplyRain(&scored->game);
   const PolicyScores scores = ScorePolicy(*scored, flags.sample_episodes, flags.sample_seed);
   if (flags.json) {
     WriteJson(flags, *scored, scores);

@@ -20,6 +20,7 @@
 #include "common/render.h"
 #include "common/taxi_world.h"
 #include "deploy/cli/commands.h"
+#include "deploy/cli/policy_source.h"
 #include "deploy/cli/raw_terminal.h"
 #include "deploy/cli/watched_agent.h"
 
@@ -91,9 +92,7 @@ bool WaitForNextStep(std::chrono::milliseconds delay, bool* paused) {
 
 // Everything the command line sets.
 struct WatchFlags {
-  std::string checkpoint;
-  std::string policy;
-  std::optional<double> rainy;
+  PolicySource source;
   int episodes = 1;
   uint64_t seed = 1;
   int delay_ms = 300;
@@ -102,15 +101,7 @@ struct WatchFlags {
 };
 
 void AddWatchOptions(CLI::App* app, WatchFlags* flags) {
-  CLI::Option* checkpoint =
-      app->add_option("--checkpoint", flags->checkpoint, "Checkpoint file written by taxi train");
-  CLI::Option* policy = app->add_option("--policy", flags->policy,
-                                        "Or a tabular policy: the CSV file of taxi solve --out");
-  checkpoint->excludes(policy);
-  app->add_option("--rainy", flags->rainy,
-                  "Drive in this rain (probability that a move goes as intended) instead of the "
-                  "game's own")
-      ->check(CLI::Range(0.0, 1.0));
+  AddPolicySourceOptions(app, &flags->source, "Drive");
   app->add_option("--episodes", flags->episodes, "Episodes to show")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
@@ -202,19 +193,20 @@ int Watch(int argc, const char* const* argv) {
   cli::AddStandardOptions(&app, &quiet);
   AddWatchOptions(&app, &flags);
   if (auto exit_code = cli::Parse(&app, argc, argv)) return *exit_code;
-  if (flags.checkpoint.empty() == flags.policy.empty()) {
-    std::cerr << argv[0] << ": error: --checkpoint, --policy: required one of them\n";
+  if (const std::string error = PolicySourceError(flags.source); !error.empty()) {
+    std::cerr << argv[0] << ": error: " << error << "\n";
     return cli::kExitUsage;
   }
   cli::PrintEffectiveOptions(app, quiet);
 
-  Result<Watched> watched =
-      flags.checkpoint.empty() ? FromPolicyCsv(flags.policy) : FromCheckpoint(flags.checkpoint);
+  Result<Watched> watched = flags.source.checkpoint.empty()
+                                ? FromPolicyCsv(flags.source.policy)
+                                : FromCheckpoint(flags.source.checkpoint);
   if (!watched.ok()) {
     std::cerr << argv[0] << ": error: " << watched.status().message() << "\n";
-    return flags.policy.empty() ? cli::kExitFailure : cli::kExitUsage;
+    return flags.source.policy.empty() ? cli::kExitFailure : cli::kExitUsage;
   }
-  if (flags.rainy) watched->game.move_success_probability = *flags.rainy;
+  flags.source.ApplyRain(&watched->game);
   std::cout << watched->description << " on " << watched->game.Describe() << ", "
             << (flags.stochastic ? "stochastic" : "greedy") << " policy\n";
 
