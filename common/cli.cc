@@ -9,15 +9,63 @@
 #include <string_view>
 
 #include "common/config_file.h"
+#include "common/format.h"
+#include "common/help_formatter.h"
+#include "common/suggest.h"
 
 extern char** environ;
 
-#include "common/format.h"
-
 namespace taxirl::cli {
 
+namespace {
+
+std::string Joined(const std::vector<std::string>& names, const std::string& separator) {
+  std::string out;
+  for (const std::string& name : names) out += (out.empty() ? "" : separator) + name;
+  return out;
+}
+
+bool EqualIgnoringCase(std::string_view a, std::string_view b) {
+  return a.size() == b.size() && std::equal(a.begin(), a.end(), b.begin(), [](char x, char y) {
+           return std::tolower(static_cast<unsigned char>(x)) ==
+                  std::tolower(static_cast<unsigned char>(y));
+         });
+}
+
+}  // namespace
+
+HelpGroup::HelpGroup(CLI::App* app, const std::string& group)
+    : app_(app), previous_(app->option_defaults()->get_group()) {
+  app_->option_defaults()->group(group);
+}
+
+HelpGroup::~HelpGroup() { app_->option_defaults()->group(previous_); }
+
+CLI::Validator ChoiceOf(std::vector<std::string> names) {
+  const std::string set = "{" + Joined(names, ",") + "}";
+  return CLI::Validator(
+      [names = std::move(names)](std::string& given) -> std::string {
+        for (const std::string& name : names) {
+          if (EqualIgnoringCase(given, name)) {
+            given = name;
+            return "";
+          }
+        }
+        const std::string near = ClosestName(given, names);
+        return "required one of " + Joined(names, ", ") + ", got '" + PrintableExcerpt(given) +
+               "'" + (near.empty() ? "" : " (did you mean '" + near + "'?)");
+      },
+      set);
+}
+
 void AddStandardOptions(CLI::App* app, bool* quiet) {
-  app->set_config("--config", "", "Read options from FILE: one `option = value` per line");
+  app->formatter(MakeHelpFormatter());
+  app->footer(
+      "Every option can also be given in a --config file (one `option = value` per line, as "
+      "--print-config prints them) or as an environment variable TAXIRL_<OPTION> (upper case, "
+      "- as _: TAXIRL_MAX_STEPS=100000). Choices may be written in any case.");
+  app->set_config("--config", "", "Read options from FILE: one `option = value` per line")
+      ->type_name("FILE");
   app->add_flag("--quiet", *quiet, "Do not print the options summary at start");
   // Read back by its count in Parse(); not a config key itself.
   app->add_flag_callback(
@@ -27,6 +75,7 @@ void AddStandardOptions(CLI::App* app, bool* quiet) {
 }
 
 void AddGameOptions(CLI::App* app, GameConfig* config) {
+  const HelpGroup group(app, kGameGroup);
   // Enumerations are parsed from their names, so the effective options print names and
   // can be read back as a config file.
   AddChoiceOption(app, "--game", {{"classic", Game::kClassic}, {"three", Game::kThreePassengers}},
@@ -38,8 +87,8 @@ void AddGameOptions(CLI::App* app, GameConfig* config) {
            config->move_success_probability = value == "off" ? 1.0 : std::stod(value);
          },
          "Rainy roads: a move goes the intended way with probability P (Gymnasium's is "
-         "0.8); off by default")
-      ->check(CLI::IsMember({"off"}) | CLI::Range(0.0, 1.0))
+         "0.8)")
+      ->transform(ChoiceOf({"off"}) | CLI::Range(0.0, 1.0))
       ->type_name("P|off")
       ->default_str(config->rainy() ? ShortNumber(config->move_success_probability) : "off");
   app->add_option("--step-reward", config->rewards.step, "Reward of every ordinary step")
@@ -94,6 +143,25 @@ std::string EnvironmentSource(const CLI::App& app, const CLI::ParseError& error,
     if (value != nullptr && message.rfind(flag + ":", 0) == 0 && !on_command_line(flag)) {
       return " (from " + variable + "=" + value + ")";
     }
+  }
+  return "";
+}
+
+// " (did you mean --gamma?)" for the first long option on the command line that `app`
+// does not have, when one of its options is near; CLI11 only says it was not expected.
+std::string UnknownOptionSuggestion(const CLI::App& app, int argc, const char* const* argv) {
+  std::vector<std::string> known;
+  for (const CLI::Option* option : app.get_options()) {
+    for (const std::string& name : option->get_lnames()) known.push_back("--" + name);
+  }
+  for (int i = 1; i < argc; ++i) {
+    const std::string_view arg = argv[i];
+    if (arg == "--") break;
+    if (arg.rfind("--", 0) != 0) continue;
+    const std::string flag(arg.substr(0, arg.find('=')));
+    if (std::find(known.begin(), known.end(), flag) != known.end()) continue;
+    const std::string near = ClosestName(flag, known);
+    if (!near.empty()) return " (did you mean " + near + "?)";
   }
   return "";
 }
@@ -213,6 +281,11 @@ std::optional<int> Parse(CLI::App* app, int argc, const char* const* argv) {
   } catch (const CLI::CallForAllHelp&) {
     std::cout << app->help("", CLI::AppFormatMode::All);
     return kExitOk;
+  } catch (const CLI::ExtrasError& error) {
+    std::cerr << app->get_name() << ": error: " << error.what()
+              << UnknownOptionSuggestion(*app, argc, argv) << "\n"
+              << "Run '" << app->get_name() << " --help' for the options and what they accept.\n";
+    return kExitUsage;
   } catch (const CLI::ParseError& error) {
     std::cerr << app->get_name() << ": error: " << ShortenHugeNumbers(error.what())
               << EnvironmentSource(*app, error, argc, argv) << "\n"
