@@ -309,8 +309,13 @@ NetworkPolicies ComputePolicies(ActorCriticNet* net, Masking masking) {
 }
 
 double ClipGlobalNorm(Eigen::VectorXf* gradient, double max_norm) {
-  const double norm = std::sqrt(static_cast<double>(gradient->squaredNorm()));
-  if (max_norm > 0.0 && norm > max_norm) *gradient *= static_cast<float>(max_norm / norm);
+  // Summed in double: a float sum of squares overflows at values near 1e19 (issue 11 row 5:
+  // the norm became inf and the gradient was scaled to zero).
+  const double norm = std::sqrt(gradient->cast<double>().squaredNorm());
+  if (max_norm > 0.0 && norm > max_norm) {
+    // Scaled in double too: the factor may be below a float's range.
+    *gradient = (gradient->cast<double>() * (max_norm / norm)).cast<float>();
+  }
   return norm;
 }
 

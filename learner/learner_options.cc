@@ -21,6 +21,15 @@ Status LearnerOptions::Validate() const {
     return Status::InvalidArgument("a2c-deadline-ms: required >= 1, got " +
                                    std::to_string(a2c_step_deadline.count()));
   }
+  if (max_workers < 1 || max_workers > kMaxWorkersLimit) {
+    return Status::InvalidArgument("max-workers: required 1 to " +
+                                   std::to_string(kMaxWorkersLimit) + ", got " +
+                                   std::to_string(max_workers));
+  }
+  if (!(cannot_learn_seconds > 0 && cannot_learn_seconds <= 1e6)) {
+    return Status::InvalidArgument("cannot-learn-seconds: required in (0, 1e6], got " +
+                                   std::to_string(cannot_learn_seconds));
+  }
   if (curve_key.empty() != curve_allowed.empty()) {
     return Status::InvalidArgument(
         "curve-key and curve-allowed: required both (CURVE on) or neither, got only one");
@@ -70,6 +79,14 @@ void AddLearnerOptions(CLI::App* app, LearnerOptions* options) {
          "a2c: milliseconds a synchronous step waits for every live worker")
       ->check(CLI::PositiveNumber)
       ->default_str(std::to_string(options->a2c_step_deadline.count()));
+  app->add_option("--max-workers", options->max_workers,
+                  "Most workers registered at once; more are refused")
+      ->check(CLI::Range(1, LearnerOptions::kMaxWorkersLimit))
+      ->capture_default_str();
+  app->add_option("--cannot-learn-seconds", options->cannot_learn_seconds,
+                  "Stop as cannot-learn when pushes come but none was applied for this long")
+      ->check(CLI::Range(1e-3, 1e6))
+      ->capture_default_str();
 }
 
 }  // namespace taxirl

@@ -43,13 +43,22 @@ struct LearnerOptions {
   // first one came; a worker that has not pushed by then is left out of that step (and
   // counted), so one silent or slow peer cannot freeze the updates.
   std::chrono::milliseconds a2c_step_deadline{1000};
+  // The most workers registered at once; a registration beyond it is refused (a peer
+  // cannot grow the worker table without bound: issue 11 row 8). 1 to kMaxWorkersLimit.
+  int max_workers = 64;
+  static constexpr int kMaxWorkersLimit = 4096;
+  // A run that cannot learn stops ("cannot-learn", exit non-zero): when pushes keep coming
+  // and none was applied for this many seconds (and at least Trainer's refusal count in a
+  // row were refused). Long enough that one hostile peer cannot cause it while real
+  // workers' gradients get through; > 0.
+  double cannot_learn_seconds = 30.0;
 
   Status Validate() const;
 };
 
 // Adds --bind, --heartbeat-ms, --heartbeat-liveness, --checkpoint-interval, --run-dir, --resume,
 // --metrics, --curve-key, --curve-allowed, --workers, --progress-interval and
-// --a2c-deadline-ms.
+// --a2c-deadline-ms, --max-workers and --cannot-learn-seconds.
 void AddLearnerOptions(CLI::App* app, LearnerOptions* options);
 
 }  // namespace taxirl

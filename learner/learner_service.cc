@@ -59,6 +59,8 @@ LearnerService::LearnerService(const TrainOptions& options, const LearnerOptions
       trainer_(std::move(trainer)),
       server_(&trainer_->server()),
       shape_(options.network_shape()),
+      admission_(PushLimits::For(options, options.rollouts_per_push), GradientRule{}),
+      registrations_(kRegistrationsPerSecond, kRegistrationBurst),
       a2c_step_(learner.a2c_step_deadline) {
   batch_.reserve(kMaxBatch);
   answers_.reserve(kMaxBatch);
@@ -84,7 +86,8 @@ Result<std::unique_ptr<LearnerService>> LearnerService::Create(
       .max_check_share = kMaxCheckShare,
       .description = {.program = "taxi-learner",
                       .mode = "distributed",
-                      .launched_workers = learner.launched_workers}};
+                      .launched_workers = learner.launched_workers},
+      .cannot_learn_seconds = learner.cannot_learn_seconds};
   auto trainer = Trainer::Create(options, trainer_options);
   if (!trainer.ok()) return trainer.status();
   std::unique_ptr<LearnerService> service(
@@ -204,8 +207,26 @@ void LearnerService::HandleRegister(const PeerId& peer, const wire::Register& re
     }
   }
   const auto now = Clock::now();
-  const bool known = workers_.count(request.worker_id()) > 0;
-  // A worker registering again (a new connection) starts its a2c step afresh.
+  auto existing = workers_.find(request.worker_id());
+  const bool known = existing != workers_.end();
+  if (known && existing->second.peer != peer) {
+    // Without CURVE a worker id is all a peer shows; the one alive keeps it until it is
+    // forgotten (issue 11 row 10: a peer re-registering another's id every 2 ms made it
+    // lose a push each time).
+    return RefuseRegister(peer, "worker id '" + request.worker_id() +
+                                    "' is in use by a live connection; it is free once that "
+                                    "worker has been silent for the liveness time");
+  }
+  if (!known && static_cast<int>(workers_.size()) >= learner_.max_workers) {
+    return RefuseRegister(peer, "the learner has the most workers it takes (--max-workers " +
+                                    std::to_string(learner_.max_workers) + ")");
+  }
+  if (!known && !registrations_.TryTake(now)) {
+    return RefuseRegister(peer, "too many registrations at once (at most " +
+                                    std::to_string(static_cast<int>(kRegistrationsPerSecond)) +
+                                    " new workers a second); try again later");
+  }
+  // The same connection registering again starts its a2c step afresh.
   if (known) {
     a2c_step_.Forget(request.worker_id());
     a2c_answers_.erase(request.worker_id());
@@ -221,8 +242,11 @@ void LearnerService::HandleRegister(const PeerId& peer, const wire::Register& re
     ++workers_seen_;
     workers_alive_ = static_cast<int>(workers_.size());
   }
-  spdlog::info(fmt::runtime("learner: worker '{}' {} (seed {}), {} alive"), request.worker_id(),
-               known ? "registered again" : "registered", request.seed(), workers_.size());
+  if (int64_t suppressed = 0; register_log_.Allow(now, &suppressed)) {
+    spdlog::info(fmt::runtime("learner: worker '{}' {} (seed {}), {} alive{}"), request.worker_id(),
+                 known ? "registered again" : "registered", request.seed(), workers_.size(),
+                 suppressed > 0 ? fmt::format(" ({} registrations not logged)", suppressed) : "");
+  }
 
   out_.Clear();
   wire::RegisterReply* reply = out_.mutable_register_reply();
@@ -251,40 +275,67 @@ void LearnerService::HandleGradient(const PeerId& peer, const wire::GradientPush
                 {},
                 push.want_weights(),
                 static_cast<int64_t>(push.held_version())};
-  Status status = CheckCounters(push.counters());
-  if (status.ok()) worker->env_steps += push.counters().env_steps();
+  // Nothing of the push is used before both checks said yes (learner/push_admission.h).
+  const wire::RolloutCounters& counters = push.counters();
+  Status status = admission_.CheckCounters(counters.env_steps(), counters.episodes(),
+                                           counters.sum_of_returns());
   if (status.ok()) status = DecodeGradient(shape_, push, &update_.gradient);
+  double norm = 0.0;
+  if (status.ok()) {
+    status = admission_.CheckGradient(
+        std::span<const float>(update_.gradient.data(), update_.gradient.size()), &norm);
+  }
   if (!status.ok()) {
     {
       std::lock_guard<std::mutex> lock(stats_mutex_);
       ++invalid_;
+      outliers_ = admission_.outliers();
     }
+    trainer_->Refused(status.message());
     answer.verdict = wire::Ack::VERDICT_INVALID;
     answer.reason = status.message();
     answers_.push_back(std::move(answer));
     return;
   }
-  update_.env_steps = push.counters().env_steps();
-  update_.episodes_finished = push.counters().episodes();
-  update_.episode_return_sum = push.counters().sum_of_returns();
-  if (options_.algorithm == Algorithm::kA2c) return HandleA2cGradient(push);
+  update_.env_steps = counters.env_steps();
+  update_.episodes_finished = counters.episodes();
+  update_.episode_return_sum = counters.sum_of_returns();
+  if (options_.algorithm == Algorithm::kA2c) return HandleA2cGradient(push, norm);
 
   // Applied now, in arrival order: the batch changes when answers go, not what is applied.
   const ApplyResult result =
       trainer_->Apply(update_, static_cast<int64_t>(push.version()), push.worker_id());
+  if (result.accepted()) {
+    admission_.Accepted(norm);
+    worker->env_steps += update_.env_steps;
+  }
   answer.verdict = ToVerdict(result.verdict);
   answer.reason = result.reason;
   answers_.push_back(std::move(answer));
 }
 
-void LearnerService::HandleA2cGradient(const wire::GradientPush& push) {
+void LearnerService::RefuseRegister(const PeerId& peer, const std::string& why) {
+  {
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    ++registrations_refused_;
+  }
+  if (int64_t suppressed = 0; refuse_log_.Allow(Clock::now(), &suppressed)) {
+    spdlog::warn(fmt::runtime("learner: registration refused: {}{}"), why,
+                 suppressed > 0 ? fmt::format(" ({} more refusals not logged)", suppressed) : "");
+  }
+  SendFrame(peer, EncodeError(wire::Error::ERROR_BUSY, why));
+}
+
+void LearnerService::HandleA2cGradient(const wire::GradientPush& push, double gradient_norm) {
   const int64_t version = server_->version();
   const int64_t age = version - static_cast<int64_t>(push.version());
   Answer answer{push.worker_id(),
                 wire::Ack::VERDICT_APPLIED,
                 {},
                 push.want_weights(),
-                static_cast<int64_t>(push.held_version())};
+                static_cast<int64_t>(push.held_version()),
+                gradient_norm,
+                update_.env_steps};
   if (age > options_.max_staleness || age < 0) {
     // Hand it to the server anyway, so that the rejection is counted where all are.
     const ApplyResult result =
@@ -320,6 +371,12 @@ void LearnerService::MaybeStepA2c() {
   for (const std::string& id : a2c_contributors_) {
     auto it = a2c_answers_.find(id);
     if (it == a2c_answers_.end()) continue;
+    if (result.accepted()) {
+      admission_.Accepted(it->second.gradient_norm);
+      if (auto worker = workers_.find(id); worker != workers_.end()) {
+        worker->second.env_steps += it->second.env_steps;
+      }
+    }
     it->second.verdict = ToVerdict(result.verdict);
     it->second.reason = result.reason;
     answers_.push_back(std::move(it->second));
@@ -421,10 +478,13 @@ void LearnerService::Periodic() {
   bool forgot = false;
   for (auto it = workers_.begin(); it != workers_.end();) {
     if (now - it->second.last_heard > silence) {
-      spdlog::info(
-          fmt::runtime("learner: worker '{}' silent for {} ms, forgotten"), it->first,
-          std::chrono::duration_cast<std::chrono::milliseconds>(now - it->second.last_heard)
-              .count());
+      if (int64_t suppressed = 0; forget_log_.Allow(now, &suppressed)) {
+        spdlog::info(
+            fmt::runtime("learner: worker '{}' silent for {} ms, forgotten{}"), it->first,
+            std::chrono::duration_cast<std::chrono::milliseconds>(now - it->second.last_heard)
+                .count(),
+            suppressed > 0 ? fmt::format(" ({} more not logged)", suppressed) : "");
+      }
       a2c_step_.Forget(it->first);
       a2c_answers_.erase(it->first);
       it = workers_.erase(it);
@@ -456,7 +516,9 @@ PeerCounters LearnerService::Peers() const {
           .rejected_undecodable = invalid_,
           .malformed_frames = malformed_,
           .pushes = pushes_,
-          .a2c_left_out = a2c_left_out_};
+          .a2c_left_out = a2c_left_out_,
+          .rejected_outlier = outliers_,
+          .registrations_refused = registrations_refused_};
 }
 
 Status LearnerService::Finish(const std::string& reason) {
@@ -545,6 +607,8 @@ void LearnerService::FillStats(wire::StatsReply* reply) const {
   reply->set_game(std::string(GameName(options_.game.game)));
   reply->set_evaluations(s.evaluations);
   reply->set_workers_seen(s.workers_seen);
+  reply->set_rejected_outlier(s.rejected_outlier);
+  reply->set_registrations_refused(s.registrations_refused);
 }
 
 std::string PolicyGrid(const TrainOptions& options, const Eigen::VectorXf& weights) {
@@ -593,6 +657,8 @@ TrainingStats StatsFromWire(const wire::StatsReply& reply) {
   stats.score.solved = reply.solved();
   stats.finished = reply.finished();
   stats.evaluations = reply.evaluations();
+  stats.rejected_outlier = reply.rejected_outlier();
+  stats.registrations_refused = reply.registrations_refused();
   return stats;
 }
 

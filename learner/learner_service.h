@@ -2,14 +2,20 @@
 //
 // It wraps a ParameterServer (the global weights, the shared RMSProp, the version and the
 // counters) with a ServerTransport (common/transport.h) and speaks proto/taxirl.proto:
-//   - Register -> RegisterReply (the game, the network shape, the learning-rule options);
+//   - Register -> RegisterReply (the game, the network shape, the learning-rule options),
+//     or an Error ERROR_BUSY (the worker retries later) when the id is in use by another
+//     live connection (no hijacking: issue 11 row 10), when max_workers are registered, or
+//     when new ids come faster than kRegistrationsPerSecond (row 8);
 //   - WeightsRequest -> WeightsReply;
 //   - GradientPush -> Ack, followed in the same message by a WeightsReply when the
 //     worker's copy (the push's held_version) is more than max_weights_lag versions old. a3c and
 //     vpg apply each accepted gradient at once; a2c collects one gradient from every live worker
 //     (or those that came before the step's deadline), then applies their mean and answers them all
-//     (learner/a2c_step.h). A gradient older than max_staleness versions is rejected and counted,
-//     as are gradients of the wrong size or not finite;
+//     (learner/a2c_step.h). Before any of a push is used, its counters and its gradient
+//     pass PushAdmission (learner/push_admission.h: counters the rollouts can hold, a finite
+//     norm not far above the recent ones); a refused push is answered VERDICT_INVALID with
+//     the rule, and its counters are never added. A gradient older than max_staleness
+//     versions is rejected and counted, as are gradients of the wrong size or not finite;
 //   - Heartbeat both ways (Paranoid Pirate): a worker silent for
 //     heartbeat_interval * heartbeat_liveness is forgotten;
 //   - StatsRequest -> StatsReply, for anyone (taxi status, the launcher's progress line);
@@ -47,7 +53,10 @@
 #include "common/transport.h"
 #include "learner/a2c_step.h"
 #include "learner/learner_options.h"
+#include "learner/log_limiter.h"
 #include "learner/parameter_server.h"
+#include "learner/push_admission.h"
+#include "learner/token_bucket.h"
 #include "learner/trainer.h"
 #include "learner/training_stats.h"
 #include "proto/taxirl.pb.h"
@@ -74,6 +83,11 @@ class LearnerService {
  public:
   // Frames handled as one batch at most: bounds the wait of the first push's answer.
   static constexpr int kMaxBatch = 64;
+  // Registrations of new worker ids: on average at most this many per second, and this
+  // many at once. A real fleet registers once per worker (a launcher's 256 in a few
+  // seconds); a flood of fake ids (issue 11 row 8: 20,000) is refused cheaply.
+  static constexpr double kRegistrationsPerSecond = 50;
+  static constexpr double kRegistrationBurst = 100;
 
   // `options` and `learner` must be valid. With learner.resume and an existing checkpoint
   // file the server state is restored from it (Create fails if the file does not fit).
@@ -128,6 +142,8 @@ class LearnerService {
     std::string reason;
     bool want_weights = false;
     int64_t held_version = 0;
+    double gradient_norm = 0.0;  // a2c: fed to the admission window once the step is applied
+    int64_t env_steps = 0;       // a2c: added to the worker's once the step is applied
   };
 
   LearnerService(const TrainOptions& options, const LearnerOptions& learner,
@@ -136,7 +152,9 @@ class LearnerService {
   void Handle(const ServerMessage& message);
   void HandleRegister(const PeerId& peer, const wire::Register& request);
   void HandleGradient(const PeerId& peer, const wire::GradientPush& push);
-  void HandleA2cGradient(const wire::GradientPush& push);
+  void HandleA2cGradient(const wire::GradientPush& push, double gradient_norm);
+  // Answers a refused registration with ERROR_BUSY (the worker retries) and counts it.
+  void RefuseRegister(const PeerId& peer, const std::string& why);
   void MaybeStepA2c();
   // Sends the Acks of the batch, and the weights to the workers that need them.
   void AnswerPushes();
@@ -165,6 +183,9 @@ class LearnerService {
   NetworkShape shape_;
 
   std::map<std::string, Worker> workers_;  // by worker id
+  PushAdmission admission_;
+  TokenBucket registrations_;
+  LogLimiter register_log_, forget_log_, refuse_log_;
   A2cStep a2c_step_;
   std::map<std::string, Answer> a2c_answers_;  // by worker id: the pushes in a2c_step_
   RolloutGradient a2c_mean_;
@@ -197,6 +218,8 @@ class LearnerService {
   int64_t a2c_left_out_ = 0;
   int64_t malformed_ = 0;
   int64_t invalid_ = 0;
+  int64_t outliers_ = 0;  // admission_.outliers(), for other threads
+  int64_t registrations_refused_ = 0;
 };
 
 // The greedy policy of `weights` on the grid: one action symbol per cell (ActionSymbol)

@@ -174,5 +174,9 @@ int main(int argc, char** argv) {
     std::cout << PolicyGrid(options, weights);
   }
   std::cout.flush();
+  if (stats->stop_reason == kCannotLearn) {
+    std::cerr << "taxi-learner: error: the run cannot learn: " << stats->stop_detail << "\n";
+    return cli::kExitFailure;
+  }
   return std::cout && stats->checkpoint_error.empty() ? cli::kExitOk : cli::kExitFailure;
 }

@@ -65,9 +65,6 @@ ParameterServer::ParameterServer(const ParameterServerOptions& options)
 ApplyResult ParameterServer::Apply(const RolloutGradient& update, int64_t computed_from_version) {
   std::lock_guard<std::mutex> lock(mutex_);
   ApplyResult result;
-  counters_.env_steps += update.env_steps;
-  counters_.episodes += update.episodes_finished;
-  counters_.episode_return_sum += update.episode_return_sum;
   if (update.gradient.size() != weights_.size()) {
     result.verdict = ApplyVerdict::kWrongSize;
     result.reason = "gradient: required " + std::to_string(weights_.size()) + " values, got " +
@@ -86,6 +83,11 @@ ApplyResult ParameterServer::Apply(const RolloutGradient& update, int64_t comput
     result.reason = "gradient: required finite values, got NaN or inf";
     ++counters_.rejected_invalid;
   } else {
+    // Only an accepted push's counters count: a refused one may claim anything (issue 11
+    // row 4: a stale push's 1e308 return made every later checkpoint fail).
+    counters_.env_steps += update.env_steps;
+    counters_.episodes += update.episodes_finished;
+    counters_.episode_return_sum += update.episode_return_sum;
     clipped_ = update.gradient;
     result.gradient_norm = ClipGlobalNorm(&clipped_, options_.grad_clip);
     // The rate for the experience counted so far, this gradient's included.

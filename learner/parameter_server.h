@@ -51,7 +51,8 @@ struct ApplyResult {
 };
 
 struct TrainingCounters {
-  int64_t env_steps = 0;            // of every gradient received, accepted or not
+  int64_t env_steps = 0;            // of the accepted gradients (a refused push's are not
+                                    // trusted: they could claim anything)
   int64_t episodes = 0;             // episodes finished, ditto
   double episode_return_sum = 0.0;  // their returns, in game rewards
   int64_t updates = 0;              // accepted gradients (== version - initial version)
@@ -77,7 +78,8 @@ class ParameterServer {
   int64_t num_parameters() const { return options_.shape.num_parameters(); }
 
   // Applies `update.gradient` (clipped, at the schedule's rate for the env steps counted so
-  // far) if computed_from_version is at most max_staleness behind, and adds the counters.
+  // far) if computed_from_version is at most max_staleness behind, and then adds its
+  // counters; a refused update changes nothing but the rejection counts.
   ApplyResult Apply(const RolloutGradient& update, int64_t computed_from_version);
 
   int64_t version() const;

@@ -1,9 +1,9 @@
 #include "learner/push_admission.h"
 
+#include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <vector>
 
 namespace taxirl {
 namespace {
@@ -40,22 +40,18 @@ PushLimits PushLimits::For(const TrainOptions& options, int max_rollouts_per_pus
 }
 
 double StableNorm(std::span<const float> values) {
-  double largest = 0.0;
-  for (float value : values) {
-    if (!std::isfinite(value)) return INFINITY;
-    largest = std::max(largest, std::abs(static_cast<double>(value)));
-  }
-  if (largest == 0.0) return 0.0;
-  double sum = 0.0;
-  for (float value : values) {
-    const double scaled = static_cast<double>(value) / largest;
-    sum += scaled * scaled;
-  }
-  return largest * std::sqrt(sum);
+  const Eigen::Map<const Eigen::VectorXf> map(values.data(),
+                                              static_cast<Eigen::Index>(values.size()));
+  // NaN and inf propagate into the sum; finite floats cannot make it overflow.
+  const double sum = map.cast<double>().squaredNorm();
+  return std::isfinite(sum) ? std::sqrt(sum) : INFINITY;
 }
 
 PushAdmission::PushAdmission(const PushLimits& limits, const GradientRule& rule)
-    : limits_(limits), rule_(rule) {}
+    : limits_(limits), rule_(rule) {
+  recent_norms_.reserve(static_cast<size_t>(std::max(1, rule_.window)));
+  sorted_.reserve(recent_norms_.capacity());
+}
 
 Status PushAdmission::CheckCounters(int64_t env_steps, int64_t episodes,
                                     double sum_of_returns) const {
@@ -81,10 +77,11 @@ Status PushAdmission::CheckCounters(int64_t env_steps, int64_t episodes,
 
 double PushAdmission::MedianNorm() const {
   if (recent_norms_.empty()) return 0.0;
-  std::vector<double> sorted(recent_norms_.begin(), recent_norms_.end());
-  const size_t middle = sorted.size() / 2;
-  std::nth_element(sorted.begin(), sorted.begin() + middle, sorted.end());
-  return sorted[middle];
+  sorted_.assign(recent_norms_.begin(), recent_norms_.end());
+  const size_t middle = sorted_.size() / 2;
+  std::nth_element(sorted_.begin(), sorted_.begin() + static_cast<std::ptrdiff_t>(middle),
+                   sorted_.end());
+  return sorted_[middle];
 }
 
 Status PushAdmission::CheckGradient(std::span<const float> gradient, double* norm) {
@@ -108,8 +105,13 @@ Status PushAdmission::CheckGradient(std::span<const float> gradient, double* nor
 
 void PushAdmission::Accepted(double norm) {
   ++accepted_;
-  recent_norms_.push_back(norm);
-  if (static_cast<int>(recent_norms_.size()) > rule_.window) recent_norms_.pop_front();
+  const size_t window = static_cast<size_t>(std::max(1, rule_.window));
+  if (recent_norms_.size() < window) {
+    recent_norms_.push_back(norm);
+  } else {
+    recent_norms_[next_] = norm;
+  }
+  next_ = (next_ + 1) % window;
 }
 
 }  // namespace taxirl

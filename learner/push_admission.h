@@ -8,7 +8,8 @@
 //     range of an episode's return (time limit x the smallest and largest reward of one
 //     step). A push that fails is rejected whole; its counters are never added.
 //   - The gradient (CheckGradient): every value finite, the L2 norm computed in double
-//     with scaling (no overflow at 1e30, no underflow), and the norm not an outlier. The
+//     (the square of a float cannot overflow or underflow a double: no overflow at 1e30,
+//     no zero at 1e-40), and the norm not an outlier. The
 //     rule: once `warmup` gradients were accepted, a gradient whose norm exceeds
 //     `outlier_multiple` x the median norm of the last `window` accepted ones is rejected.
 //     A real gradient's norm moves slowly as training goes; an injected one (all ones, 1e17)
@@ -21,9 +22,9 @@
 #pragma once
 
 #include <cstdint>
-#include <deque>
 #include <span>
 #include <string>
+#include <vector>
 
 #include "common/status.h"
 #include "common/train_options.h"
@@ -46,8 +47,9 @@ struct GradientRule {
   double outlier_multiple = 10.0;  // reject a norm above this x the median
 };
 
-// The L2 norm of `values` in double, scaled by the largest magnitude so that neither the
-// squares nor their sum overflow; +inf when any value is not finite.
+// The L2 norm of `values`, summed in double: a float's square is within a double's range
+// (1e-90 to 1e77) and so is the sum of 2^30 of them, so nothing overflows or underflows;
+// +inf when any value is not finite. One pass, vectorised.
 double StableNorm(std::span<const float> values);
 
 class PushAdmission {
@@ -71,7 +73,11 @@ class PushAdmission {
  private:
   PushLimits limits_;
   GradientRule rule_;
-  std::deque<double> recent_norms_;
+  // The last `window` accepted norms, a ring (next_ is where the next one goes), and a
+  // scratch copy for the median: allocated once, nothing per push.
+  std::vector<double> recent_norms_;
+  size_t next_ = 0;
+  mutable std::vector<double> sorted_;
   int64_t accepted_ = 0;
   int64_t outliers_ = 0;
 };

@@ -2,10 +2,15 @@
 
 #include <spdlog/spdlog.h>
 
+#include <cerrno>
+#include <cinttypes>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <sstream>
+
+#include "common/format.h"
 
 #ifndef TAXIRL_VERSION
 #define TAXIRL_VERSION "unknown"
@@ -89,6 +94,7 @@ Status Trainer::Open() {
     if (Status status = Resume(); !status.ok()) return status;
   }
   if (!metrics.empty()) {
+    metrics_path_ = metrics;
     metrics_.open(metrics, resumed_ ? std::ios::app : std::ios::trunc);
     if (!metrics_) return Status::IoError("metrics: cannot open " + metrics + " for writing");
   }
@@ -162,6 +168,7 @@ Status Trainer::Resume() {
 void Trainer::Start() {
   std::lock_guard<std::mutex> lock(mutex_);
   if (!started_) started_ = Clock::now();
+  if (!last_applied_) last_applied_ = started_;
 }
 
 void Trainer::SetPeers(const PeerCounters& peers) {
@@ -172,8 +179,13 @@ void Trainer::SetPeers(const PeerCounters& peers) {
 ApplyResult Trainer::Apply(const RolloutGradient& update, int64_t version,
                            const std::string& worker) {
   const ApplyResult result = server_->Apply(update, version);
+  if (!result.accepted()) {
+    Refused(result.reason);
+    return result;
+  }
+  refused_in_a_row_ = 0;
+  last_applied_ = Clock::now();
   if (!worker.empty()) worker_steps_[worker] += update.env_steps;
-  if (!result.accepted()) return result;
   gradient_norm_sum_ += result.gradient_norm;
   ++gradient_norms_;
   if (std::isfinite(update.policy_loss) && std::isfinite(update.entropy)) {
@@ -186,6 +198,28 @@ ApplyResult Trainer::Apply(const RolloutGradient& update, int64_t version,
     ++value_losses_;
   }
   return result;
+}
+
+void Trainer::Refused(std::string_view reason) {
+  ++refused_in_a_row_;
+  last_refusal_.assign(reason);  // reuses its capacity: no allocation per refusal once warm
+}
+
+bool Trainer::CannotLearn(Clock::time_point now, std::string* why) const {
+  if (refused_in_a_row_ < trainer_.cannot_learn_refusals) return false;
+  const double idle = last_applied_ ? SecondsBetween(*last_applied_, now) : 0.0;
+  if (trainer_.cannot_learn_seconds > 0 && idle < trainer_.cannot_learn_seconds) return false;
+  char text[256];
+  std::snprintf(text, sizeof text,
+                "the last %" PRId64 " gradients were all refused, none applied for %.1f s",
+                refused_in_a_row_, idle);
+  *why = std::string(text) + " (the last: " + last_refusal_ +
+         "). Likely causes: a learning rate too high (--learning-rate, now " +
+         ShortNumber(options_.learning_rate) +
+         ") or rewards too large (--step-reward, --delivery-reward, --illegal-reward) make the "
+         "network's outputs overflow; a network too large (--hidden) makes its gradients exceed "
+         "what the learner takes";
+  return true;
 }
 
 double Trainer::SecondsNow() const {
@@ -211,6 +245,10 @@ bool Trainer::Periodic() {
       reason = "max-steps";
     } else if (options_.max_seconds > 0 && started_ && SecondsNow() >= options_.max_seconds) {
       reason = "max-seconds";
+    } else if (std::string why; CannotLearn(now, &why)) {
+      reason = kCannotLearn;
+      checked_.stop_detail = why;
+      spdlog::error(fmt::runtime("trainer: cannot learn: {}"), why);
     }
     if (!reason.empty()) {
       checked_.stop_reason = reason;
@@ -289,9 +327,20 @@ void Trainer::Check() {
 
 void Trainer::WriteMetricsLine(const nlohmann::ordered_json& line) {
   std::string text = line.dump();
-  if (metrics_.is_open()) {
+  if (metrics_.is_open() && !metrics_failed_) {
     metrics_ << text << "\n";
     metrics_.flush();
+    if (!metrics_) {
+      // Issue 11 row 18: a full disk cut the file mid-line without a word. Said once; the
+      // training matters more than its log, so it goes on (the history still has the line).
+      metrics_failed_ = true;
+      const std::string error = "metrics: writing " + metrics_path_ + " failed (" +
+                                std::strerror(errno) +
+                                "); the run goes on without its metrics file";
+      spdlog::error(fmt::runtime("trainer: {}"), error);
+      std::lock_guard<std::mutex> lock(mutex_);
+      checked_.metrics_error = error;
+    }
   }
   std::lock_guard<std::mutex> lock(mutex_);
   history_.push_back(std::move(text));
@@ -366,8 +415,9 @@ Result<TrainingStats> Trainer::RunInProcess(LearningRule* rule,
     const int64_t version = server_->CopyWeights(rule->weights_buffer());
     rule->ComputeGradient(&update);
     const ApplyResult applied = Apply(update, version, worker);
-    if (!applied.accepted()) {
+    if (!applied.accepted() && refused_in_a_row_ == 1) {
       // In one process nothing is stale: only a diverged (non-finite) gradient lands here.
+      // Said once per run of refusals: the cannot-learn rule ends a long one.
       spdlog::warn(fmt::runtime("trainer: update rejected: {}"), applied.reason);
     }
     if (Periodic()) break;
@@ -397,6 +447,8 @@ TrainingStats Trainer::stats() const {
   stats.malformed_frames = peers_.malformed_frames;
   stats.pushes = peers_.pushes;
   stats.a2c_left_out = peers_.a2c_left_out;
+  stats.rejected_outlier = peers_.rejected_outlier;
+  stats.registrations_refused = peers_.registrations_refused;
   stats.learning_rate = rate;
   stats.seconds = SecondsNow();
   if (started_) {

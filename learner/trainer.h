@@ -25,6 +25,7 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "common/actor_critic_net.h"
@@ -68,7 +69,18 @@ struct TrainerOptions {
   double max_check_share = 0.0;
   // Who runs it, for the report.
   RunDescription description;
+  // A run that cannot learn stops with kCannotLearn (SPEC 7: a non-zero exit): when this
+  // many gradients in a row were refused and none was applied for cannot_learn_seconds
+  // (0: the count alone). 200 refusals in a row never happen to a run that learns (a
+  // stale push means others were applied); in-process, where every refusal is the run's
+  // own, the count alone decides. The service adds the seconds, so that a hostile peer's
+  // refused flood between two real updates cannot stop the run.
+  int64_t cannot_learn_refusals = 200;
+  double cannot_learn_seconds = 0.0;
 };
+
+// The stop reason of a run that cannot learn (every gradient refused).
+inline constexpr char kCannotLearn[] = "cannot-learn";
 
 // What the process around the trainer knows about its peers (the service's workers).
 struct PeerCounters {
@@ -78,6 +90,8 @@ struct PeerCounters {
   int64_t malformed_frames = 0;
   int64_t pushes = 0;
   int64_t a2c_left_out = 0;
+  int64_t rejected_outlier = 0;  // of rejected_undecodable: norm outliers
+  int64_t registrations_refused = 0;
 };
 
 class Trainer {
@@ -106,6 +120,10 @@ class Trainer {
   // Applies `update` (computed from weight version `version`) to the server and records it;
   // `worker` names who computed it (its steps/s), empty when it is several workers' mean.
   ApplyResult Apply(const RolloutGradient& update, int64_t version, const std::string& worker);
+  // A gradient refused before it reached the server (its counters or its norm broke a
+  // rule, learner/push_admission.h): it counts towards "cannot learn" as a refusal by the
+  // server does.
+  void Refused(std::string_view reason);
 
   // The exact check when it is due, the stop criteria and the periodic checkpoint. Returns
   // true once a stop criterion holds (stats().stop_reason says which).
@@ -141,6 +159,9 @@ class Trainer {
   Status Resume();
   void Check();
   void WriteMetricsLine(const nlohmann::ordered_json& line);
+  // Whether the cannot-learn rule holds at `now`; if so *why says so, with the likely
+  // causes.
+  bool CannotLearn(Clock::time_point now, std::string* why) const;
   Status WriteCheckpoint();
   double SecondsNow() const;  // requires mutex_
 
@@ -153,6 +174,8 @@ class Trainer {
   std::vector<NamedRngState> resumed_rule_state_;
   bool resumed_ = false;
   std::ofstream metrics_;
+  std::string metrics_path_;
+  bool metrics_failed_ = false;  // logged once; the run goes on without the file
 
   // The owner thread's bookkeeping between checks.
   int64_t updates_at_last_check_ = -1;
@@ -166,6 +189,11 @@ class Trainer {
   int64_t gradient_norms_ = 0;
   std::map<std::string, int64_t> worker_steps_;  // env steps since the last check
   Clock::time_point last_checkpoint_;
+  // The cannot-learn rule's state: refusals since the last applied gradient, the last
+  // reason, and when the last one was applied (or the run started).
+  int64_t refused_in_a_row_ = 0;
+  std::string last_refusal_;
+  std::optional<Clock::time_point> last_applied_;
 
   mutable std::mutex mutex_;  // guards everything below
   std::optional<Clock::time_point> started_;

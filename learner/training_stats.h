@@ -26,14 +26,16 @@ struct TrainingStats {
   int64_t episodes = 0;
   int64_t updates = 0;
   int64_t rejected_stale = 0;
-  int64_t rejected_invalid = 0;  // wrong size or not finite
+  int64_t rejected_invalid = 0;  // wrong size, not finite, impossible counters, outliers
+  int64_t rejected_outlier = 0;  // of them: a norm far above the recent ones (push_admission.h)
 
   // --- The peers (the service's; in-process: the one learning rule) ---
   int workers_alive = 0;
-  int64_t workers_seen = 0;      // registrations so far
-  int64_t malformed_frames = 0;  // did not parse, empty, multipart, another protocol, ...
-  int64_t pushes = 0;            // gradient pushes received from registered workers
-  int64_t a2c_left_out = 0;      // a2c: live workers left out of a step by its deadline
+  int64_t workers_seen = 0;           // registrations so far
+  int64_t malformed_frames = 0;       // did not parse, empty, multipart, another protocol, ...
+  int64_t pushes = 0;                 // gradient pushes received from registered workers
+  int64_t a2c_left_out = 0;           // a2c: live workers left out of a step by its deadline
+  int64_t registrations_refused = 0;  // id in use, too many workers, too many at once
   // Env steps per second of each worker since the previous exact check, by worker id.
   std::map<std::string, double> worker_steps_per_second;
 
@@ -57,7 +59,10 @@ struct TrainingStats {
 
   // --- The end ---
   bool finished = false;
-  std::string stop_reason;       // "solved", "max-steps", "max-seconds", "interrupted"
+  // "solved", "max-steps", "max-seconds", "interrupted", "cannot-learn" (kCannotLearn)
+  std::string stop_reason;
+  std::string stop_detail;       // why, for cannot-learn: what was refused, the likely cause
+  std::string metrics_error;     // why the metrics file stopped being written, if it did
   std::string checkpoint_error;  // why the final checkpoint could not be written, if so
   // When the last checkpoint was written; unset before the first.
   std::optional<std::chrono::system_clock::time_point> last_checkpoint;

@@ -119,6 +119,12 @@ Result<WorkerService::Wait> WorkerService::Await(wire::Envelope::BodyCase wanted
         break;
       case wire::Envelope::kError:
         if (in_.error().code() == wire::Error::ERROR_NOT_REGISTERED) return Wait::kNotRegistered;
+        // Refused for now (its id still held by its previous connection, a full table):
+        // registering again after the back-off is the answer.
+        if (in_.error().code() == wire::Error::ERROR_BUSY) {
+          spdlog::info(fmt::runtime("worker {}: {}"), id_, in_.error().message());
+          return Wait::kNotRegistered;
+        }
         return Status::FailedPrecondition("the learner refused this worker: " +
                                           in_.error().message());
       default:

@@ -58,6 +58,10 @@ int TrainInProcess(const TrainOptions& options, const TrainerOptions& trainer_op
   WriteReport(options, trainer_options.description, *stats,
               json ? ReportFormat::kJson : ReportFormat::kText, std::cout);
   std::cout.flush();
+  if (stats->stop_reason == kCannotLearn) {
+    std::cerr << "taxi train: error: the run cannot learn: " << stats->stop_detail << "\n";
+    return cli::kExitFailure;
+  }
   return std::cout && stats->checkpoint_error.empty() ? cli::kExitOk : cli::kExitFailure;
 }
 

@@ -78,7 +78,8 @@ TEST(ParameterServerTest, RejectsStaleWrongSizeAndNonFiniteGradients) {
   EXPECT_EQ(counters.updates, 4);
   EXPECT_EQ(counters.rejected_stale, 2);
   EXPECT_EQ(counters.rejected_invalid, 2);
-  EXPECT_EQ(counters.env_steps, 20 * 8);  // experience counts even when the step is refused
+  // A refused push's counters are not added: they could claim anything (issue 11 row 4).
+  EXPECT_EQ(counters.env_steps, 20 * 4);
   EXPECT_EQ(server.version(), 4);
 }
 
