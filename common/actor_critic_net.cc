@@ -240,9 +240,15 @@ int GreedyAction(const float* logits, ActionMask mask) {
     ++allowed;
   }
   if (allowed == 0) Fail("GreedyAction: the mask allows no action");
-  int action = 0;
-  while (!mask.allows(action) || !TiesWithBest(logits[action], best)) ++action;
-  return action;
+  int first_allowed = -1;
+  for (int a = 0; a < kNumActions; ++a) {
+    if (!mask.allows(a)) continue;
+    if (TiesWithBest(logits[a], best)) return a;
+    if (first_allowed < 0) first_allowed = a;
+  }
+  // NaN logits tie with nothing (diverged weights: issue 11 row 15 read past the actions
+  // here); the first allowed action keeps the caller going, and its scores say the rest.
+  return first_allowed;
 }
 
 ActionMask PolicyMask(int state, Masking masking) {

@@ -278,6 +278,15 @@ TEST(ComputePoliciesTest, GreedyIsAllowedAndRowsSumToOne) {
   }
 }
 
+// Issue 11 row 5: the float sum of squares overflowed at 1e30, the factor became 0 and a
+// zeroed gradient was applied. In double the norm is right and the result has the limit.
+TEST(ClipGlobalNormTest, HugeValuesAreClippedToTheLimitNotZeroed) {
+  Eigen::VectorXf g = Eigen::VectorXf::Constant(10'000, 1e30f);
+  EXPECT_NEAR(ClipGlobalNorm(&g, 40.0), 1e32, 1e32 * 1e-6);
+  EXPECT_TRUE(g.allFinite());
+  EXPECT_NEAR(std::sqrt(g.cast<double>().squaredNorm()), 40.0, 40.0 * 1e-5);
+}
+
 TEST(ClipGlobalNormTest, ScalesDownOnlyAboveTheLimit) {
   Eigen::VectorXf g(4);
   g << 3, 0, 4, 0;  // norm 5

@@ -703,5 +703,295 @@ TEST_F(LearnerServiceTest, ReportHasTheSpecKeys) {
   EXPECT_TRUE(report["score"].is_null()) << "no exact check has run yet";
 }
 
+// --- Hostile peers (issue 11): each attack next to a real worker, through the fake network.
+
+class HostilePeerTest : public LearnerServiceTest {
+ protected:
+  // Sends `push` from `client` and serves until its Ack; drains the weights that follow.
+  wire::Ack PushAndAck(ClientTransport* client, wire::Envelope push) {
+    push.mutable_gradient_push()->set_want_weights(false);
+    Send(client, push);
+    auto ack = Next(client);
+    EXPECT_TRUE(ack && ack->has_ack());
+    return ack && ack->has_ack() ? ack->ack() : wire::Ack{};
+  }
+  uint64_t Version() const { return static_cast<uint64_t>(service_->server().version()); }
+  // `count` real pushes from `id`, each from the current version: all must be applied.
+  void RealPushes(ClientTransport* client, const std::string& id, int count) {
+    for (int i = 0; i < count; ++i) {
+      ASSERT_EQ(PushAndAck(client, Push(id, Version(), GradientNumber(i))).verdict(),
+                wire::Ack::VERDICT_APPLIED)
+          << i;
+    }
+  }
+  static wire::Envelope WithCounters(wire::Envelope push, int64_t steps, int64_t episodes,
+                                     double returns) {
+    wire::RolloutCounters* counters = push.mutable_gradient_push()->mutable_counters();
+    counters->set_env_steps(steps);
+    counters->set_episodes(episodes);
+    counters->set_sum_of_returns(returns);
+    return push;
+  }
+  Eigen::VectorXf Weights() const {
+    Eigen::VectorXf weights;
+    service_->server().CopyWeights(&weights);
+    return weights;
+  }
+};
+
+// Row 3: one push claiming 20,000,000 env steps stopped the run as "max-steps".
+TEST_F(HostilePeerTest, APushClaimingMoreStepsThanItsRolloutsHoldIsRefusedWhole) {
+  TrainOptions options = SmallClassic();
+  options.max_steps = 1'000'000;
+  Start(options);
+  auto real = network_.Connect();
+  auto hostile = network_.Connect();
+  Register(real.get(), "real");
+  Register(hostile.get(), "hostile");
+  const Eigen::VectorXf before = Weights();
+  const wire::Ack ack = PushAndAck(
+      hostile.get(), WithCounters(Push("hostile", 0, SomeGradient()), 20'000'000, 0, 0.0));
+  EXPECT_EQ(ack.verdict(), wire::Ack::VERDICT_INVALID);
+  EXPECT_NE(ack.reason().find("env steps: required 1 to 320"), std::string::npos) << ack.reason();
+  EXPECT_EQ(Weights(), before);
+  ASSERT_TRUE(service_->Serve(milliseconds(0)).ok());
+  EXPECT_EQ(service_->stats().env_steps, 0);
+  EXPECT_EQ(service_->stats().stop_reason, "");
+  RealPushes(real.get(), "real", 1);
+  EXPECT_EQ(service_->stats().env_steps, 20);
+  EXPECT_EQ(service_->stats().rejected_invalid, 1);
+}
+
+// Row 4: stale pushes with a 1e308 return were counted before the stale check; every later
+// checkpoint failed on the infinite sum.
+TEST_F(HostilePeerTest, ImpossibleReturnsAndStalePushesAddNoCounters) {
+  TrainOptions options = SmallClassic();
+  options.max_staleness = 0;
+  const auto folder =
+      std::filesystem::temp_directory_path() / ("taxirl-hostile-test-" + std::to_string(getpid()));
+  std::filesystem::remove_all(folder);
+  LearnerOptions learner;
+  learner.run_dir = folder.string();
+  learner.drain = milliseconds(0);
+  Start(options, learner);
+  auto real = network_.Connect();
+  auto hostile = network_.Connect();
+  Register(real.get(), "real");
+  Register(hostile.get(), "hostile");
+  RealPushes(real.get(), "real", 1);
+  for (int i = 0; i < 2; ++i) {
+    const wire::Ack ack =
+        PushAndAck(hostile.get(), WithCounters(Push("hostile", 0, SomeGradient()), 20, 1, 1e308));
+    EXPECT_EQ(ack.verdict(), wire::Ack::VERDICT_INVALID);
+    EXPECT_NE(ack.reason().find("sum of returns"), std::string::npos) << ack.reason();
+  }
+  // A stale push with believable counters: refused as stale, its counters not added.
+  EXPECT_EQ(PushAndAck(hostile.get(), Push("hostile", 0, SomeGradient(), 300)).verdict(),
+            wire::Ack::VERDICT_STALE);
+  const LearnerStats stats = service_->stats();
+  EXPECT_EQ(stats.env_steps, 20);
+  EXPECT_EQ(stats.episodes, 1);
+  EXPECT_EQ(stats.rejected_stale, 1);
+  EXPECT_EQ(stats.rejected_invalid, 2);
+  ASSERT_TRUE(service_->Finish("test").ok());
+  EXPECT_EQ(service_->stats().checkpoint_error, "");
+  std::filesystem::remove_all(folder);
+}
+
+// Rows 2 and 5: all-ones gradients destroyed a solved model; 1e17 gradients were clipped
+// and applied; 1e30 overflowed the float norm and a zeroed gradient counted as applied.
+TEST_F(HostilePeerTest, GradientsFarAboveTheRecentNormsAreRefusedAndCounted) {
+  Start(SmallClassic());
+  auto real = network_.Connect();
+  auto hostile = network_.Connect();
+  Register(real.get(), "real");
+  Register(hostile.get(), "hostile");
+  RealPushes(real.get(), "real", GradientRule{}.warmup + 4);
+  const int64_t n = options_.network_shape().num_parameters();
+  const Eigen::VectorXf before = Weights();
+  for (float value : {1.0f, 1e17f, 1e30f}) {
+    const wire::Ack ack =
+        PushAndAck(hostile.get(), Push("hostile", Version(), Eigen::VectorXf::Constant(n, value)));
+    EXPECT_EQ(ack.verdict(), wire::Ack::VERDICT_INVALID) << value;
+    EXPECT_NE(ack.reason().find("x the median"), std::string::npos) << ack.reason();
+  }
+  EXPECT_EQ(Weights(), before);
+  RealPushes(real.get(), "real", 2);  // the real worker goes on
+  const LearnerStats stats = service_->stats();
+  EXPECT_EQ(stats.rejected_outlier, 3);
+  EXPECT_EQ(stats.rejected_invalid, 3);
+  EXPECT_EQ(stats.updates, GradientRule{}.warmup + 6);
+  wire::Envelope request;
+  request.mutable_stats_request();
+  Send(hostile.get(), request);
+  auto reply = Next(hostile.get());
+  ASSERT_TRUE(reply && reply->has_stats_reply());
+  EXPECT_EQ(reply->stats_reply().rejected_outlier(), 3);
+}
+
+TEST_F(HostilePeerTest, AHugeGradientBeforeTheWarmupIsClippedNotZeroed) {
+  TrainOptions options = SmallClassic();
+  options.grad_clip = 40;
+  Start(options);
+  auto client = network_.Connect();
+  Register(client.get(), "w");
+  const Eigen::VectorXf before = Weights();
+  const int64_t n = options_.network_shape().num_parameters();
+  const wire::Ack ack = PushAndAck(client.get(), Push("w", 0, Eigen::VectorXf::Constant(n, 1e30f)));
+  ASSERT_EQ(ack.verdict(), wire::Ack::VERDICT_APPLIED);
+  const Eigen::VectorXf after = Weights();
+  EXPECT_TRUE(after.allFinite());
+  EXPECT_GT((after - before).norm(), 0.0f) << "an applied update moved the weights";
+}
+
+// Row 10: re-registering another worker's id every 2 ms made it re-register 3,530 times.
+TEST_F(HostilePeerTest, ALiveWorkersIdCannotBeTakenByAnotherConnection) {
+  LearnerOptions learner;
+  learner.heartbeat_interval = milliseconds(20);
+  learner.heartbeat_liveness = 3;
+  Start(SmallClassic(), learner);
+  auto real = network_.Connect();
+  auto hostile = network_.Connect();
+  Register(real.get(), "worker-0");
+  for (int i = 0; i < 20; ++i) {
+    wire::Envelope request;
+    request.mutable_register_()->set_worker_id("worker-0");
+    Send(hostile.get(), request);
+    auto reply = Next(hostile.get());
+    ASSERT_TRUE(reply && reply->has_error());
+    EXPECT_EQ(reply->error().code(), wire::Error::ERROR_BUSY);
+    EXPECT_NE(reply->error().message().find("in use by a live connection"), std::string::npos);
+    RealPushes(real.get(), "worker-0", 1);  // the real one keeps its id and its pushes
+  }
+  EXPECT_EQ(service_->stats().workers_seen, 1);
+  EXPECT_EQ(service_->stats().registrations_refused, 20);
+  // The same connection registering again is fine.
+  wire::Envelope again;
+  again.mutable_register_()->set_worker_id("worker-0");
+  Send(real.get(), again);
+  auto reply = Next(real.get());
+  ASSERT_TRUE(reply && reply->has_register_reply());
+  // Once the real worker is silent and forgotten, its id is free.
+  const auto end = std::chrono::steady_clock::now() + kDeadline;
+  while (service_->stats().workers_alive > 0 && std::chrono::steady_clock::now() < end) {
+    ASSERT_TRUE(service_->Serve(milliseconds(5)).ok());
+  }
+  ASSERT_EQ(service_->stats().workers_alive, 0);
+  wire::Envelope request;
+  request.mutable_register_()->set_worker_id("worker-0");
+  Send(hostile.get(), request);
+  reply = Next(hostile.get());
+  ASSERT_TRUE(reply && reply->has_register_reply());
+}
+
+// Row 8: 20,000 fake registrations had no cap and slowed the real worker 6.3x.
+TEST_F(HostilePeerTest, RegistrationsBeyondMaxWorkersAreRefused) {
+  LearnerOptions learner;
+  learner.max_workers = 3;
+  Start(SmallClassic(), learner);
+  auto real = network_.Connect();
+  auto hostile = network_.Connect();
+  Register(real.get(), "real");
+  int refused = 0;
+  for (int i = 0; i < 5; ++i) {
+    wire::Envelope request;
+    request.mutable_register_()->set_worker_id("fake-" + std::to_string(i));
+    Send(hostile.get(), request);
+    auto reply = Next(hostile.get());
+    ASSERT_TRUE(reply);
+    if (reply->has_error()) {
+      EXPECT_EQ(reply->error().code(), wire::Error::ERROR_BUSY);
+      EXPECT_NE(reply->error().message().find("--max-workers 3"), std::string::npos);
+      ++refused;
+    }
+  }
+  EXPECT_EQ(refused, 3);
+  EXPECT_EQ(service_->stats().workers_alive, 3);
+  RealPushes(real.get(), "real", 1);
+}
+
+TEST_F(HostilePeerTest, ABurstOfNewIdsIsRefusedBeyondTheRegistrationRate) {
+  LearnerOptions learner;
+  learner.max_workers = LearnerOptions::kMaxWorkersLimit;
+  Start(SmallClassic(), learner);
+  auto hostile = network_.Connect();
+  const int burst = static_cast<int>(LearnerService::kRegistrationBurst);
+  const auto begin = std::chrono::steady_clock::now();
+  for (int i = 0; i < 3 * burst; ++i) {
+    wire::Envelope request;
+    request.mutable_register_()->set_worker_id("fake-" + std::to_string(i));
+    Send(hostile.get(), request);
+  }
+  int registered = 0, refused = 0;
+  while (registered + refused < 3 * burst) {
+    auto reply = Next(hostile.get());
+    ASSERT_TRUE(reply);
+    registered += reply->has_register_reply();
+    refused += reply->has_error();
+  }
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
+  // The burst, and what the rate refilled meanwhile: no more.
+  EXPECT_LE(registered,
+            burst + static_cast<int>(LearnerService::kRegistrationsPerSecond * seconds) + 1);
+  EXPECT_GE(refused, 1);
+  EXPECT_EQ(service_->stats().registrations_refused, refused);
+  // A registration from an id already held by the same peer costs no token.
+  wire::Envelope again;
+  again.mutable_register_()->set_worker_id("fake-0");
+  Send(hostile.get(), again);
+  auto reply = Next(hostile.get());
+  ASSERT_TRUE(reply && reply->has_register_reply());
+}
+
+TEST_F(HostilePeerTest, A2cPushesAreCheckedBeforeTheyJoinTheStep) {
+  TrainOptions options = SmallClassic();
+  options.algorithm = Algorithm::kA2c;
+  LearnerOptions learner;
+  learner.a2c_step_deadline = milliseconds(100);  // well inside the liveness time
+  Start(options, learner);
+  auto real = network_.Connect();
+  auto hostile = network_.Connect();
+  Register(real.get(), "real");
+  Register(hostile.get(), "hostile");
+  const wire::Ack ack = PushAndAck(
+      hostile.get(), WithCounters(Push("hostile", 0, SomeGradient()), 20'000'000, 0, 0.0));
+  EXPECT_EQ(ack.verdict(), wire::Ack::VERDICT_INVALID);
+  // The step waits for the real worker only (the hostile one is left out at the deadline)
+  // and holds the real gradient alone.
+  const wire::Ack real_ack = PushAndAck(real.get(), Push("real", 0, SomeGradient(), 10));
+  EXPECT_EQ(real_ack.verdict(), wire::Ack::VERDICT_APPLIED) << real_ack.reason();
+  EXPECT_EQ(real_ack.version(), 1u);
+  EXPECT_EQ(service_->stats().env_steps, 10);
+}
+
+// Row 15: every gradient refused, ~15,700 warnings, exit 0. Now the run stops, and says so.
+TEST_F(HostilePeerTest, ARunWhosePushesAreAllRefusedStopsAsCannotLearn) {
+  LearnerOptions learner;
+  learner.cannot_learn_seconds = 0.05;
+  learner.drain = milliseconds(0);
+  Start(SmallClassic(), learner);
+  auto client = network_.Connect();
+  Register(client.get(), "w");
+  Eigen::VectorXf nan = SomeGradient();
+  nan[0] = NAN;
+  bool done = false;
+  const auto end = std::chrono::steady_clock::now() + kDeadline;
+  int pushes = 0;
+  while (!done && std::chrono::steady_clock::now() < end) {
+    Send(client.get(), Push("w", 0, nan));
+    ++pushes;
+    auto served = service_->Serve(milliseconds(1));
+    ASSERT_TRUE(served.ok());
+    done = *served;
+  }
+  ASSERT_TRUE(done);
+  EXPECT_GE(pushes, TrainerOptions{}.cannot_learn_refusals);
+  const LearnerStats stats = service_->stats();
+  EXPECT_EQ(stats.stop_reason, kCannotLearn);
+  EXPECT_NE(stats.stop_detail.find("Likely causes"), std::string::npos) << stats.stop_detail;
+  EXPECT_EQ(stats.updates, 0);
+}
+
 }  // namespace
 }  // namespace taxirl

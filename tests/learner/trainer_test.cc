@@ -173,5 +173,57 @@ TEST_F(TrainerTest, MetricsHistoryIsTheFileLineForLine) {
   EXPECT_EQ(history, file);
 }
 
+// Issue 11 row 15: `--learning-rate 1e30` refused every gradient, warned ~15,700 times and
+// ended with exit 0. Now the run stops as cannot-learn and says why.
+TEST_F(TrainerTest, ARunWhoseEveryUpdateIsRefusedStopsAsCannotLearn) {
+  TrainOptions options = Tiny(Algorithm::kA3c, 2'000'000);
+  options.learning_rate = 1e30;
+  TrainerOptions trainer_options = InFolder("diverged");
+  trainer_options.cannot_learn_refusals = 50;
+  auto trainer = Trainer::Create(options, trainer_options);
+  ASSERT_TRUE(trainer.ok()) << trainer.status().message();
+  const auto rule = MakeLearningRule(options);
+  auto stats = (*trainer)->RunInProcess(rule.get(), nullptr);
+  ASSERT_TRUE(stats.ok()) << stats.status().message();
+  EXPECT_EQ(stats->stop_reason, kCannotLearn);
+  EXPECT_NE(stats->stop_detail.find("50 gradients were all refused"), std::string::npos)
+      << stats->stop_detail;
+  EXPECT_NE(stats->stop_detail.find("--learning-rate, now 1e+30"), std::string::npos)
+      << stats->stop_detail;
+  EXPECT_LT(stats->env_steps, 2'000'000) << "stopped long before max-steps";
+  EXPECT_GE(stats->rejected_invalid, 50);
+}
+
+TEST_F(TrainerTest, ARunThatLearnsIsNeverStoppedAsCannotLearn) {
+  TrainOptions options = Tiny(Algorithm::kA3c, 4000);
+  TrainerOptions trainer_options = InFolder("learns");
+  trainer_options.cannot_learn_refusals = 1;  // one refusal would stop it
+  auto trainer = Trainer::Create(options, trainer_options);
+  ASSERT_TRUE(trainer.ok()) << trainer.status().message();
+  const auto rule = MakeLearningRule(options);
+  auto stats = (*trainer)->RunInProcess(rule.get(), nullptr);
+  ASSERT_TRUE(stats.ok());
+  EXPECT_EQ(stats->stop_reason, "max-steps");
+  EXPECT_EQ(stats->rejected_invalid, 0);
+}
+
+// Issue 11 row 18: on a full disk the metrics file was cut mid-line without a word. The
+// failure is now said (once) and the run goes on to its end and its checkpoint.
+TEST_F(TrainerTest, AMetricsWriteThatFailsIsReportedAndTheRunGoesOn) {
+  TrainerOptions trainer_options = InFolder("full-disk");
+  trainer_options.metrics = "/dev/full";  // every write: ENOSPC
+  auto trainer = Trainer::Create(Tiny(Algorithm::kA3c, 500), trainer_options);
+  ASSERT_TRUE(trainer.ok()) << trainer.status().message();
+  const auto rule = MakeLearningRule(Tiny(Algorithm::kA3c, 500));
+  auto stats = (*trainer)->RunInProcess(rule.get(), nullptr);
+  ASSERT_TRUE(stats.ok()) << stats.status().message();
+  EXPECT_EQ(stats->stop_reason, "max-steps");
+  EXPECT_GT(stats->evaluations, 1);
+  EXPECT_NE(stats->metrics_error.find("/dev/full"), std::string::npos) << stats->metrics_error;
+  EXPECT_NE(stats->metrics_error.find("No space left"), std::string::npos) << stats->metrics_error;
+  EXPECT_TRUE(stats->checkpoint_error.empty()) << stats->checkpoint_error;
+  EXPECT_TRUE(std::filesystem::exists((*trainer)->checkpoint_path()));
+}
+
 }  // namespace
 }  // namespace taxirl

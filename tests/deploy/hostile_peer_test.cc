@@ -1,0 +1,247 @@
+// Issue 11's attacks against the built programs: a real taxi-learner on tcp://127.0.0.1
+// (a port the OS picks) and a real taxi-worker, with a hostile client of the test's own
+// next to them: a plain cppzmq DEALER that builds proto/taxirl.proto messages by hand (not
+// the worker's code). It tries rows 2 (a flood of all-ones gradients), 3 (a push claiming
+// 20,000,000 env steps) and 10 (taking the real worker's id, every 2 ms); the test asserts
+// that each attack is refused, that the learner's counters say so, and that the real worker
+// still trains the classic game to solved.
+//
+// Every process is owned by a BackgroundProcess, killed and reaped also when the test fails;
+// waits are polls with a deadline.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <optional>
+#include <regex>
+#include <string>
+#include <thread>
+#include <vector>
+#include <zmq.hpp>
+
+#include "proto/taxirl.pb.h"
+#include "tests/testing/json.h"
+#include "tests/testing/process.h"
+
+namespace taxirl {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using std::chrono::milliseconds;
+using std::chrono::seconds;
+using testutil::BackgroundProcess;
+using testutil::JsonField;
+using testutil::WaitFor;
+
+const std::string kBinaryDir = TAXIRL_BINARY_DIR;
+const std::string kLearner = kBinaryDir + "/learner/taxi-learner";
+const std::string kWorker = kBinaryDir + "/worker/taxi-worker";
+// The envelope's protocol version, as proto/taxirl.proto documents it: written here, not
+// taken from the project's codec, so that the client is the test's own.
+constexpr uint32_t kProtocol = 2;
+
+// The hostile peer: one DEALER, messages built field by field.
+class HostileClient {
+ public:
+  explicit HostileClient(const std::string& endpoint)
+      : socket_(context_, zmq::socket_type::dealer) {
+    socket_.set(zmq::sockopt::linger, 0);
+    socket_.set(zmq::sockopt::rcvtimeo, 100);
+    socket_.connect(endpoint);
+  }
+
+  void Send(wire::Envelope envelope) {
+    envelope.set_protocol_version(kProtocol);
+    const std::string bytes = envelope.SerializeAsString();
+    socket_.send(zmq::buffer(bytes), zmq::send_flags::none);
+  }
+  // The next message that is not a heartbeat (weights included), within `timeout`.
+  std::optional<wire::Envelope> Next(Clock::duration timeout = seconds(10)) {
+    const auto deadline = Clock::now() + timeout;
+    while (Clock::now() < deadline) {
+      zmq::message_t message;
+      if (!socket_.recv(message)) continue;
+      wire::Envelope envelope;
+      if (envelope.ParseFromArray(message.data(), static_cast<int>(message.size())) &&
+          !envelope.has_heartbeat()) {
+        return envelope;
+      }
+    }
+    return std::nullopt;
+  }
+  // The next Ack, skipping weights and errors; nullopt at the deadline.
+  std::optional<wire::Ack> NextAck() {
+    const auto deadline = Clock::now() + seconds(10);
+    while (Clock::now() < deadline) {
+      auto envelope = Next(deadline - Clock::now());
+      if (envelope && envelope->has_ack()) return envelope->ack();
+    }
+    return std::nullopt;
+  }
+
+  static wire::Envelope Register(const std::string& id) {
+    wire::Envelope envelope;
+    envelope.mutable_register_()->set_worker_id(id);
+    return envelope;
+  }
+  static wire::Envelope Push(const std::string& id, uint64_t version, int64_t num_parameters,
+                             float value, int64_t env_steps) {
+    wire::Envelope envelope;
+    wire::GradientPush* push = envelope.mutable_gradient_push();
+    push->set_worker_id(id);
+    push->set_version(version);
+    push->set_held_version(version);
+    for (int64_t i = 0; i < num_parameters; ++i) push->add_dense(value);
+    push->mutable_counters()->set_env_steps(env_steps);
+    push->mutable_counters()->set_episodes(0);
+    push->mutable_counters()->set_sum_of_returns(0.0);
+    return envelope;
+  }
+  static wire::Envelope Heartbeat(const std::string& id) {
+    wire::Envelope envelope;
+    envelope.mutable_heartbeat()->set_worker_id(id);
+    return envelope;
+  }
+  static wire::Envelope StatsRequest() {
+    wire::Envelope envelope;
+    envelope.mutable_stats_request();
+    return envelope;
+  }
+
+ private:
+  zmq::context_t context_;
+  zmq::socket_t socket_;
+};
+
+class HostilePeerProcessTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    std::string pattern = "/tmp/taxirl-hostile-XXXXXX";
+    ASSERT_NE(mkdtemp(pattern.data()), nullptr);
+    folder_ = pattern;
+  }
+  void TearDown() override {
+    processes_.clear();  // kills and reaps whatever is left
+    std::filesystem::remove_all(folder_);
+  }
+  BackgroundProcess* Start(const std::vector<std::string>& argv) {
+    const std::string name = std::to_string(processes_.size());
+    processes_.push_back(std::make_unique<BackgroundProcess>(argv, folder_ / (name + ".out"),
+                                                             folder_ / (name + ".err")));
+    return processes_.back().get();
+  }
+  // The stats as the learner sends them to anyone who asks.
+  std::optional<wire::StatsReply> Stats(HostileClient* client) {
+    client->Send(HostileClient::StatsRequest());
+    const auto deadline = Clock::now() + seconds(10);
+    while (Clock::now() < deadline) {
+      auto envelope = client->Next(deadline - Clock::now());
+      if (envelope && envelope->has_stats_reply()) return envelope->stats_reply();
+    }
+    return std::nullopt;
+  }
+
+  std::filesystem::path folder_;
+  std::vector<std::unique_ptr<BackgroundProcess>> processes_;
+};
+
+TEST_F(HostilePeerProcessTest, PoisonedPushesAndAHijackedIdFailAndTheRealWorkerStillSolves) {
+  BackgroundProcess* learner =
+      Start({kLearner, "--bind", "tcp://127.0.0.1:*", "--quiet", "--json", "--progress-interval",
+             "0", "--game", "classic", "--seed", "1", "--max-steps", "1500000", "--run-dir",
+             (folder_ / "run").string()});
+  std::string endpoint;
+  ASSERT_TRUE(WaitFor(
+      [&] {
+        std::smatch match;
+        const std::string err = learner->Stderr();
+        if (!std::regex_search(err, match,
+                               std::regex("listening on (tcp://127\\.0\\.0\\.1:[0-9]+)"))) {
+          return false;
+        }
+        endpoint = match[1].str();
+        return true;
+      },
+      seconds(20)))
+      << learner->Stderr();
+  BackgroundProcess* worker = Start({kWorker, "--connect", endpoint, "--seed", "1", "--id",
+                                     "worker-1", "--quiet", "--json", "--give-up-after", "30"});
+
+  HostileClient hostile(endpoint);
+  hostile.Send(HostileClient::Register("hostile"));
+  std::optional<wire::Envelope> reply = hostile.Next();
+  ASSERT_TRUE(reply && reply->has_register_reply());
+  const int64_t num_parameters = reply->register_reply().shape().num_parameters();
+  ASSERT_GT(num_parameters, 0);
+
+  // The real worker has trained a little: the learner knows what its gradients look like.
+  std::optional<wire::StatsReply> stats;
+  ASSERT_TRUE(WaitFor(
+      [&] {
+        hostile.Send(HostileClient::Heartbeat("hostile"));  // stays registered meanwhile
+        stats = Stats(&hostile);
+        return stats && stats->updates() >= 100;
+      },
+      seconds(60)));
+
+  // Row 10: the real worker's id, from this connection, every 2 ms.
+  int busy = 0;
+  for (int i = 0; i < 200; ++i) {
+    hostile.Send(HostileClient::Register("worker-1"));
+    reply = hostile.Next(seconds(5));
+    ASSERT_TRUE(reply) << "no answer to register " << i;
+    if (reply->has_error() && reply->error().code() == wire::Error::ERROR_BUSY &&
+        reply->error().message().find("in use by a live connection") != std::string::npos) {
+      ++busy;
+    }
+    std::this_thread::sleep_for(milliseconds(2));  // the attack's own pace, not a wait
+  }
+  EXPECT_EQ(busy, 200);
+
+  // Its own id again, from its own connection: allowed (and it stays registered for sure).
+  hostile.Send(HostileClient::Register("hostile"));
+  reply = hostile.Next();
+  ASSERT_TRUE(reply && reply->has_register_reply());
+
+  // Row 3: one push claiming 20,000,000 env steps.
+  stats = Stats(&hostile);
+  ASSERT_TRUE(stats);
+  hostile.Send(HostileClient::Push("hostile", stats->version(), num_parameters, 0.0f, 20'000'000));
+  std::optional<wire::Ack> ack = hostile.NextAck();
+  ASSERT_TRUE(ack);
+  EXPECT_EQ(ack->verdict(), wire::Ack::VERDICT_INVALID);
+  EXPECT_NE(ack->reason().find("env steps"), std::string::npos) << ack->reason();
+
+  // Row 2: 2,000 all-ones gradients, each from the version the last answer named.
+  uint64_t version = ack->version();
+  int applied = 0, outliers = 0;
+  for (int i = 0; i < 2000; ++i) {
+    hostile.Send(HostileClient::Push("hostile", version, num_parameters, 1.0f, 20));
+    ack = hostile.NextAck();
+    ASSERT_TRUE(ack) << "no answer to push " << i;
+    version = ack->version();
+    applied += ack->verdict() == wire::Ack::VERDICT_APPLIED;
+    outliers += ack->reason().find("x the median") != std::string::npos;
+  }
+  EXPECT_EQ(applied, 0);
+  EXPECT_EQ(outliers, 2000);
+
+  stats = Stats(&hostile);
+  ASSERT_TRUE(stats);
+  EXPECT_LT(stats->env_steps(), 20'000'000);
+  EXPECT_GE(stats->rejected_outlier(), 2000);
+  EXPECT_GE(stats->registrations_refused(), 200);
+
+  // The real worker trains to solved next to all that.
+  ASSERT_TRUE(learner->ExitsCleanly(seconds(240))) << learner->Stderr();
+  const std::string report = learner->Stdout();
+  EXPECT_EQ(JsonField(report, "stop_reason"), "solved") << report;
+  EXPECT_EQ(JsonField(report, "solved"), "true") << report;
+  EXPECT_TRUE(worker->ExitsCleanly(seconds(10))) << worker->Stderr();
+  EXPECT_EQ(testutil::JsonNumber(worker->Stdout(), "registrations"), 1)
+      << "the real worker kept its id: " << worker->Stdout();
+}
+
+}  // namespace
+}  // namespace taxirl
