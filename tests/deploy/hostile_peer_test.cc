@@ -1,14 +1,15 @@
 // Issue 11's attacks against the built programs: a real taxi-learner on tcp://127.0.0.1
 // (a port the OS picks) and a real taxi-worker, with a hostile client of the test's own
 // next to them: a plain cppzmq DEALER that builds proto/taxirl.proto messages by hand (not
-// the worker's code). It tries rows 2 (a flood of all-ones gradients), 3 (a push claiming
-// 20,000,000 env steps) and 10 (taking the real worker's id, every 2 ms); the test asserts
+// the worker's code). It tries rows 10 (taking the real worker's id, every 2 ms), 3 (a push
+// claiming 20,000,000 env steps) and 5 (a flood of 1e17 gradients); the test asserts
 // that each attack is refused, that the learner's counters say so, and that the real worker
 // still trains the classic game to solved.
 //
 // Every process is owned by a BackgroundProcess, killed and reaped also when the test fails;
 // waits are polls with a deadline.
 #include <gtest/gtest.h>
+#include <signal.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -40,6 +41,10 @@ const std::string kWorker = kBinaryDir + "/worker/taxi-worker";
 // The envelope's protocol version, as proto/taxirl.proto documents it: written here, not
 // taken from the project's codec, so that the client is the test's own.
 constexpr uint32_t kProtocol = 2;
+// The attacks start once the real worker's gradients have had this many updates: the
+// outlier rule (learner/push_admission.h) compares a norm with the median of the last
+// accepted ones, and needs GradientRule::warmup (16) of them first.
+constexpr int64_t kRealUpdatesFirst = 32;
 
 // The hostile peer: one DEALER, messages built field by field.
 class HostileClient {
@@ -76,6 +81,9 @@ class HostileClient {
     while (Clock::now() < deadline) {
       auto envelope = Next(deadline - Clock::now());
       if (envelope && envelope->has_ack()) return envelope->ack();
+      if (envelope && !envelope->has_weights_reply()) {
+        ADD_FAILURE() << "wanted an Ack, got " << envelope->DebugString();
+      }
     }
     return std::nullopt;
   }
@@ -146,11 +154,12 @@ class HostilePeerProcessTest : public ::testing::Test {
   std::vector<std::unique_ptr<BackgroundProcess>> processes_;
 };
 
-TEST_F(HostilePeerProcessTest, PoisonedPushesAndAHijackedIdFailAndTheRealWorkerStillSolves) {
+TEST_F(HostilePeerProcessTest,
+       HugeGradientsImpossibleCountersAndAHijackedIdFailAndTheRealWorkerSolves) {
   BackgroundProcess* learner =
       Start({kLearner, "--bind", "tcp://127.0.0.1:*", "--quiet", "--json", "--progress-interval",
-             "0", "--game", "classic", "--seed", "1", "--max-steps", "1500000", "--run-dir",
-             (folder_ / "run").string()});
+             "0", "--game", "classic", "--seed", "1", "--max-steps", "0", "--stop-when-solved",
+             "no", "--run-dir", (folder_ / "run").string()});
   std::string endpoint;
   ASSERT_TRUE(WaitFor(
       [&] {
@@ -181,7 +190,7 @@ TEST_F(HostilePeerProcessTest, PoisonedPushesAndAHijackedIdFailAndTheRealWorkerS
       [&] {
         hostile.Send(HostileClient::Heartbeat("hostile"));  // stays registered meanwhile
         stats = Stats(&hostile);
-        return stats && stats->updates() >= 100;
+        return stats && stats->updates() >= kRealUpdatesFirst;
       },
       seconds(60)));
 
@@ -194,10 +203,12 @@ TEST_F(HostilePeerProcessTest, PoisonedPushesAndAHijackedIdFailAndTheRealWorkerS
     if (reply->has_error() && reply->error().code() == wire::Error::ERROR_BUSY &&
         reply->error().message().find("in use by a live connection") != std::string::npos) {
       ++busy;
+    } else {
+      ADD_FAILURE() << "register " << i << " answered with " << reply->DebugString();
     }
     std::this_thread::sleep_for(milliseconds(2));  // the attack's own pace, not a wait
   }
-  EXPECT_EQ(busy, 200);
+  EXPECT_EQ(busy, 200) << learner->Stderr();
 
   // Its own id again, from its own connection: allowed (and it stays registered for sure).
   hostile.Send(HostileClient::Register("hostile"));
@@ -213,11 +224,12 @@ TEST_F(HostilePeerProcessTest, PoisonedPushesAndAHijackedIdFailAndTheRealWorkerS
   EXPECT_EQ(ack->verdict(), wire::Ack::VERDICT_INVALID);
   EXPECT_NE(ack->reason().find("env steps"), std::string::npos) << ack->reason();
 
-  // Row 2: 2,000 all-ones gradients, each from the version the last answer named.
+  // Row 5: 2,000 gradients of 1e17 (clipped to norm 40 and applied, they kept a run from
+  // ever solving), each from the version the last answer named.
   uint64_t version = ack->version();
   int applied = 0, outliers = 0;
   for (int i = 0; i < 2000; ++i) {
-    hostile.Send(HostileClient::Push("hostile", version, num_parameters, 1.0f, 20));
+    hostile.Send(HostileClient::Push("hostile", version, num_parameters, 1e17f, 20));
     ack = hostile.NextAck();
     ASSERT_TRUE(ack) << "no answer to push " << i;
     version = ack->version();
@@ -233,10 +245,22 @@ TEST_F(HostilePeerProcessTest, PoisonedPushesAndAHijackedIdFailAndTheRealWorkerS
   EXPECT_GE(stats->rejected_outlier(), 2000);
   EXPECT_GE(stats->registrations_refused(), 200);
 
-  // The real worker trains to solved next to all that.
-  ASSERT_TRUE(learner->ExitsCleanly(seconds(240))) << learner->Stderr();
+  EXPECT_FALSE(stats->finished()) << "every attack came while the run trained";
+  // The real worker trains to solved next to all that. The run has no step limit and does
+  // not stop when solved, so that every attack above came while it trained; once the exact
+  // check says solved it is interrupted, and reports.
+  ASSERT_TRUE(WaitFor(
+      [&] {
+        hostile.Send(HostileClient::Heartbeat("hostile"));
+        stats = Stats(&hostile);
+        return stats && stats->solved();
+      },
+      seconds(180)))
+      << learner->Stderr();
+  learner->Signal(SIGINT);
+  ASSERT_TRUE(learner->ExitsCleanly(seconds(60))) << learner->Stderr();
   const std::string report = learner->Stdout();
-  EXPECT_EQ(JsonField(report, "stop_reason"), "solved") << report;
+  EXPECT_EQ(JsonField(report, "stop_reason"), "interrupted") << report;
   EXPECT_EQ(JsonField(report, "solved"), "true") << report;
   EXPECT_TRUE(worker->ExitsCleanly(seconds(10))) << worker->Stderr();
   EXPECT_EQ(testutil::JsonNumber(worker->Stdout(), "registrations"), 1)
