@@ -315,12 +315,18 @@ NetworkPolicies ComputePolicies(ActorCriticNet* net, Masking masking) {
 }
 
 double ClipGlobalNorm(Eigen::VectorXf* gradient, double max_norm) {
-  // Summed in double: a float sum of squares overflows at values near 1e19 (issue 11 row 5:
-  // the norm became inf and the gradient was scaled to zero).
-  const double norm = std::sqrt(gradient->cast<double>().squaredNorm());
+  // The float sum of squares is the fast path; it overflows at values near 1e19 and
+  // underflows below 1e-19 (issue 11 row 5: the norm became inf and the gradient was
+  // scaled to zero), and then the sum is taken again in double, where neither can happen.
+  double norm = std::sqrt(static_cast<double>(gradient->squaredNorm()));
+  if (!std::isfinite(norm) || norm == 0.0) norm = std::sqrt(gradient->cast<double>().squaredNorm());
   if (max_norm > 0.0 && norm > max_norm) {
-    // Scaled in double too: the factor may be below a float's range.
-    *gradient = (gradient->cast<double>() * (max_norm / norm)).cast<float>();
+    const double factor = max_norm / norm;
+    if (factor >= 1e-30) {
+      *gradient *= static_cast<float>(factor);
+    } else {  // below a float's comfortable range: scaled in double
+      *gradient = (gradient->cast<double>() * factor).cast<float>();
+    }
   }
   return norm;
 }

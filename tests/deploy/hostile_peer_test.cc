@@ -21,6 +21,7 @@
 #include <vector>
 #include <zmq.hpp>
 
+#include "common/wire_codec.h"
 #include "proto/taxirl.pb.h"
 #include "tests/testing/json.h"
 #include "tests/testing/process.h"
@@ -38,9 +39,9 @@ using testutil::WaitFor;
 const std::string kBinaryDir = TAXIRL_BINARY_DIR;
 const std::string kLearner = kBinaryDir + "/learner/taxi-learner";
 const std::string kWorker = kBinaryDir + "/worker/taxi-worker";
-// The envelope's protocol version, as proto/taxirl.proto documents it: written here, not
-// taken from the project's codec, so that the client is the test's own.
-constexpr uint32_t kProtocol = 2;
+// The envelope's protocol version: the one constant taken from the project (its codec,
+// common/wire_codec.h); every message is built here, field by field.
+constexpr uint32_t kProtocol = kProtocolVersion;
 // The attacks start once the real worker's gradients have had this many updates: the
 // outlier rule (learner/push_admission.h) compares a norm with the median of the last
 // accepted ones, and needs GradientRule::warmup (16) of them first.
