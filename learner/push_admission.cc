@@ -42,7 +42,12 @@ PushLimits PushLimits::For(const TrainOptions& options, int max_rollouts_per_pus
 double StableNorm(std::span<const float> values) {
   const Eigen::Map<const Eigen::VectorXf> map(values.data(),
                                               static_cast<Eigen::Index>(values.size()));
-  // NaN and inf propagate into the sum; finite floats cannot make it overflow.
+  // The float sum of squares is the fast path (vectorised; a double cast is not, and cost
+  // ~60 us per push of the default model); it is exact to ~1e-6, plenty for a rule of 10x.
+  // It overflows above ~1e19 and underflows below ~1e-19; then the sum is taken in double,
+  // where a float's square cannot do either. NaN and inf propagate into both sums.
+  const float fast = map.squaredNorm();
+  if (std::isfinite(fast) && fast > 0.0f) return std::sqrt(static_cast<double>(fast));
   const double sum = map.cast<double>().squaredNorm();
   return std::isfinite(sum) ? std::sqrt(sum) : INFINITY;
 }

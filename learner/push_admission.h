@@ -7,9 +7,9 @@
 //     episodes in [0, env steps], the sum of returns finite and within episodes x the
 //     range of an episode's return (time limit x the smallest and largest reward of one
 //     step). A push that fails is rejected whole; its counters are never added.
-//   - The gradient (CheckGradient): every value finite, the L2 norm computed in double
-//     (the square of a float cannot overflow or underflow a double: no overflow at 1e30,
-//     no zero at 1e-40), and the norm not an outlier. The
+//   - The gradient (CheckGradient): every value finite, the L2 norm computed without
+//     overflow or underflow (StableNorm: no overflow at 1e30, no zero at 1e-40), and the
+//     norm not an outlier. The
 //     rule: once `warmup` gradients were accepted, a gradient whose norm exceeds
 //     `outlier_multiple` x the median norm of the last `window` accepted ones is rejected.
 //     A real gradient's norm moves slowly as training goes; an injected one (all ones, 1e17)
@@ -47,9 +47,10 @@ struct GradientRule {
   double outlier_multiple = 10.0;  // reject a norm above this x the median
 };
 
-// The L2 norm of `values`, summed in double: a float's square is within a double's range
-// (1e-90 to 1e77) and so is the sum of 2^30 of them, so nothing overflows or underflows;
-// +inf when any value is not finite. One pass, vectorised.
+// The L2 norm of `values`: summed in float (vectorised, relative error ~1e-6) unless that
+// overflows or underflows, then in double, where a float's square (1e-90 to 1e77) and a
+// sum of 2^30 of them fit; so no overflow at 1e30 and no zero at 1e-40. +inf when any
+// value is not finite.
 double StableNorm(std::span<const float> values);
 
 class PushAdmission {

@@ -63,8 +63,8 @@ TEST(StableNormTest, MatchesTheNaiveNormAndNeverOverflows) {
     value = static_cast<float>(rng.UniformDouble() - 0.5);
     naive += static_cast<double>(value) * value;
   }
-  // Two summation orders of 1000 doubles: agree far below float resolution.
-  EXPECT_NEAR(StableNorm(values), std::sqrt(naive), 1e-12 * std::sqrt(naive));
+  // A float sum (the fast path) against a double one: within float resolution.
+  EXPECT_NEAR(StableNorm(values), std::sqrt(naive), 1e-5 * std::sqrt(naive));
   // Row 5: with 1e30 the float norm overflowed and the gradient was zeroed and applied.
   std::vector<float> huge(30'000, 1e30f);
   EXPECT_NEAR(StableNorm(huge), 1e30 * std::sqrt(30'000.0), 1e-6 * 1e30 * std::sqrt(30'000.0));
