@@ -1,6 +1,7 @@
-// LogLimiter: log lines about peers at most one per period (issue 11 row 8: a flood of
-// registrations wrote 40,000 lines in 10 s). The first line of a burst is logged; the
-// next one logged says how many were left out since, so nothing is hidden, only counted.
+// LogLimiter: log lines about peers at most `burst` per period (issue 11 row 8: a flood of
+// registrations wrote 40,000 lines in 10 s). A real fleet's few lines all show; in a flood
+// the first `burst` of each period are logged, and the next one logged says how many were
+// left out since, so nothing is hidden, only counted.
 //
 // Time comes from the caller. Thread safety: not thread-safe; one owner.
 #pragma once
@@ -15,17 +16,22 @@ class LogLimiter {
  public:
   using Clock = std::chrono::steady_clock;
 
-  explicit LogLimiter(Clock::duration period = std::chrono::seconds(1)) : period_(period) {}
+  explicit LogLimiter(Clock::duration period = std::chrono::seconds(1), int burst = 10)
+      : period_(period), burst_(burst) {}
 
   // Whether a line may be logged at `now`. When it may, *suppressed is the number of lines
-  // left out since the last one logged (and the count starts again); otherwise the line is
-  // counted as left out.
+  // left out since the last one logged (and that count starts again); otherwise the line
+  // is counted as left out.
   bool Allow(Clock::time_point now, int64_t* suppressed) {
-    if (logged_ && now - *logged_ < period_) {
+    if (!period_start_ || now - *period_start_ >= period_) {
+      period_start_ = now;
+      logged_in_period_ = 0;
+    }
+    if (logged_in_period_ >= burst_) {
       ++suppressed_;
       return false;
     }
-    logged_ = now;
+    ++logged_in_period_;
     *suppressed = suppressed_;
     suppressed_ = 0;
     return true;
@@ -33,7 +39,9 @@ class LogLimiter {
 
  private:
   Clock::duration period_;
-  std::optional<Clock::time_point> logged_;
+  int burst_;
+  std::optional<Clock::time_point> period_start_;
+  int logged_in_period_ = 0;
   int64_t suppressed_ = 0;
 };
 

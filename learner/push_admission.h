@@ -42,9 +42,12 @@ struct PushLimits {
 };
 
 struct GradientRule {
-  int window = 64;                 // accepted norms the median is taken over
-  int warmup = 16;                 // accepted gradients before the outlier rule applies
-  double outlier_multiple = 10.0;  // reject a norm above this x the median
+  int window = 64;  // accepted norms the median is taken over
+  int warmup = 16;  // accepted gradients before the outlier rule applies
+  // Reject a norm above this x the median. Real gradients' norms vary by more than 10x
+  // (a2c on classic had 10% of its gradients refused at 10x and never solved), so the rule
+  // is for gross injections (1e17, 1e30); clipping (grad_clip) bounds the rest.
+  double outlier_multiple = 1000.0;
 };
 
 // The L2 norm of `values`: summed in float (vectorised, relative error ~1e-6) unless that

@@ -35,6 +35,8 @@ data:
   TAXIRL_ROLLOUTS_PER_PUSH: ""
   TAXIRL_MAX_WEIGHTS_LAG: ""
   TAXIRL_A2C_DEADLINE_MS: ""
+  TAXIRL_MAX_WORKERS: ""
+  TAXIRL_CANNOT_LEARN_SECONDS: ""
   TAXIRL_CHECKPOINT_INTERVAL: ""
   TAXIRL_JSON: ""
   # The dashboard and /metrics (the pod's port http, scraped by Prometheus): the learner
