@@ -240,9 +240,15 @@ int GreedyAction(const float* logits, ActionMask mask) {
     ++allowed;
   }
   if (allowed == 0) Fail("GreedyAction: the mask allows no action");
-  int action = 0;
-  while (!mask.allows(action) || !TiesWithBest(logits[action], best)) ++action;
-  return action;
+  int first_allowed = -1;
+  for (int a = 0; a < kNumActions; ++a) {
+    if (!mask.allows(a)) continue;
+    if (TiesWithBest(logits[a], best)) return a;
+    if (first_allowed < 0) first_allowed = a;
+  }
+  // NaN logits tie with nothing (diverged weights: issue 11 row 15 read past the actions
+  // here); the first allowed action keeps the caller going, and its scores say the rest.
+  return first_allowed;
 }
 
 ActionMask PolicyMask(int state, Masking masking) {
@@ -309,8 +315,19 @@ NetworkPolicies ComputePolicies(ActorCriticNet* net, Masking masking) {
 }
 
 double ClipGlobalNorm(Eigen::VectorXf* gradient, double max_norm) {
-  const double norm = std::sqrt(static_cast<double>(gradient->squaredNorm()));
-  if (max_norm > 0.0 && norm > max_norm) *gradient *= static_cast<float>(max_norm / norm);
+  // The float sum of squares is the fast path; it overflows at values near 1e19 and
+  // underflows below 1e-19 (issue 11 row 5: the norm became inf and the gradient was
+  // scaled to zero), and then the sum is taken again in double, where neither can happen.
+  double norm = std::sqrt(static_cast<double>(gradient->squaredNorm()));
+  if (!std::isfinite(norm) || norm == 0.0) norm = std::sqrt(gradient->cast<double>().squaredNorm());
+  if (max_norm > 0.0 && norm > max_norm) {
+    const double factor = max_norm / norm;
+    if (factor >= 1e-30) {
+      *gradient *= static_cast<float>(factor);
+    } else {  // below a float's comfortable range: scaled in double
+      *gradient = (gradient->cast<double>() * factor).cast<float>();
+    }
+  }
   return norm;
 }
 

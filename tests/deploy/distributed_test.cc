@@ -276,10 +276,10 @@ TEST_F(DistributedTest, LateJoinerAndAKilledWorkerStillSolveAndTheCountFollows) 
 }
 
 TEST_F(DistributedTest, MalformedFramesFromAnUnknownPeerAreCountedAndTrainingStillSolves) {
+  // The garbage comes first and the workers after it: a run solves classic in well under a
+  // second, so garbage sent beside the workers could find the run already over.
   Process* learner = StartLearner({"--game", "classic", "--seed", "3", "--max-steps", "800000"});
-  StartWorker(1);
-  StartWorker(2);
-  ASSERT_TRUE(WaitForStats([](const auto& s) { return s.workers_alive() == 2; }, seconds(20)));
+  ASSERT_TRUE(WaitForStats([](const auto&) { return true; }, seconds(20)));
 
   zmq::context_t context;
   zmq::socket_t intruder(context, zmq::socket_type::dealer);
@@ -371,7 +371,11 @@ TEST_F(DistributedTest, MalformedFramesFromAnUnknownPeerAreCountedAndTrainingSti
   ASSERT_TRUE(stats);  // still serving
   EXPECT_GE(stats->malformed_frames(), malformed);
   EXPECT_GE(stats->rejected_invalid(), 3);
+  EXPECT_EQ(stats->updates(), 0);
   intruder.close();
+
+  StartWorker(1);
+  StartWorker(2);
 
   ASSERT_TRUE(learner->ExitsCleanly(seconds(120))) << learner->err();
   const std::string report = learner->out();
