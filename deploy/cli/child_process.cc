@@ -1,0 +1,89 @@
+#include "deploy/cli/child_process.h"
+
+#include <signal.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <thread>
+
+#include "common/stop_signal.h"
+
+namespace taxirl::launcher {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// How often WaitAll looks again: short against the graces, cheap for the CPU.
+constexpr std::chrono::milliseconds kReapPeriod{10};
+// After SIGKILL nothing can delay an exit for long; this only bounds a kernel stuck in I/O.
+constexpr std::chrono::hours kKilledWait{1};
+
+void SignalAll(const std::vector<ChildProcess*>& children, int signal_number) {
+  for (ChildProcess* child : children) {
+    if (!Reap(child)) kill(child->pid, signal_number);
+  }
+}
+
+}  // namespace
+
+Result<pid_t> Spawn(const std::string& program, const std::vector<std::string>& args) {
+  std::vector<char*> argv;
+  argv.push_back(const_cast<char*>(program.c_str()));
+  for (const std::string& arg : args) argv.push_back(const_cast<char*>(arg.c_str()));
+  argv.push_back(nullptr);
+  const pid_t parent = getpid();
+  const pid_t pid = fork();
+  if (pid < 0) return Status::IoError("fork: " + std::string(std::strerror(errno)));
+  if (pid == 0) {
+    // The child dies with the launcher, however the launcher ends.
+    prctl(PR_SET_PDEATHSIG, SIGKILL);
+    if (getppid() != parent) _exit(127);
+    // An early Ctrl-C must not kill the program before it can tell its workers.
+    BlockStopSignalsForExec();
+    execv(program.c_str(), argv.data());
+    std::fprintf(stderr, "taxi train: cannot run %s: %s\n", program.c_str(), std::strerror(errno));
+    _exit(127);
+  }
+  return pid;
+}
+
+bool Reap(ChildProcess* child) {
+  if (child->status) return true;
+  int status = 0;
+  const pid_t done = waitpid(child->pid, &status, WNOHANG);
+  if (done == child->pid) child->status = status;
+  return child->status.has_value();
+}
+
+bool WaitAll(const std::vector<ChildProcess*>& children, Clock::time_point deadline) {
+  while (true) {
+    bool all = true;
+    for (ChildProcess* child : children) all = Reap(child) && all;
+    if (all) return true;
+    if (Clock::now() >= deadline) return false;
+    std::this_thread::sleep_for(kReapPeriod);
+  }
+}
+
+void Terminate(const std::vector<ChildProcess*>& children, std::chrono::seconds grace) {
+  SignalAll(children, SIGTERM);
+  if (WaitAll(children, Clock::now() + grace)) return;
+  SignalAll(children, SIGKILL);
+  WaitAll(children, Clock::now() + kKilledWait);
+}
+
+bool ExitedCleanly(const ChildProcess& child) {
+  return child.status && WIFEXITED(*child.status) && WEXITSTATUS(*child.status) == 0;
+}
+
+std::string DescribeWaitStatus(int status) {
+  if (WIFEXITED(status)) return "exit " + std::to_string(WEXITSTATUS(status));
+  if (WIFSIGNALED(status)) return std::string("signal ") + strsignal(WTERMSIG(status));
+  return "status " + std::to_string(status);
+}
+
+}  // namespace taxirl::launcher

@@ -1,0 +1,67 @@
+#include "deploy/cli/progress_display.h"
+
+#include <unistd.h>
+
+#include <cstdio>
+
+#include "common/wire_codec.h"
+#include "learner/learner_service.h"
+#include "learner/training_report.h"
+
+namespace taxirl::launcher {
+namespace {
+
+// How often the progress line asks the learner for its stats, and how long it waits.
+constexpr std::chrono::milliseconds kProgressPeriod{250};
+constexpr std::chrono::milliseconds kStatsTimeout{200};
+// Without a terminal a progress line is printed this rarely (a log, not an animation).
+constexpr std::chrono::seconds kLogProgressPeriod{2};
+
+}  // namespace
+
+ProgressDisplay::ProgressDisplay(const std::string& endpoint, const std::string& run_dir)
+    : terminal_(isatty(STDERR_FILENO)), run_dir_(run_dir) {
+  auto client = ConnectZmqClient(endpoint);
+  if (client.ok()) client_ = std::move(*client);
+}
+
+ProgressDisplay::~ProgressDisplay() {
+  if (terminal_ && drawn_) std::fprintf(stderr, "\n");
+}
+
+void ProgressDisplay::Update() {
+  if (!client_) return;
+  const auto now = Clock::now();
+  if (now - last_asked_ < kProgressPeriod) return;
+  last_asked_ = now;
+  wire::Envelope envelope;
+  envelope.mutable_stats_request();
+  if (!client_->Send(EncodeEnvelope(&envelope)).ok()) return;
+  const auto deadline = now + kStatsTimeout;
+  while (Clock::now() < deadline) {
+    auto frame = client_->Receive(
+        std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()));
+    if (!frame.ok() || !frame->has_value()) return;
+    if (!DecodeEnvelope(**frame, &envelope).ok() || !envelope.has_stats_reply()) continue;
+    Draw(envelope.stats_reply());
+    return;
+  }
+}
+
+void ProgressDisplay::Draw(const wire::StatsReply& stats) {
+  // Nothing to show before the first exact check; the report follows the last one.
+  if (stats.evaluations() == 0 || stats.finished()) return;
+  TrainingStats progress = StatsFromWire(stats);
+  progress.run_dir = run_dir_;
+  const std::string line = taxirl::ProgressLine(progress);
+  if (terminal_) {
+    std::fprintf(stderr, "\r\033[K%s", line.c_str());
+    drawn_ = true;
+  } else if (Clock::now() - last_logged_ >= kLogProgressPeriod) {
+    std::fprintf(stderr, "%s\n", line.c_str());
+    last_logged_ = Clock::now();
+  }
+  std::fflush(stderr);
+}
+
+}  // namespace taxirl::launcher
