@@ -2,18 +2,15 @@
 
 #include <algorithm>
 #include <cctype>
-#include <cstdlib>
 #include <iostream>
-#include <map>
 #include <set>
 #include <string_view>
 
+#include "common/cli_environment.h"
 #include "common/config_file.h"
 #include "common/format.h"
 #include "common/help_formatter.h"
 #include "common/suggest.h"
-
-extern char** environ;
 
 namespace taxirl::cli {
 
@@ -103,49 +100,7 @@ void AddGameOptions(CLI::App* app, GameConfig* config) {
       ->capture_default_str();
 }
 
-std::string EnvironmentName(const std::string& long_option) {
-  std::string name = "TAXIRL_";
-  for (char c : long_option) {
-    name += c == '-' ? '_' : static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
-  }
-  return name;
-}
-
 namespace {
-
-void BindEnvironment(CLI::App* app) {
-  for (CLI::Option* option : app->get_options()) {
-    if (option->get_lnames().empty() || option == app->get_help_ptr() ||
-        option == app->get_config_ptr()) {
-      continue;
-    }
-    option->envname(EnvironmentName(option->get_lnames().front()));
-  }
-}
-
-// " (from TAXIRL_GAME=bogus)" when the option the error names took its value from the
-// environment: in a container that variable, not a flag, is what the user must fix.
-std::string EnvironmentSource(const CLI::App& app, const CLI::ParseError& error, int argc,
-                              const char* const* argv) {
-  const std::string message = error.what();
-  auto on_command_line = [&](const std::string& flag) {
-    for (int i = 1; i < argc; ++i) {
-      const std::string_view arg = argv[i];
-      if (arg == flag || arg.rfind(flag + "=", 0) == 0) return true;
-    }
-    return false;
-  };
-  for (const CLI::Option* option : app.get_options()) {
-    const std::string& variable = option->get_envname();
-    if (variable.empty() || option->get_lnames().empty()) continue;
-    const char* value = std::getenv(variable.c_str());
-    const std::string flag = "--" + option->get_lnames().front();
-    if (value != nullptr && message.rfind(flag + ":", 0) == 0 && !on_command_line(flag)) {
-      return " (from " + variable + "=" + value + ")";
-    }
-  }
-  return "";
-}
 
 // " (did you mean --gamma?)" for the first long option on the command line that `app`
 // does not have, when one of its options is near; CLI11 only says it was not expected.
@@ -189,56 +144,6 @@ Status CheckConfigFile(const CLI::App& app, int argc, const char* const* argv) {
     for (const std::string& name : option->get_lnames()) known.insert(name);
   }
   return CheckConfigText(*text, "config file '" + *path + "'", known);
-}
-
-// Variables of the build and test scripts, not options of any program.
-constexpr std::string_view kNonOptionVariables[] = {
-    "TAXIRL_NATIVE", "TAXIRL_WERROR", "TAXIRL_CONTAINER_TEST", "TAXIRL_IMAGE", "TAXIRL_BASE_IMAGE"};
-
-// An unknown TAXIRL_* variable is a warning (a typo would otherwise change nothing,
-// silently); a list option's variable with an empty item is an error, as the same value is
-// on the command line and in a config file.
-Status CheckEnvironment(const CLI::App& app) {
-  std::map<std::string, const CLI::Option*> known;
-  for (const CLI::Option* option : app.get_options()) {
-    if (!option->get_envname().empty()) known[option->get_envname()] = option;
-  }
-  for (char** entry = environ; entry != nullptr && *entry != nullptr; ++entry) {
-    const std::string_view variable = *entry;
-    if (variable.rfind("TAXIRL_", 0) != 0) continue;
-    const size_t equals = variable.find('=');
-    const std::string name(variable.substr(0, equals));
-    const std::string_view value =
-        equals == std::string_view::npos ? std::string_view() : variable.substr(equals + 1);
-    const auto option = known.find(name);
-    if (option == known.end()) {
-      if (std::find(std::begin(kNonOptionVariables), std::end(kNonOptionVariables), name) ==
-          std::end(kNonOptionVariables)) {
-        std::cerr << app.get_name() << ": warning: " << PrintableExcerpt(name)
-                  << " is not an option of " << app.get_name() << " (ignored)\n";
-      }
-      continue;
-    }
-    if (value.empty() || option->second->get_items_expected_max() <= 1) continue;
-    std::string_view items = value;
-    if (items.size() >= 2 && items.front() == '[' && items.back() == ']') {
-      items = items.substr(1, items.size() - 2);
-    }
-    size_t start = 0;
-    while (true) {
-      const size_t comma = std::min(items.find(',', start), items.size());
-      const std::string_view item = items.substr(start, comma - start);
-      if (item.find_first_not_of(" \t") == std::string_view::npos) {
-        return Status::InvalidArgument("--" + option->second->get_lnames().front() +
-                                       ": required a comma-separated list without empty items, "
-                                       "got '" +
-                                       PrintableExcerpt(value) + "' (from " + name + ")");
-      }
-      if (comma == items.size()) break;
-      start = comma + 1;
-    }
-  }
-  return Status::Ok();
 }
 
 }  // namespace

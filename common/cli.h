@@ -102,7 +102,4 @@ std::string OptionsSummary(const CLI::App& app);
 // Prints OptionsSummary() to stderr unless quiet.
 void PrintEffectiveOptions(const CLI::App& app, bool quiet);
 
-// "TAXIRL_MAX_STEPS" for "max-steps".
-std::string EnvironmentName(const std::string& long_option);
-
 }  // namespace taxirl::cli
