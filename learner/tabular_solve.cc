@@ -64,6 +64,16 @@ SweepPicture PictureOf(const BellmanModel& bellman, double gamma, const GridSitu
   return picture;
 }
 
+// The fields the three planning solvers' results share, copied into the report's result.
+template <typename PlanningResult>
+void CopyPlanningResult(const PlanningResult& planned, TabularSolveResult* result) {
+  result->values = planned.values;
+  result->policy = planned.policy;
+  result->iterations = planned.iterations;
+  result->bellman_residual = planned.bellman_residual;
+  result->seconds = planned.seconds;
+}
+
 Status RunValueIterationInto(const TabularSolveOptions& options, const BellmanModel& bellman,
                              TabularSolveResult* result) {
   ValueIterationOptions vi;
@@ -81,49 +91,42 @@ Status RunValueIterationInto(const TabularSolveOptions& options, const BellmanMo
   }
   Result<ValueIterationResult> r = RunValueIteration(bellman, vi);
   if (!r.ok()) return AsUsage(r.status());
-  result->values = r->values;
-  result->policy = r->policy;
-  result->iterations = r->iterations;
+  CopyPlanningResult(*r, result);
   result->converged = r->converged;
-  result->bellman_residual = r->bellman_residual;
-  result->seconds = r->seconds;
   return Status::Ok();
 }
 
+// Policy iteration and its modified form fail rather than stop at their cap: a result is
+// converged.
 Status RunPolicyIterationInto(const TabularSolveOptions& options, const BellmanModel& bellman,
                               TabularSolveResult* result) {
-  if (options.algorithm == TabularAlgorithm::kPolicyIteration) {
-    PolicyIterationOptions pi;
-    pi.gamma = options.gamma;
-    pi.tolerance = options.tolerance;
-    pi.evaluation = options.evaluation;
-    if (options.max_iterations > 0) pi.max_iterations = options.max_iterations;
-    Result<PolicyIterationResult> r = RunPolicyIteration(bellman, pi);
-    if (!r.ok()) return AsUsage(r.status());
-    result->values = r->values;
-    result->policy = r->policy;
-    result->iterations = r->iterations;
-    if (options.evaluation == PolicyEvaluationMethod::kIterative) {
-      result->sweeps = r->evaluation_sweeps;
-    }
-    result->bellman_residual = r->bellman_residual;
-    result->seconds = r->seconds;
-  } else {
-    ModifiedPolicyIterationOptions mpi;
-    mpi.gamma = options.gamma;
-    mpi.tolerance = options.tolerance;
-    mpi.evaluation_sweeps = options.evaluation_sweeps;
-    if (options.max_iterations > 0) mpi.max_iterations = options.max_iterations;
-    Result<ModifiedPolicyIterationResult> r = RunModifiedPolicyIteration(bellman, mpi);
-    if (!r.ok()) return AsUsage(r.status());
-    result->values = r->values;
-    result->policy = r->policy;
-    result->iterations = r->iterations;
-    result->sweeps = r->sweeps;
-    result->bellman_residual = r->bellman_residual;
-    result->seconds = r->seconds;
+  PolicyIterationOptions pi;
+  pi.gamma = options.gamma;
+  pi.tolerance = options.tolerance;
+  pi.evaluation = options.evaluation;
+  if (options.max_iterations > 0) pi.max_iterations = options.max_iterations;
+  Result<PolicyIterationResult> r = RunPolicyIteration(bellman, pi);
+  if (!r.ok()) return AsUsage(r.status());
+  CopyPlanningResult(*r, result);
+  if (options.evaluation == PolicyEvaluationMethod::kIterative) {
+    result->sweeps = r->evaluation_sweeps;
   }
-  result->converged = true;  // the others fail rather than stop at their cap
+  result->converged = true;
+  return Status::Ok();
+}
+
+Status RunModifiedPolicyIterationInto(const TabularSolveOptions& options,
+                                      const BellmanModel& bellman, TabularSolveResult* result) {
+  ModifiedPolicyIterationOptions mpi;
+  mpi.gamma = options.gamma;
+  mpi.tolerance = options.tolerance;
+  mpi.evaluation_sweeps = options.evaluation_sweeps;
+  if (options.max_iterations > 0) mpi.max_iterations = options.max_iterations;
+  Result<ModifiedPolicyIterationResult> r = RunModifiedPolicyIteration(bellman, mpi);
+  if (!r.ok()) return AsUsage(r.status());
+  CopyPlanningResult(*r, result);
+  result->sweeps = r->sweeps;
+  result->converged = true;
   return Status::Ok();
 }
 
@@ -323,8 +326,10 @@ Result<TabularSolveResult> SolveTabular(const TabularSolveOptions& options) {
       status = RunValueIterationInto(options, bellman, &result);
       break;
     case TabularAlgorithm::kPolicyIteration:
-    case TabularAlgorithm::kModifiedPolicyIteration:
       status = RunPolicyIterationInto(options, bellman, &result);
+      break;
+    case TabularAlgorithm::kModifiedPolicyIteration:
+      status = RunModifiedPolicyIterationInto(options, bellman, &result);
       break;
     case TabularAlgorithm::kDirectEvaluation:
     case TabularAlgorithm::kTd:
