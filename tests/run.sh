@@ -32,6 +32,7 @@ export CCACHE_DIR=${CCACHE_DIR:-/var/cache/taxirl-ccache} CCACHE_BASEDIR=$PWD
 export CMAKE_CXX_COMPILER_LAUNCHER=ccache CMAKE_C_COMPILER_LAUNCHER=ccache
 stage "format"
 bash tests/check-format.sh
+python3 tests/check-function-length.py
 stage "native build and tests"
 build_and_test build
 
