@@ -144,6 +144,31 @@ std::optional<wire::StatsReply> QueryStats(const std::string& endpoint) {
   return std::nullopt;
 }
 
+// Binds a stand-in learner at `endpoint` that answers nothing, until worker `worker_id`
+// asks it to register (true) or `timeout` passes; the endpoint is free again on return.
+bool RegisterArrivesAt(const std::string& endpoint, const std::string& worker_id,
+                       Clock::duration timeout) {
+  auto server = BindZmqServer(endpoint);
+  if (!server.ok()) {
+    ADD_FAILURE() << "cannot bind the stand-in at " << endpoint << ": "
+                  << server.status().message();
+    return false;
+  }
+  const auto deadline = Clock::now() + timeout;
+  wire::Envelope envelope;
+  while (Clock::now() < deadline) {
+    auto message = (*server)->Receive(milliseconds(100));
+    if (!message.ok()) return false;
+    if (!message->has_value()) continue;
+    // Heartbeats come first, while the worker still waits for the Ack of its last push.
+    if (DecodeEnvelope((*message)->payload, &envelope).ok() && envelope.has_register_() &&
+        envelope.register_().worker_id() == worker_id) {
+      return true;
+    }
+  }
+  return false;
+}
+
 class DistributedTest : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -439,11 +464,10 @@ TEST_F(DistributedTest, WorkerReconnectsAndRegistersAgainWhenTheLearnerRestarts)
   ASSERT_TRUE(WaitForStats([](const auto& s) { return s.version() >= 20; }, seconds(30)));
   first->Signal(SIGKILL);
   ASSERT_TRUE(first->Wait(seconds(10)));
-  // The worker finds the learner silent for its liveness window and starts reconnecting
-  // with back-off; a new learner on the same endpoint gets it registered again.
-  ASSERT_TRUE(WaitFor(
-      [&] { return worker->err().find("learner silent, reconnecting") != std::string::npos; },
-      seconds(20)));
+  // The worker finds the learner silent for its liveness window and reconnects with
+  // back-off: a stand-in on the learner's endpoint sees its Register, which a worker sends
+  // only on a new connection. A new learner there then gets it registered again.
+  ASSERT_TRUE(RegisterArrivesAt(endpoint_, "worker-1", seconds(20)));
   Process* second = StartLearner({"--game", "classic", "--max-steps", "5000"});
   ASSERT_TRUE(second->ExitsCleanly(seconds(60))) << second->err();
   EXPECT_GE(JsonNumber(second->out(), "env_steps"), 5000) << second->out();
