@@ -1,24 +1,24 @@
 #include "common/train_flags.h"
 
-#include <optional>
-
 #include "common/cli.h"
 
 namespace taxirl {
+namespace {
 
-void AddTrainOptions(CLI::App* app, TrainOptions* o) {
-  cli::AddGameOptions(app, &o->game);
-  // Each emplace ends the heading before it; the last ends with the function.
-  std::optional<cli::HelpGroup> group;
-  group.emplace(app, cli::kLearningRuleGroup);
+// Which learning rule, and its discount.
+void AddAlgorithmOptions(CLI::App* app, TrainOptions* o) {
+  const cli::HelpGroup group(app, cli::kLearningRuleGroup);
   cli::AddChoiceOption(
       app, "--algo", {{"a3c", Algorithm::kA3c}, {"a2c", Algorithm::kA2c}, {"vpg", Algorithm::kVpg}},
       &o->algorithm,
       "a3c: n-step actor-critic, asynchronous; a2c: the same, synchronous over "
       "--a2c-envs environments; vpg: REINFORCE over whole episodes");
   app->add_option("--gamma", o->gamma, "Discount of the returns, in (0, 1)")->capture_default_str();
+}
 
-  group.emplace(app, cli::kNetworkGroup);
+// The shape of the network.
+void AddNetworkOptions(CLI::App* app, TrainOptions* o) {
+  const cli::HelpGroup group(app, cli::kNetworkGroup);
   cli::AddChoiceOption(app, "--encoding",
                        {{"features", Encoding::kFeatures}, {"onehot", Encoding::kOneHot}},
                        &o->encoding,
@@ -30,8 +30,11 @@ void AddTrainOptions(CLI::App* app, TrainOptions* o) {
   cli::AddChoiceOption(app, "--activation",
                        {{"relu", Activation::kRelu}, {"tanh", Activation::kTanh}}, &o->activation,
                        "Nonlinearity of the hidden layers");
+}
 
-  group.emplace(app, cli::kLearningRuleGroup);
+// The parameter server's optimiser and its learning-rate schedule.
+void AddOptimizerOptions(CLI::App* app, TrainOptions* o) {
+  const cli::HelpGroup group(app, cli::kLearningRuleGroup);
   cli::AddChoiceOption(app, "--optimizer",
                        {{"rmsprop", OptimizerKind::kRmsProp},
                         {"adam", OptimizerKind::kAdam},
@@ -54,7 +57,11 @@ void AddTrainOptions(CLI::App* app, TrainOptions* o) {
   app->add_option("--adam-epsilon", o->adam_epsilon, "Adam epsilon")->capture_default_str();
   app->add_option("--grad-clip", o->grad_clip, "Global gradient-norm clip (0: off)")
       ->capture_default_str();
+}
 
+// What one gradient is made of, and the terms of its loss.
+void AddRolloutAndLossOptions(CLI::App* app, TrainOptions* o) {
+  const cli::HelpGroup group(app, cli::kLearningRuleGroup);
   app->add_option("--t-max", o->t_max, "a3c: steps per rollout")->capture_default_str();
   app->add_option("--a2c-envs", o->a2c_envs, "a2c: environments per update")->capture_default_str();
   app->add_option("--a2c-steps", o->a2c_steps, "a2c: steps per environment per update")
@@ -74,8 +81,11 @@ void AddTrainOptions(CLI::App* app, TrainOptions* o) {
       ->capture_default_str();
   cli::AddChoiceOption(app, "--masking", {{"on", Masking::kOn}, {"off", Masking::kOff}},
                        &o->masking, "Invalid-action masking in acting, loss and the greedy policy");
+}
 
-  group.emplace(app, cli::kRunGroup);
+// When the run stops, and its seed.
+void AddRunOptions(CLI::App* app, TrainOptions* o) {
+  const cli::HelpGroup group(app, cli::kRunGroup);
   app->add_option("--seed", o->seed, "Seed of every random stream of the run")
       ->capture_default_str();
   app->add_option("--max-steps", o->max_steps, "Stop after this many env steps (0: no limit)")
@@ -88,7 +98,11 @@ void AddTrainOptions(CLI::App* app, TrainOptions* o) {
   cli::AddChoiceOption(app, "--stop-when-solved",
                        {{"yes", StopWhenSolved::kYes}, {"no", StopWhenSolved::kNo}},
                        &o->stop_when_solved, "Stop at the first exact check with gap < 0.01");
-  group.emplace(app, cli::kServiceGroup);
+}
+
+// How a distributed run's workers and pushes are paced.
+void AddServiceOptions(CLI::App* app, TrainOptions* o) {
+  const cli::HelpGroup group(app, cli::kServiceGroup);
   app->add_option("--max-staleness", o->max_staleness,
                   "Distributed: reject gradients more than this many versions old")
       ->capture_default_str();
@@ -99,7 +113,20 @@ void AddTrainOptions(CLI::App* app, TrainOptions* o) {
                   "Distributed: send a worker fresh weights only when its copy is more than "
                   "this many versions old")
       ->capture_default_str();
-  group.emplace(app, cli::kOutputGroup);
+}
+
+}  // namespace
+
+void AddTrainOptions(CLI::App* app, TrainOptions* o) {
+  // In the order --help and --print-config list them, one heading each.
+  cli::AddGameOptions(app, &o->game);
+  AddAlgorithmOptions(app, o);
+  AddNetworkOptions(app, o);
+  AddOptimizerOptions(app, o);
+  AddRolloutAndLossOptions(app, o);
+  AddRunOptions(app, o);
+  AddServiceOptions(app, o);
+  const cli::HelpGroup group(app, cli::kOutputGroup);
   app->add_option("--checkpoint", o->checkpoint, "Save the final model to this file")
       ->capture_default_str();
 }
