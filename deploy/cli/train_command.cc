@@ -67,91 +67,110 @@ int TrainInProcess(const TrainOptions& options, const TrainerOptions& trainer_op
   return std::cout && stats->checkpoint_error.empty() ? cli::kExitOk : cli::kExitFailure;
 }
 
+// The command's own options beside the training options.
+struct TrainFlags {
+  bool quiet = false;
+  bool json = false;
+  bool in_process = false;
+  int workers = 2;
+  std::string run_dir;
+  std::string resume;
+  launcher::LaunchOptions launch;  // its dashboard options; the rest is filled in Train
+};
+
+void AddTrainFlags(CLI::App* app, TrainFlags* flags) {
+  std::optional<cli::HelpGroup> group;
+  group.emplace(app, cli::kServiceGroup);
+  app->add_flag("--in-process", flags->in_process,
+                "Run the learning rule and the optimiser in this process, without sockets");
+  app->add_option("--workers", flags->workers, "Worker processes (distributed training), 1 to 256")
+      ->check(CLI::Range(1, 256))
+      ->capture_default_str();
+  app->add_option("--http", flags->launch.http,
+                  "Distributed: the learner serves its live dashboard at ADDRESS:PORT "
+                  "(loopback, e.g. 127.0.0.1:8080; port 0 picks a free one)");
+  app->add_flag("--http-public", flags->launch.http_public,
+                "Allow --http on a non-loopback address (needs the learner's CURVE)");
+  group.emplace(app, cli::kOutputGroup);
+  app->add_flag("--json", flags->json, "End with one JSON object on stdout instead of the report");
+  app->add_option("--run-dir", flags->run_dir,
+                  "Folder of the run: config, checkpoint, metrics.jsonl, report.json "
+                  "(default: runs/<algorithm>-<game>-seed<S>-<UTC time>)");
+  app->add_option("--resume", flags->resume, "Continue the run in this folder (with its config)")
+      ->excludes("--run-dir");
+}
+
+// The checks of the parsed options that CLI11 cannot make; an exit status when one fails.
+std::optional<int> CheckFlags(const char* program, const TrainFlags& flags,
+                              const TrainOptions& options) {
+  if (flags.in_process && !flags.launch.http.empty()) {
+    std::cerr << program << ": error: --http: the dashboard is served by the learner; required "
+              << "distributed training, got --in-process\n";
+    return cli::kExitUsage;
+  }
+  if (Status status = options.Validate(); !status.ok()) {
+    std::cerr << program << ": error: " << status.message() << "\n";
+    return cli::kExitUsage;
+  }
+  // Distributed, every gradient travels as one message: refuse a network whose push cannot.
+  if (!flags.in_process) {
+    if (Result<int64_t> limit = FrameLimitBytes(options.network_shape()); !limit.ok()) {
+      std::cerr << program << ": error: " << limit.status().message() << "\n";
+      return cli::kExitUsage;
+    }
+  }
+  return std::nullopt;
+}
+
+// The run's folder: the resumed one, or the one given (made if it does not exist; it must
+// not hold a run: the trainer checks), or a new one with the default name.
+Result<std::string> RunFolder(const TrainFlags& flags, const TrainOptions& options) {
+  if (!flags.resume.empty()) return flags.resume;
+  return flags.run_dir.empty()
+             ? MakeRunDir(DefaultRunDir(options, std::chrono::system_clock::now()),
+                          RunDirUse::kFresh)
+             : MakeRunDir(flags.run_dir, RunDirUse::kExisting);
+}
+
 }  // namespace
 
 int Train(int argc, const char* const* argv) {
   CLI::App app("Train a policy-gradient agent (a3c, a2c or vpg) and score it exactly.", argv[0]);
-  bool quiet = false, json = false, in_process = false;
-  int workers = 2;
-  std::string run_dir, resume;
+  TrainFlags flags;
   TrainOptions options;
-  cli::AddStandardOptions(&app, &quiet);
+  cli::AddStandardOptions(&app, &flags.quiet);
   AddTrainOptions(&app, &options);
-  std::optional<cli::HelpGroup> group;
-  group.emplace(&app, cli::kServiceGroup);
-  app.add_flag("--in-process", in_process,
-               "Run the learning rule and the optimiser in this process, without sockets");
-  app.add_option("--workers", workers, "Worker processes (distributed training), 1 to 256")
-      ->check(CLI::Range(1, 256))
-      ->capture_default_str();
-  launcher::LaunchOptions launch;
-  app.add_option("--http", launch.http,
-                 "Distributed: the learner serves its live dashboard at ADDRESS:PORT "
-                 "(loopback, e.g. 127.0.0.1:8080; port 0 picks a free one)");
-  app.add_flag("--http-public", launch.http_public,
-               "Allow --http on a non-loopback address (needs the learner's CURVE)");
-  group.emplace(&app, cli::kOutputGroup);
-  app.add_flag("--json", json, "End with one JSON object on stdout instead of the report");
-  app.add_option("--run-dir", run_dir,
-                 "Folder of the run: config, checkpoint, metrics.jsonl, report.json "
-                 "(default: runs/<algorithm>-<game>-seed<S>-<UTC time>)");
-  app.add_option("--resume", resume, "Continue the run in this folder (with its config)")
-      ->excludes("--run-dir");
-  group.reset();
+  AddTrainFlags(&app, &flags);
   const std::vector<std::string> args = WithResumedConfig(argc, argv);
   std::vector<const char*> arg_pointers;
   for (const std::string& arg : args) arg_pointers.push_back(arg.c_str());
   if (auto exit_code = cli::Parse(&app, static_cast<int>(args.size()), arg_pointers.data())) {
     return *exit_code;
   }
-  if (in_process && !launch.http.empty()) {
-    std::cerr << argv[0] << ": error: --http: the dashboard is served by the learner; required "
-              << "distributed training, got --in-process\n";
-    return cli::kExitUsage;
+  if (auto exit_code = CheckFlags(argv[0], flags, options)) return *exit_code;
+  cli::PrintEffectiveOptions(app, flags.quiet);
+  const Result<std::string> run_dir = RunFolder(flags, options);
+  if (!run_dir.ok()) {
+    std::cerr << "taxi train: error: " << run_dir.status().message() << "\n";
+    return cli::kExitFailure;
   }
-  if (Status status = options.Validate(); !status.ok()) {
-    std::cerr << argv[0] << ": error: " << status.message() << "\n";
-    return cli::kExitUsage;
-  }
-  // Distributed, every gradient travels as one message: refuse a network whose push cannot.
-  if (!in_process) {
-    if (Result<int64_t> limit = FrameLimitBytes(options.network_shape()); !limit.ok()) {
-      std::cerr << argv[0] << ": error: " << limit.status().message() << "\n";
-      return cli::kExitUsage;
-    }
-  }
-  cli::PrintEffectiveOptions(app, quiet);
-  if (!resume.empty()) {
-    run_dir = resume;
-  } else {
-    // A folder given is made if it does not exist (and must not hold a run: the trainer
-    // checks); the default one gets a new name.
-    auto made = run_dir.empty()
-                    ? MakeRunDir(DefaultRunDir(options, std::chrono::system_clock::now()),
-                                 RunDirUse::kFresh)
-                    : MakeRunDir(run_dir, RunDirUse::kExisting);
-    if (!made.ok()) {
-      std::cerr << "taxi train: error: " << made.status().message() << "\n";
-      return cli::kExitFailure;
-    }
-    run_dir = *made;
-  }
-  const ResumeMode resume_mode = resume.empty() ? ResumeMode::kFresh : ResumeMode::kContinue;
-  if (!quiet) std::cerr << "taxi train: run folder " << run_dir << "\n";
-  if (!in_process) {
-    launch.workers = workers;
-    launch.json = json;
-    launch.run_dir = run_dir;
+  const ResumeMode resume_mode = flags.resume.empty() ? ResumeMode::kFresh : ResumeMode::kContinue;
+  if (!flags.quiet) std::cerr << "taxi train: run folder " << *run_dir << "\n";
+  if (!flags.in_process) {
+    launcher::LaunchOptions launch = flags.launch;
+    launch.workers = flags.workers;
+    launch.json = flags.json;
+    launch.run_dir = *run_dir;
     launch.resume = resume_mode;
     return launcher::RunDistributed(options, launch);
   }
   TrainerOptions trainer_options;
-  trainer_options.run_dir = run_dir;
+  trainer_options.run_dir = *run_dir;
   trainer_options.resume = resume_mode;
   trainer_options.config_text = RunConfigText(cli::EffectiveOptions(app));
   trainer_options.description = {
       .program = "taxi train", .mode = "in process", .launched_workers = 1};
-  return TrainInProcess(options, trainer_options, json);
+  return TrainInProcess(options, trainer_options, flags.json);
 }
 
 }  // namespace taxirl::commands
