@@ -3,6 +3,8 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <optional>
+#include <string_view>
 #include <utility>
 
 #include "common/crc32c.h"
@@ -258,50 +260,27 @@ void ToProto(const Checkpoint& checkpoint, pb::Checkpoint* message) {
   }
 }
 
-// Decodes the enumerations and repeated fields; CheckConsistent() checks the rest.
-Result<Checkpoint> FromProto(const pb::Checkpoint& message) {
-  Checkpoint checkpoint;
-  auto game = GameFromProto(message.game());
-  if (!game.ok()) return Status::InvalidArgument("game config: " + game.status().message());
-  checkpoint.game = *game;
-  checkpoint.gamma = message.gamma();
-  checkpoint.seed = message.seed();
-
-  bool algorithm_known = false;
-  for (Algorithm algorithm : kAlgorithms) {
-    if (message.algorithm() == AlgorithmName(algorithm)) {
-      checkpoint.algorithm = algorithm;
-      algorithm_known = true;
-    }
+// The member of `values` that `name_of` names `name`; nullopt when none is.
+template <typename T, size_t N>
+std::optional<T> ByName(const T (&values)[N], std::string_view (*name_of)(T),
+                        const std::string& name) {
+  for (T value : values) {
+    if (name == name_of(value)) return value;
   }
-  if (!algorithm_known) {
-    return Status::InvalidArgument("algorithm: required a3c, a2c or vpg, got '" +
-                                   message.algorithm() + "'");
-  }
-  auto masking = MaskingFromProto(message.masking());
-  if (!masking.ok()) return masking.status();
-  checkpoint.masking = *masking;
-  checkpoint.options.insert(message.options().begin(), message.options().end());
+  return std::nullopt;
+}
 
-  auto shape = ShapeFromProto(message.shape(), checkpoint.game.game);
-  if (!shape.ok()) return shape.status();
-  checkpoint.shape = *shape;
-  checkpoint.weights = ToVector(message.weights());
-
-  const pb::OptimizerState& optimizer = message.optimizer();
-  bool optimizer_known = false;
-  for (OptimizerKind kind : kOptimizerKinds) {
-    if (optimizer.algorithm() == OptimizerName(kind)) {
-      checkpoint.optimizer.kind = kind;
-      optimizer_known = true;
-    }
-  }
-  if (!optimizer_known) {
+Result<OptimizerSnapshot> OptimizerFromProto(const pb::OptimizerState& optimizer) {
+  OptimizerSnapshot snapshot;
+  const std::optional<OptimizerKind> kind =
+      ByName(kOptimizerKinds, OptimizerName, optimizer.algorithm());
+  if (!kind) {
     return Status::InvalidArgument("optimizer: required rmsprop, adam or sgd, got '" +
                                    optimizer.algorithm() + "'");
   }
-  checkpoint.optimizer.steps = optimizer.step();
-  const std::vector<std::string> slot_names = SlotNames(checkpoint.optimizer.kind);
+  snapshot.kind = *kind;
+  snapshot.steps = optimizer.step();
+  const std::vector<std::string> slot_names = SlotNames(snapshot.kind);
   if (optimizer.slots_size() != static_cast<int>(slot_names.size())) {
     return Status::InvalidArgument("optimizer state: " + optimizer.algorithm() + " requires " +
                                    std::to_string(slot_names.size()) + " vectors, got " +
@@ -313,23 +292,27 @@ Result<Checkpoint> FromProto(const pb::Checkpoint& message) {
                                      ": required '" + slot_names[i] + "', got '" +
                                      optimizer.slots(i).name() + "'");
     }
-    checkpoint.optimizer.state.push_back(ToVector(optimizer.slots(i).values()));
+    snapshot.state.push_back(ToVector(optimizer.slots(i).values()));
   }
-  if (message.weight_version() > static_cast<uint64_t>(std::numeric_limits<int64_t>::max())) {
-    return Status::InvalidArgument("weight version: required < 2^63, got " +
-                                   std::to_string(message.weight_version()));
-  }
-  checkpoint.weight_version = static_cast<int64_t>(message.weight_version());
+  return snapshot;
+}
 
-  const pb::Counters& counters = message.counters();
-  checkpoint.counters.env_steps = counters.env_steps();
-  checkpoint.counters.episodes = counters.episodes();
-  checkpoint.counters.updates = counters.updates();
-  checkpoint.counters.rejected_stale = counters.rejected_stale();
-  checkpoint.counters.rejected_invalid = counters.rejected_invalid();
-  checkpoint.counters.episode_return_sum = counters.episode_return_sum();
-  checkpoint.counters.seconds = counters.seconds();
-  for (const pb::RngState& state : message.rng_states()) {
+CheckpointCounters CountersFromProto(const pb::Counters& counters) {
+  CheckpointCounters out;
+  out.env_steps = counters.env_steps();
+  out.episodes = counters.episodes();
+  out.updates = counters.updates();
+  out.rejected_stale = counters.rejected_stale();
+  out.rejected_invalid = counters.rejected_invalid();
+  out.episode_return_sum = counters.episode_return_sum();
+  out.seconds = counters.seconds();
+  return out;
+}
+
+Result<std::vector<NamedRngState>> RngStatesFromProto(
+    const google::protobuf::RepeatedPtrField<pb::RngState>& states) {
+  std::vector<NamedRngState> out;
+  for (const pb::RngState& state : states) {
     if (state.words_size() != 4) {
       return Status::InvalidArgument("random stream '" + state.name() +
                                      "': required 4 state words, got " +
@@ -338,8 +321,47 @@ Result<Checkpoint> FromProto(const pb::Checkpoint& message) {
     NamedRngState rng;
     rng.name = state.name();
     for (int i = 0; i < 4; ++i) rng.state[i] = state.words(i);
-    checkpoint.rng_states.push_back(std::move(rng));
+    out.push_back(std::move(rng));
   }
+  return out;
+}
+
+// Decodes the enumerations and repeated fields; CheckConsistent() checks the rest.
+Result<Checkpoint> FromProto(const pb::Checkpoint& message) {
+  Checkpoint checkpoint;
+  auto game = GameFromProto(message.game());
+  if (!game.ok()) return Status::InvalidArgument("game config: " + game.status().message());
+  checkpoint.game = *game;
+  checkpoint.gamma = message.gamma();
+  checkpoint.seed = message.seed();
+  const std::optional<Algorithm> algorithm =
+      ByName(kAlgorithms, AlgorithmName, message.algorithm());
+  if (!algorithm) {
+    return Status::InvalidArgument("algorithm: required a3c, a2c or vpg, got '" +
+                                   message.algorithm() + "'");
+  }
+  checkpoint.algorithm = *algorithm;
+  auto masking = MaskingFromProto(message.masking());
+  if (!masking.ok()) return masking.status();
+  checkpoint.masking = *masking;
+  checkpoint.options.insert(message.options().begin(), message.options().end());
+
+  auto shape = ShapeFromProto(message.shape(), checkpoint.game.game);
+  if (!shape.ok()) return shape.status();
+  checkpoint.shape = *shape;
+  checkpoint.weights = ToVector(message.weights());
+  auto optimizer = OptimizerFromProto(message.optimizer());
+  if (!optimizer.ok()) return optimizer.status();
+  checkpoint.optimizer = std::move(*optimizer);
+  if (message.weight_version() > static_cast<uint64_t>(std::numeric_limits<int64_t>::max())) {
+    return Status::InvalidArgument("weight version: required < 2^63, got " +
+                                   std::to_string(message.weight_version()));
+  }
+  checkpoint.weight_version = static_cast<int64_t>(message.weight_version());
+  checkpoint.counters = CountersFromProto(message.counters());
+  auto rng_states = RngStatesFromProto(message.rng_states());
+  if (!rng_states.ok()) return rng_states.status();
+  checkpoint.rng_states = std::move(*rng_states);
   return checkpoint;
 }
 
