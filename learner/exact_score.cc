@@ -56,6 +56,19 @@ struct ExactScorer::Workspace {
     next.clear();
     probability.clear();
   }
+
+  // True when every one of the `num_positions` positions has at most one successor, with
+  // probability 1: the chain is a set of paths.
+  bool HasSingleSuccessors(int num_positions) const;
+  // Binary lifting on such a chain: the jumps of 2^k steps for every k up to `horizon`.
+  void BuildJumps(int num_positions, int horizon);
+  // The rewards collected in `horizon` steps from `position`, by the jumps.
+  double PathReward(int32_t position, int num_positions, int horizon) const;
+  // The padded columns that make a sweep cheapest, and the layout of the chain into them.
+  int CheapestWidth(int num_positions);
+  void LayOut(int num_positions, int width);
+  // The plain DP over that layout, into `current`, stopped early when V_{t+1} = V_t.
+  void SweepHorizon(int num_positions, int width, int horizon);
 };
 
 namespace {
@@ -130,59 +143,58 @@ ExactScorer::ExactScorer(const GameConfig& config, double gamma)
   optimal_score_ /= start_weight_sum_;
 }
 
-double ExactScorer::ScorePolicyChain(Workspace* w) const {
-  const int num_positions = static_cast<int>(reachable_states_.size());
-  const int horizon = model_.config.time_limit;
-  bool single_successor = true;
-  for (int i = 0; i < num_positions && single_successor; ++i) {
-    const int count = w->first[i + 1] - w->first[i];
-    single_successor = count == 0 || (count == 1 && w->probability[w->first[i]] == 1.0);
+bool ExactScorer::Workspace::HasSingleSuccessors(int num_positions) const {
+  for (int i = 0; i < num_positions; ++i) {
+    const int count = first[i + 1] - first[i];
+    if (!(count == 0 || (count == 1 && probability[first[i]] == 1.0))) return false;
   }
+  return true;
+}
 
-  if (single_successor) {
-    const int ended = num_positions;  // absorbing, reward 0
-    const int stride = num_positions + 1;
-    const int levels = std::bit_width(static_cast<unsigned>(horizon));
-    w->jump.resize(static_cast<size_t>(levels) * stride);
-    w->jump_reward.resize(static_cast<size_t>(levels) * stride);
-    for (int i = 0; i < num_positions; ++i) {
-      w->jump[i] = w->first[i + 1] > w->first[i] ? w->next[w->first[i]] : ended;
-      w->jump_reward[i] = w->reward[i];
-    }
-    w->jump[ended] = ended;
-    w->jump_reward[ended] = 0.0;
-    for (int k = 1; k < levels; ++k) {
-      const int32_t* previous_jump = &w->jump[(k - 1) * stride];
-      const double* previous_reward = &w->jump_reward[(k - 1) * stride];
-      int32_t* jump = &w->jump[k * stride];
-      double* reward = &w->jump_reward[k * stride];
-      for (int i = 0; i < stride; ++i) {
-        const int32_t middle = previous_jump[i];
-        jump[i] = previous_jump[middle];
-        reward[i] = previous_reward[i] + previous_reward[middle];
-      }
-    }
-    double score = 0.0;
-    for (size_t j = 0; j < start_positions_.size(); ++j) {
-      int32_t position = start_positions_[j];
-      double total = 0.0;
-      for (int k = 0; k < levels; ++k) {
-        if (((horizon >> k) & 1) == 0) continue;
-        total += w->jump_reward[k * stride + position];
-        position = w->jump[k * stride + position];
-      }
-      score += start_weights_[j] * total;
-    }
-    return score / start_weight_sum_;
+void ExactScorer::Workspace::BuildJumps(int num_positions, int horizon) {
+  const int ended = num_positions;  // absorbing, reward 0
+  const int stride = num_positions + 1;
+  const int levels = std::bit_width(static_cast<unsigned>(horizon));
+  jump.resize(static_cast<size_t>(levels) * stride);
+  jump_reward.resize(static_cast<size_t>(levels) * stride);
+  for (int i = 0; i < num_positions; ++i) {
+    jump[i] = first[i + 1] > first[i] ? next[first[i]] : ended;
+    jump_reward[i] = reward[i];
   }
+  jump[ended] = ended;
+  jump_reward[ended] = 0.0;
+  for (int k = 1; k < levels; ++k) {
+    const int32_t* previous_jump = &jump[(k - 1) * stride];
+    const double* previous_reward = &jump_reward[(k - 1) * stride];
+    int32_t* level_jump = &jump[k * stride];
+    double* level_reward = &jump_reward[k * stride];
+    for (int i = 0; i < stride; ++i) {
+      const int32_t middle = previous_jump[i];
+      level_jump[i] = previous_jump[middle];
+      level_reward[i] = previous_reward[i] + previous_reward[middle];
+    }
+  }
+}
 
-  // The column count that makes a sweep cheapest: every column costs a gather per position,
-  // every listed transition about two (it is scattered, not vectorised).
+double ExactScorer::Workspace::PathReward(int32_t position, int num_positions, int horizon) const {
+  const int stride = num_positions + 1;
+  const int levels = std::bit_width(static_cast<unsigned>(horizon));
+  double total = 0.0;
+  for (int k = 0; k < levels; ++k) {
+    if (((horizon >> k) & 1) == 0) continue;
+    total += jump_reward[k * stride + position];
+    position = jump[k * stride + position];
+  }
+  return total;
+}
+
+// Every column costs a gather per position, every listed transition about two (it is
+// scattered, not vectorised).
+int ExactScorer::Workspace::CheapestWidth(int num_positions) {
   const int R = num_positions;
-  std::vector<int>& others = w->others;
   others.assign(R, 0);
   for (int i = 0; i < R; ++i) {
-    for (int j = w->first[i]; j < w->first[i + 1]; ++j) others[i] += w->next[j] != i;
+    for (int j = first[i]; j < first[i + 1]; ++j) others[i] += next[j] != i;
   }
   int width = 0;
   double best_cost = std::numeric_limits<double>::infinity();
@@ -195,56 +207,80 @@ double ExactScorer::ScorePolicyChain(Workspace* w) const {
       width = candidate;
     }
   }
-  w->self.assign(R, 0.0);
-  w->column_probability.assign(static_cast<size_t>(width) * R, 0.0);
-  w->column_next.resize(static_cast<size_t>(width) * R);
-  w->extra_position.clear();
-  w->extra_probability.clear();
-  w->extra_next.clear();
+  return width;
+}
+
+void ExactScorer::Workspace::LayOut(int num_positions, int width) {
+  const int R = num_positions;
+  self.assign(R, 0.0);
+  column_probability.assign(static_cast<size_t>(width) * R, 0.0);
+  column_next.resize(static_cast<size_t>(width) * R);
+  extra_position.clear();
+  extra_probability.clear();
+  extra_next.clear();
   for (int i = 0; i < R; ++i) {
     int column = 0;
-    for (int k = 0; k < width; ++k) w->column_next[k * R + i] = i;  // padding reads V(i)
-    for (int j = w->first[i]; j < w->first[i + 1]; ++j) {
-      if (w->next[j] == i) {
-        w->self[i] += w->probability[j];
+    for (int k = 0; k < width; ++k) column_next[k * R + i] = i;  // padding reads V(i)
+    for (int j = first[i]; j < first[i + 1]; ++j) {
+      if (next[j] == i) {
+        self[i] += probability[j];
       } else if (column < width) {
-        w->column_probability[column * R + i] = w->probability[j];
-        w->column_next[column * R + i] = w->next[j];
+        column_probability[column * R + i] = probability[j];
+        column_next[column * R + i] = next[j];
         ++column;
       } else {
-        w->extra_position.push_back(i);
-        w->extra_probability.push_back(w->probability[j]);
-        w->extra_next.push_back(w->next[j]);
+        extra_position.push_back(i);
+        extra_probability.push_back(probability[j]);
+        extra_next.push_back(next[j]);
       }
     }
   }
+}
 
-  w->current.assign(R, 0.0);
-  w->upcoming.assign(R, 0.0);
-  const double* reward = w->reward.data();
-  const double* self = w->self.data();
-  const double* column_probability = w->column_probability.data();
-  const int32_t* column_next = w->column_next.data();
-  const int extras = static_cast<int>(w->extra_position.size());
-  const int32_t* extra_position = w->extra_position.data();
-  const double* extra_probability = w->extra_probability.data();
-  const int32_t* extra_next = w->extra_next.data();
+void ExactScorer::Workspace::SweepHorizon(int num_positions, int width, int horizon) {
+  const int R = num_positions;
+  current.assign(R, 0.0);
+  upcoming.assign(R, 0.0);
+  // Raw pointers, hoisted: the sweep is the scorer's hot loop.
+  const double* reward_of = reward.data();
+  const double* self_of = self.data();
+  const double* column_probability_of = column_probability.data();
+  const int32_t* column_next_of = column_next.data();
+  const int extras = static_cast<int>(extra_position.size());
+  const int32_t* extra_position_of = extra_position.data();
+  const double* extra_probability_of = extra_probability.data();
+  const int32_t* extra_next_of = extra_next.data();
   for (int t = 0; t < horizon; ++t) {
-    const double* v = w->current.data();
-    double* v_next = w->upcoming.data();
-    for (int i = 0; i < R; ++i) v_next[i] = reward[i] + self[i] * v[i];
+    const double* v = current.data();
+    double* v_next = upcoming.data();
+    for (int i = 0; i < R; ++i) v_next[i] = reward_of[i] + self_of[i] * v[i];
     for (int k = 0; k < width; ++k) {
-      GatherMultiplyAdd(column_probability + k * R, column_next + k * R, v, R, v_next);
+      GatherMultiplyAdd(column_probability_of + k * R, column_next_of + k * R, v, R, v_next);
     }
     for (int e = 0; e < extras; ++e) {
-      v_next[extra_position[e]] += extra_probability[e] * v[extra_next[e]];
+      v_next[extra_position_of[e]] += extra_probability_of[e] * v[extra_next_of[e]];
     }
     bool changed = false;
     for (int i = 0; i < R; ++i) changed |= v_next[i] != v[i];
-    w->current.swap(w->upcoming);
+    current.swap(upcoming);
     if (!changed) break;
   }
+}
+
+double ExactScorer::ScorePolicyChain(Workspace* w) const {
+  const int num_positions = static_cast<int>(reachable_states_.size());
+  const int horizon = model_.config.time_limit;
   double score = 0.0;
+  if (w->HasSingleSuccessors(num_positions)) {
+    w->BuildJumps(num_positions, horizon);
+    for (size_t j = 0; j < start_positions_.size(); ++j) {
+      score += start_weights_[j] * w->PathReward(start_positions_[j], num_positions, horizon);
+    }
+    return score / start_weight_sum_;
+  }
+  const int width = w->CheapestWidth(num_positions);
+  w->LayOut(num_positions, width);
+  w->SweepHorizon(num_positions, width, horizon);
   for (size_t j = 0; j < start_positions_.size(); ++j) {
     score += start_weights_[j] * w->current[start_positions_[j]];
   }
