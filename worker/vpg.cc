@@ -5,6 +5,8 @@
 #include <limits>
 #include <string>
 
+#include "worker/loss_terms.h"
+
 namespace taxirl {
 
 namespace {
@@ -18,14 +20,7 @@ Status VpgOptions::Validate() const {
   if (episodes < 1) {
     return Status::InvalidArgument("vpg: required episodes >= 1, got " + std::to_string(episodes));
   }
-  if (!(gamma > 0.0 && gamma < 1.0)) {
-    return Status::InvalidArgument("vpg: required gamma in (0, 1), got " + std::to_string(gamma));
-  }
-  if (!(entropy_beta >= 0.0) || !(value_coefficient >= 0.0) || !(reward_scale > 0.0)) {
-    return Status::InvalidArgument(
-        "vpg: required entropy_beta >= 0, value_coefficient >= 0, reward_scale > 0");
-  }
-  return Status::Ok();
+  return CheckLossTerms("vpg", gamma, entropy_beta, value_coefficient, reward_scale);
 }
 
 VpgOptions VpgOptionsFrom(const TrainOptions& o) {
