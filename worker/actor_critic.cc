@@ -4,6 +4,8 @@
 #include <cstdlib>
 #include <string>
 
+#include "worker/loss_terms.h"
+
 namespace taxirl {
 
 namespace {
@@ -22,15 +24,7 @@ Status ActorCriticOptions::Validate() const {
     return Status::InvalidArgument("actor-critic: required t_max >= 1, got " +
                                    std::to_string(t_max));
   }
-  if (!(gamma > 0.0 && gamma < 1.0)) {
-    return Status::InvalidArgument("actor-critic: required gamma in (0, 1), got " +
-                                   std::to_string(gamma));
-  }
-  if (!(entropy_beta >= 0.0) || !(value_coefficient >= 0.0) || !(reward_scale > 0.0)) {
-    return Status::InvalidArgument(
-        "actor-critic: required entropy_beta >= 0, value_coefficient >= 0, reward_scale > 0");
-  }
-  return Status::Ok();
+  return CheckLossTerms("actor-critic", gamma, entropy_beta, value_coefficient, reward_scale);
 }
 
 ActorCriticOptions ActorCriticOptionsFrom(const TrainOptions& o) {
@@ -103,21 +97,35 @@ ActorCritic::ActorCritic(const ActorCriticOptions& options, const NetworkShape& 
 void ActorCritic::ComputeGradient(std::span<const float> weights, RolloutGradient* out) {
   net_.SetParameters(weights);
   const int num_envs = options_.num_envs;
-  const int t_max = options_.t_max;
+  // 1. Act for up to t_max steps with the stochastic masked policy.
+  const int steps = Act(out);
+  out->env_steps = static_cast<int64_t>(steps) * num_envs;
+
+  // 2. V at the cut: the state each environment is in now (unused after an episode end).
+  for (int e = 0; e < num_envs; ++e) states_scratch_[e] = envs_[e].state;
+  net_.Forward(states_scratch_, num_envs * options_.t_max);
+
+  // 3. n-step returns per environment, then the loss gradient at the outputs.
+  LossGradient(steps, out);
+
+  // 4. Backpropagate through every step of the rollout at once.
+  out->gradient.setZero(net_.num_parameters());
+  net_.Backward(steps * num_envs, &out->gradient);
+}
+
+int ActorCritic::Act(RolloutGradient* out) {
+  const int num_envs = options_.num_envs;
   const float scale = static_cast<float>(options_.reward_scale);
-  const float gamma = static_cast<float>(options_.gamma);
-  const int truncation_column = num_envs * (t_max + 1);
+  const int truncation_column = num_envs * (options_.t_max + 1);
   // A3C's single worker ends its rollout with the episode; A2C's environments go on.
   const bool rollout_ends_with_episode = num_envs == 1;
   out->env_steps = 0;
   out->episodes_finished = 0;
   out->episode_return_sum = 0.0;
-
-  // 1. Act for up to t_max steps with the stochastic masked policy.
   int steps = 0;
   bool episode_ended = false;
   float probabilities[kNumActions];
-  while (steps < t_max && !(rollout_ends_with_episode && episode_ended)) {
+  while (steps < options_.t_max && !(rollout_ends_with_episode && episode_ended)) {
     for (int e = 0; e < num_envs; ++e) states_scratch_[e] = envs_[e].state;
     net_.Forward(states_scratch_, steps * num_envs);
     for (int e = 0; e < num_envs; ++e) {
@@ -151,14 +159,13 @@ void ActorCritic::ComputeGradient(std::span<const float> weights, RolloutGradien
     }
     ++steps;
   }
-  out->env_steps = static_cast<int64_t>(steps) * num_envs;
+  return steps;
+}
 
-  // 2. V at the cut: the state each environment is in now (unused after an episode end).
-  const int bootstrap_column = num_envs * t_max;
-  for (int e = 0; e < num_envs; ++e) states_scratch_[e] = envs_[e].state;
-  net_.Forward(states_scratch_, bootstrap_column);
-
-  // 3. n-step returns per environment, then the loss gradient at the outputs.
+void ActorCritic::LossGradient(int steps, RolloutGradient* out) {
+  const int num_envs = options_.num_envs;
+  const float gamma = static_cast<float>(options_.gamma);
+  const int bootstrap_column = num_envs * options_.t_max;
   const float inverse_envs = 1.0f / static_cast<float>(num_envs);
   double policy_loss = 0.0, value_loss = 0.0, entropy = 0.0;
   for (int e = 0; e < num_envs; ++e) {
@@ -191,15 +198,10 @@ void ActorCritic::ComputeGradient(std::span<const float> weights, RolloutGradien
       }
     }
   }
-
   const double inverse_steps = 1.0 / static_cast<double>(out->env_steps);
   out->policy_loss = policy_loss * inverse_steps;
   out->value_loss = value_loss * inverse_steps;
   out->entropy = entropy * inverse_steps;
-
-  // 4. Backpropagate through every step of the rollout at once.
-  out->gradient.setZero(net_.num_parameters());
-  net_.Backward(steps * num_envs, &out->gradient);
 }
 
 std::vector<ActorCritic::EpisodePosition> ActorCritic::episode_positions() const {

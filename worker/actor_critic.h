@@ -106,6 +106,13 @@ class ActorCritic {
     double episode_return = 0.0;  // game rewards so far in the current episode
   };
 
+  // The steps of ComputeGradient(). Act: up to t_max steps of every environment with the
+  // stochastic masked policy, into the rollout buffers and `out`'s counters; the steps
+  // taken. LossGradient: the n-step returns per environment and the loss gradient at the
+  // network's outputs of those steps, the mean losses into `out`.
+  int Act(RolloutGradient* out);
+  void LossGradient(int steps, RolloutGradient* out);
+
   ActorCriticOptions options_;
   ActorCriticNet net_;
   Rng rng_;
