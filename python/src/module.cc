@@ -571,17 +571,8 @@ class Scorer {
   ExactScorer scorer_;
 };
 
-}  // namespace
-}  // namespace taxirl::python
-
-PYBIND11_MODULE(_taxirl, m) {
-  using namespace taxirl;
-  using namespace taxirl::python;
-  m.doc() =
-      "The taxirl engine (C++). Use the taxirl package: taxirl.make, taxirl.vector, taxirl.score.";
-  m.attr("NUM_ACTIONS") = kNumActions;
-  m.attr("SOLVED_GAP") = kSolvedGap;
-
+// taxirl.GameConfig: a game and its settings.
+void BindGameConfig(py::module_& m) {
   py::class_<GameConfig>(m, "GameConfig", "A game and its settings (SPEC 1-2), validated.")
       .def(py::init(&MakeConfig), py::arg("game"), py::arg("move_success_probability"),
            py::arg("step_reward"), py::arg("delivery_reward"), py::arg("illegal_reward"),
@@ -599,7 +590,10 @@ PYBIND11_MODULE(_taxirl, m) {
       .def_property_readonly("num_states", &GameConfig::num_states)
       .def("describe", &GameConfig::Describe)
       .def("__repr__", [](const GameConfig& c) { return "GameConfig(" + c.Describe() + ")"; });
+}
 
+// taxirl.Env: one game, Gymnasium's contract.
+void BindEnv(py::module_& m) {
   py::class_<Env>(m, "Env", "One game with Gymnasium's reset/step contract.")
       .def(py::init([](const GameConfig& config, const std::string& obs_type) {
              return Env(config, ParseObservationType(obs_type));
@@ -618,7 +612,10 @@ PYBIND11_MODULE(_taxirl, m) {
       .def_property_readonly("state", &Env::state)
       .def_property_readonly("elapsed_steps", &Env::elapsed_steps)
       .def_property_readonly("config", &Env::config);
+}
 
+// taxirl.VectorEnv: N games stepped per call.
+void BindVectorEnv(py::module_& m) {
   py::class_<PyVectorEnv>(m, "VectorEnv", "N games stepped in C++ per call, with auto-reset.")
       .def(py::init([](const GameConfig& config, int num_envs, const std::string& obs_type,
                        const std::string& autoreset_mode, bool copy) {
@@ -648,7 +645,10 @@ PYBIND11_MODULE(_taxirl, m) {
           [](const PyVectorEnv& env) { return env.same_step() ? "same_step" : "next_step"; })
       .def_property_readonly("config", &PyVectorEnv::config)
       .def_property_readonly("states", &PyVectorEnv::states);
+}
 
+// taxirl.Model: the full model as read-only arrays that keep the model alive.
+void BindModel(py::module_& m) {
   py::class_<Model, std::shared_ptr<Model>>(
       m, "Model", "The full model of a game as read-only numpy arrays (CSR).")
       .def(py::init<const GameConfig&>(), py::arg("config"))
@@ -697,7 +697,10 @@ PYBIND11_MODULE(_taxirl, m) {
         return View(model.mask.data(), {model.model.num_states, kNumActions}, self,
                     py::dtype("bool"));
       });
+}
 
+// value_iteration and policy_iteration on a Model.
+void BindSolvers(py::module_& m) {
   m.def(
       "value_iteration",
       [](const Model& model, double gamma, double tolerance, int max_iterations) {
@@ -737,7 +740,10 @@ PYBIND11_MODULE(_taxirl, m) {
       },
       py::arg("model"), py::arg("gamma"), py::arg("evaluation"), py::arg("tolerance"),
       py::arg("max_iterations"), py::arg("max_evaluation_sweeps"));
+}
 
+// taxirl.Scorer: the exact scorer.
+void BindScorer(py::module_& m) {
   py::class_<Scorer, std::shared_ptr<Scorer>>(m, "Scorer",
                                               "The exact scorer of SPEC 4 for one game and gamma.")
       .def(py::init(&Scorer::Make), py::arg("config"), py::arg("gamma"))
@@ -762,4 +768,23 @@ PYBIND11_MODULE(_taxirl, m) {
         for (size_t i = 0; i < r.size(); ++i) out.mutable_data()[i] = r[i];
         return out;
       });
+}
+
+}  // namespace
+}  // namespace taxirl::python
+
+PYBIND11_MODULE(_taxirl, m) {
+  using namespace taxirl;
+  using namespace taxirl::python;
+  m.doc() =
+      "The taxirl engine (C++). Use the taxirl package: taxirl.make, taxirl.vector, taxirl.score.";
+  m.attr("NUM_ACTIONS") = kNumActions;
+  m.attr("SOLVED_GAP") = kSolvedGap;
+  // GameConfig first: the others' signatures name it.
+  BindGameConfig(m);
+  BindEnv(m);
+  BindVectorEnv(m);
+  BindModel(m);
+  BindSolvers(m);
+  BindScorer(m);
 }
