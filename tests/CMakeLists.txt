@@ -25,3 +25,12 @@ foreach(source ${TAXIRL_TEST_SOURCES})
     TAXIRL_BINARY_DIR="${CMAKE_BINARY_DIR}" TAXIRL_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   gtest_discover_tests(${name} PROPERTIES TIMEOUT 300 DISCOVERY_TIMEOUT 60)
 endforeach()
+
+# The format stage's function-length count (tests/check-function-length.py), held to
+# clang-tidy's numbers for a sample that trips brace counters.
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND)
+  add_test(NAME check_function_length_self_test
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check-function-length.py --self-test)
+  set_tests_properties(check_function_length_self_test PROPERTIES TIMEOUT 60)
+endif()

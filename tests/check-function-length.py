@@ -9,7 +9,7 @@ blanks comments, string and character literals and preprocessor lines, then foll
 braces, telling a function body from a namespace, a class, an enum or an initializer by the
 text before its brace. Lambdas and local classes count toward the function they are in.
 
-  python3 tests/check-function-length.py [--limit N] [--list] [FILE...]
+  python3 tests/check-function-length.py [--limit N] [--list] [--self-test] [FILE...]
 
 Without files it reads every tracked .cc and .h under the source folders. --list prints
 every function with its length, longest first, instead of failing.
@@ -172,6 +172,71 @@ def functions(text):
     return found
 
 
+# The self-test's sample: what trips a brace counter, with clang-tidy's counts (clang-tidy
+# 14, readability-function-size, LineThreshold 0, on this text compiled as C++20).
+SELF_TEST_SAMPLE = r'''#include <string>
+namespace outer {
+namespace {
+constexpr int kTable[] = {1, 2,
+                          3};
+const auto kLambda = [](int x) {
+  return x + 1;
+};
+}  // namespace
+
+enum class Color {
+  kRed,
+  kBlue,
+};
+
+struct Widget {
+  explicit Widget(int a) : a_{a}, b_(a) {
+    a_ += 1;
+    b_ += 2;
+  }
+  int operator()(int x) const {
+    return x
+        + a_;
+  }
+  int a_;
+  int b_;
+};
+
+template <typename T>
+T Twice(T value) {
+  // a brace in a comment: {
+  const char* text = "}}}";
+  const char brace = '{';
+  const std::string raw = R"x(})}")x";
+  /* { */
+  return value + value + text[0] + brace + raw.size();
+}
+
+int Outer(int n) {
+  struct Local {
+    int Get() { return 1; }
+  };
+  auto inner = [&] {
+    return n;
+  };
+  return inner() + Local().Get() + 1'000;
+}
+
+}  // namespace outer
+'''
+SELF_TEST_EXPECTED = {("Widget", 3), ("operator()", 3), ("Twice", 7), ("Outer", 8)}
+
+
+def self_test():
+    found = {(name, lines) for name, _, lines in functions(blank(SELF_TEST_SAMPLE))}
+    if found != SELF_TEST_EXPECTED:
+        print(f"check-function-length: self-test: required {sorted(SELF_TEST_EXPECTED)}, "
+              f"got {sorted(found)}", file=sys.stderr)
+        return 1
+    print("check-function-length: self-test passed")
+    return 0
+
+
 def tracked_sources(root):
     listed = subprocess.run(["git", "-C", str(root), "ls-files", "--", *SOURCE_FOLDERS],
                             check=True, capture_output=True, text=True).stdout.split()
@@ -183,8 +248,12 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--limit", type=int, default=DEFAULT_LIMIT)
     parser.add_argument("--list", action="store_true", help="print every function, longest first")
+    parser.add_argument("--self-test", action="store_true",
+                        help="count a sample against clang-tidy's numbers for it")
     parser.add_argument("files", nargs="*", type=Path)
     args = parser.parse_args()
+    if args.self_test:
+        return self_test()
     root = Path(__file__).resolve().parent.parent
     files = args.files or tracked_sources(root)
     rows = []
