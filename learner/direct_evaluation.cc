@@ -26,11 +26,7 @@ Result<SampledEvaluationResult> RunDirectEvaluation(const GameConfig& game,
 
   for (int64_t episode = 0; episode < options.episodes; ++episode) {
     // One episode of the policy.
-    int state = world.Reset().state;
-    if (!start_states.empty()) {
-      state = start_states[draws.UniformInt(static_cast<uint32_t>(start_states.size()))];
-      world.SetState(state);
-    }
+    int state = BeginEvaluationEpisode(start_states, &world, &draws);
     states.clear();
     rewards.clear();
     StepResult step;

@@ -7,6 +7,15 @@
 
 namespace taxirl {
 
+int BeginEvaluationEpisode(std::span<const int> start_states, TaxiWorld* world, Rng* draws) {
+  int state = world->Reset().state;
+  if (!start_states.empty()) {
+    state = start_states[draws->UniformInt(static_cast<uint32_t>(start_states.size()))];
+    world->SetState(state);
+  }
+  return state;
+}
+
 Status DirectEvaluationOptions::Validate() const {
   if (Status s = CheckGamma(gamma); !s.ok()) return s;
   if (Status s = CheckAtLeast("episodes", episodes, 1); !s.ok()) return s;

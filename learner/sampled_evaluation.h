@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "common/action_choice.h"
+#include "common/random.h"
 #include "common/status.h"
 #include "common/taxi_world.h"
 #include "learner/schedule.h"
@@ -63,6 +64,11 @@ Result<SampledEvaluationResult> RunTdEvaluation(const GameConfig& game,
                                                 std::span<const double> policy,
                                                 std::span<const int> start_states,
                                                 const TdEvaluationOptions& options);
+
+// Starts an episode of `world` where both evaluators start theirs: after a Reset (which
+// advances the world's own stream), at a state drawn uniformly from `start_states` with
+// `draws`, or where the Reset put it when `start_states` is empty. The state it starts in.
+int BeginEvaluationEpisode(std::span<const int> start_states, TaxiWorld* world, Rng* draws);
 
 // How far an estimate is from the exact values, over the states it visited.
 struct EvaluationError {

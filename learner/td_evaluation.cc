@@ -21,17 +21,9 @@ Result<SampledEvaluationResult> RunTdEvaluation(const GameConfig& game,
   TaxiWorld world(game);
   world.Reset(options.seed);
   Rng draws(Rng::DeriveSeed(options.seed, 1));
-  const auto begin_episode = [&] {
-    int state = world.Reset().state;
-    if (!start_states.empty()) {
-      state = start_states[draws.UniformInt(static_cast<uint32_t>(start_states.size()))];
-      world.SetState(state);
-    }
-    return state;
-  };
   const double budget = static_cast<double>(options.max_steps);
 
-  int state = begin_episode();
+  int state = BeginEvaluationEpisode(start_states, &world, &draws);
   for (int64_t step = 0; step < options.max_steps; ++step) {
     const double alpha = options.alpha.At(static_cast<double>(step) / budget);
     const StepResult next = world.Step(SampleAction(&policy[state * kNumActions], &draws));
@@ -42,7 +34,7 @@ Result<SampledEvaluationResult> RunTdEvaluation(const GameConfig& game,
     state = next.state;
     if (next.terminated || next.truncated) {
       ++result.episodes;
-      state = begin_episode();
+      state = BeginEvaluationEpisode(start_states, &world, &draws);
     }
   }
   result.env_steps = options.max_steps;
