@@ -5,6 +5,7 @@
 #
 #   bench/e2e_bench.sh [BUILD_DIR] [SEEDS] [GAMES] [WORKER_COUNTS] [ROLLOUTS_PER_PUSH]
 #   bench/e2e_bench.sh build 5 "classic three" "0 1 2 4" "1 8 32"
+#   WORKER_ARGS="--pushes-in-flight 2" bench/e2e_bench.sh build 5 classic 2
 #
 # Each distributed run is one taxi-learner and N taxi-worker processes on a private ipc://
 # endpoint, as `taxi train --workers N` starts them, with the default options but
@@ -21,6 +22,7 @@ SEEDS=${2:-5}
 GAMES=${3:-"classic three"}
 WORKER_COUNTS=${4:-"0 1 2 4"}
 ROLLOUTS=${5:-"default"}
+read -r -a WORKER_OPTIONS <<< "${WORKER_ARGS:-}"  # more options for every taxi-worker
 LEARNER="$BUILD_DIR/learner/taxi-learner"
 WORKER="$BUILD_DIR/worker/taxi-worker"
 TAXI="$BUILD_DIR/deploy/taxi"
@@ -60,14 +62,15 @@ for game in $GAMES; do
           for k in $(seq 1 "$workers"); do
             /usr/bin/time -o "$FOLDER/w$k.time" -f "$TIME_FORMAT" \
               "$WORKER" --quiet --log-level warn --json --connect "$endpoint" --id "w$k" \
-              --seed $((1000 * seed + k)) --give-up-after 30 > "$FOLDER/w$k.json" 2> "$FOLDER/w$k.err" &
+              --seed $((1000 * seed + k)) --give-up-after 30 "${WORKER_OPTIONS[@]}" > "$FOLDER/w$k.json" 2> "$FOLDER/w$k.err" &
             PIDS+=("$!")
           done
           wait "${PIDS[@]}" || true
         fi
-        python3 - "$FOLDER" "$workers" "$game" "$seed" "$rollouts" >> "$RUNS" <<'PY'
+        python3 - "$FOLDER" "$workers" "$game" "$seed" "$rollouts" "${WORKER_ARGS:-}" >> "$RUNS" <<'PY'
 import glob, json, re, sys
 folder, workers, game, seed, rollouts = sys.argv[1], int(sys.argv[2]), sys.argv[3], int(sys.argv[4]), sys.argv[5]
+worker_args = sys.argv[6]
 learner = json.loads(open(f"{folder}/learner.json").read().strip().splitlines()[-1])
 cpu = sum(sum(map(float, open(t).read().split()[-2:])) for t in glob.glob(f"{folder}/*.time"))
 run = {"game": game, "workers": workers, "rollouts_per_push": rollouts, "seed": seed,
@@ -75,6 +78,7 @@ run = {"game": game, "workers": workers, "rollouts_per_push": rollouts, "seed": 
        "updates": learner["updates"], "steps_per_second": learner["steps_per_second"],
        "cpu_seconds": round(cpu, 3), "cpu_us_per_step": round(1e6 * cpu / max(learner["env_steps"], 1), 3)}
 if workers > 0:
+    run["worker_args"] = worker_args
     ws = [json.loads(open(f"{folder}/w{k}.json").read().strip().splitlines()[-1]) for k in range(1, workers + 1)]
     run["worker_waiting_share"] = round(sum(w["seconds_waiting"] for w in ws) / max(sum(w["seconds"] for w in ws), 1e-9), 3)
     run["rejected_stale"] = learner["rejected_stale"]
@@ -95,12 +99,13 @@ import json, statistics, sys
 runs = [json.loads(line) for line in open(sys.argv[1])]
 groups = {}
 for run in runs:
-    groups.setdefault((run["game"], run["workers"], run["rollouts_per_push"]), []).append(run)
+    groups.setdefault((run["game"], run["workers"], run["rollouts_per_push"], run.get("worker_args", "")), []).append(run)
 def median(group, key):
     values = [r[key] for r in group if key in r]
     return statistics.median(values) if values else None
-for (game, workers, rollouts), group in groups.items():
+for (game, workers, rollouts, worker_args), group in groups.items():
     print(json.dumps({"summary": True, "game": game, "workers": workers, "rollouts_per_push": rollouts,
+                      "worker_args": worker_args,
                       "runs": len(group), "solved": sum(r["solved"] for r in group),
                       "median_seconds": round(median(group, "seconds"), 3),
                       "max_seconds": round(max(r["seconds"] for r in group), 3),

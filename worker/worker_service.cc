@@ -34,6 +34,11 @@ Status WorkerOptions::Validate() const {
   if (!(give_up_seconds >= 0)) {
     return Status::InvalidArgument("give-up-after: required >= 0 seconds (0: never)");
   }
+  if (pushes_in_flight < 0 || pushes_in_flight > kMaxPushesInFlight) {
+    return Status::InvalidArgument("pushes-in-flight: required 0-" +
+                                   std::to_string(kMaxPushesInFlight) + ", got " +
+                                   std::to_string(pushes_in_flight));
+  }
   return Status::Ok();
 }
 
@@ -58,9 +63,11 @@ void AddWorkerOptions(CLI::App* app, WorkerOptions* options) {
                   "Exit after the learner has been unreachable this many seconds (0: never)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
-  cli::AddChoiceOption(app, "--overlap", {{"on", Overlap::kOn}, {"off", Overlap::kOff}},
-                       &options->overlap,
-                       "on: compute the next rollout while a push is in flight (a3c, vpg)");
+  app->add_option("--pushes-in-flight", options->pushes_in_flight,
+                  "Pushes awaiting their answer while the next rollout is computed (a3c, vpg; "
+                  "0: wait for each)")
+      ->check(CLI::Range(0, kMaxPushesInFlight))
+      ->capture_default_str();
 }
 
 WorkerService::WorkerService(const WorkerOptions& options,
@@ -91,7 +98,8 @@ Status WorkerService::Send(wire::Envelope* envelope) {
 }
 
 Result<WorkerService::Wait> WorkerService::Await(wire::Envelope::BodyCase wanted,
-                                                 const std::atomic<bool>* interrupted) {
+                                                 const std::atomic<bool>* interrupted,
+                                                 Blocking blocking) {
   auto last_heard = Clock::now();
   const auto silence = heartbeat_interval_ * heartbeat_liveness_;
   while (true) {
@@ -106,9 +114,14 @@ Result<WorkerService::Wait> WorkerService::Await(wire::Envelope::BodyCase wanted
     const auto until_heartbeat = std::chrono::duration_cast<std::chrono::milliseconds>(
         last_sent_ + heartbeat_interval_ - now);
     auto frame = transport_->Receive(
-        std::clamp(until_heartbeat, std::chrono::milliseconds(1), heartbeat_interval_));
+        blocking == Blocking::kNo
+            ? std::chrono::milliseconds(0)
+            : std::clamp(until_heartbeat, std::chrono::milliseconds(1), heartbeat_interval_));
     if (!frame.ok()) return frame.status();
-    if (!frame->has_value()) continue;
+    if (!frame->has_value()) {
+      if (blocking == Blocking::kNo) return Wait::kNothing;
+      continue;
+    }
     last_heard = Clock::now();
     unreachable_since_.reset();
     if (Status status = DecodeEnvelope(**frame, &in_); !status.ok()) {
@@ -227,10 +240,47 @@ Result<bool> WorkerService::Reconnect(const std::atomic<bool>* interrupted) {
   return true;
 }
 
+Result<WorkerService::Wait> WorkerService::TakeAnswers(size_t keep,
+                                                       const std::atomic<bool>* interrupted) {
+  while (!in_flight_.empty()) {
+    const Blocking blocking = in_flight_.size() > keep ? Blocking::kYes : Blocking::kNo;
+    const auto waiting = Clock::now();
+    auto wait = Await(wire::Envelope::kAck, interrupted, blocking);
+    if (blocking == Blocking::kYes) {
+      stats_.seconds_waiting += std::chrono::duration<double>(Clock::now() - waiting).count();
+    }
+    if (!wait.ok() || *wait == Wait::kNothing) return wait;
+    if (*wait != Wait::kGot) return wait;
+    const wire::Ack& ack = in_.ack();
+    // Answers come in push order: this one is the oldest push's.
+    stats_.staleness_sum +=
+        static_cast<int64_t>(ack.version()) - static_cast<int64_t>(in_flight_.front());
+    in_flight_.pop_front();
+    switch (ack.verdict()) {
+      case wire::Ack::VERDICT_APPLIED:
+        ++stats_.applied;
+        break;
+      case wire::Ack::VERDICT_STALE:
+        ++stats_.rejected_stale;
+        break;
+      default:
+        ++stats_.rejected_other;
+        spdlog::warn(fmt::runtime("worker {}: gradient refused: {}"), id_, ack.reason());
+    }
+    if (!ack.weights_follow()) continue;
+    // Right behind the Ack, in the same message.
+    const auto weights_waiting = Clock::now();
+    wait = Await(wire::Envelope::kWeightsReply, interrupted);
+    stats_.seconds_waiting += std::chrono::duration<double>(Clock::now() - weights_waiting).count();
+    if (!wait.ok() || *wait != Wait::kGot) return wait;
+    if (Status status = TakeWeights(in_.weights_reply()); !status.ok()) return status;
+  }
+  return Wait::kNothing;
+}
+
 Result<WorkerStats> WorkerService::Run(const std::atomic<bool>* interrupted) {
   std::optional<Clock::time_point> started;
   bool registered = false;
-  bool next_ready = false;  // gradient_ holds a rollout not pushed yet
   auto finish = [&](const std::string& reason) {
     if (stats_.stop_reason.empty()) stats_.stop_reason = reason;
     if (started) stats_.seconds = std::chrono::duration<double>(Clock::now() - *started).count();
@@ -238,6 +288,7 @@ Result<WorkerStats> WorkerService::Run(const std::atomic<bool>* interrupted) {
   };
   while (true) {
     if (!registered) {
+      in_flight_.clear();  // answers to a connection that is gone do not come
       out_.Clear();
       wire::Register* request = out_.mutable_register_();
       request->set_worker_id(id_);
@@ -271,74 +322,43 @@ Result<WorkerStats> WorkerService::Run(const std::atomic<bool>* interrupted) {
                    options_.connect, version_);
     }
 
-    if (!next_ready) Rollout();
-    out_.Clear();
-    wire::GradientPush* push = out_.mutable_gradient_push();
-    push->set_worker_id(id_);
-    push->set_version(computed_from_);
-    push->set_held_version(version_);
-    push->set_want_weights(true);
-    EncodeGradient(shape_, gradient_.gradient, options_.gradient_encoding, push);
-    push->mutable_counters()->set_env_steps(gradient_.env_steps);
-    push->mutable_counters()->set_episodes(gradient_.episodes_finished);
-    push->mutable_counters()->set_sum_of_returns(gradient_.episode_return_sum);
-    stats_.env_steps += gradient_.env_steps;
-    stats_.episodes += gradient_.episodes_finished;
-    if (Status status = Send(&out_); !status.ok()) return status;
-    ++stats_.pushes;
-    stats_.bytes_pushed += static_cast<int64_t>(frame_.size());
-    const uint64_t pushed_version = computed_from_;
-    next_ready = false;
-    // The next rollout, while this push travels and is applied: from the weights held now.
-    if (options_.overlap == Overlap::kOn && train_->algorithm != Algorithm::kA2c) {
-      Rollout();
-      next_ready = true;
+    // a2c's synchronous step waits for every answer; a3c and vpg compute ahead.
+    const size_t window =
+        train_->algorithm == Algorithm::kA2c ? 0 : static_cast<size_t>(options_.pushes_in_flight);
+    Rollout();  // from the newest weights held, while up to `window` pushes are in flight
+    // Room for this push: the answers beyond the window are waited for.
+    auto wait = TakeAnswers(window == 0 ? 0 : window - 1, interrupted);
+    if (wait.ok() && *wait == Wait::kNothing) {
+      out_.Clear();
+      wire::GradientPush* push = out_.mutable_gradient_push();
+      push->set_worker_id(id_);
+      push->set_version(computed_from_);
+      push->set_held_version(version_);
+      push->set_want_weights(true);
+      EncodeGradient(shape_, gradient_.gradient, options_.gradient_encoding, push);
+      push->mutable_counters()->set_env_steps(gradient_.env_steps);
+      push->mutable_counters()->set_episodes(gradient_.episodes_finished);
+      push->mutable_counters()->set_sum_of_returns(gradient_.episode_return_sum);
+      stats_.env_steps += gradient_.env_steps;
+      stats_.episodes += gradient_.episodes_finished;
+      if (Status status = Send(&out_); !status.ok()) return status;
+      ++stats_.pushes;
+      stats_.bytes_pushed += static_cast<int64_t>(frame_.size());
+      in_flight_.push_back(computed_from_);
+      // Window 0 waits for this push's answer; otherwise what has come is taken.
+      wait = TakeAnswers(window, interrupted);
     }
-
-    const auto waiting = Clock::now();
-    auto wait = Await(wire::Envelope::kAck, interrupted);
-    stats_.seconds_waiting += std::chrono::duration<double>(Clock::now() - waiting).count();
     if (!wait.ok()) return wait.status();
     if (*wait == Wait::kStop) return finish("stopped");
     if (*wait == Wait::kInterrupted) return finish("interrupted");
     if (*wait == Wait::kNotRegistered || *wait == Wait::kLost) {
       registered = false;
-      next_ready = false;  // computed for a run that may have moved on
       if (*wait == Wait::kLost) {
         auto again = Reconnect(interrupted);
         if (!again.ok()) return again.status();
         if (!*again) return finish("gave up");
       }
-      continue;
     }
-    const wire::Ack& ack = in_.ack();
-    stats_.staleness_sum +=
-        static_cast<int64_t>(ack.version()) - static_cast<int64_t>(pushed_version);
-    switch (ack.verdict()) {
-      case wire::Ack::VERDICT_APPLIED:
-        ++stats_.applied;
-        break;
-      case wire::Ack::VERDICT_STALE:
-        ++stats_.rejected_stale;
-        break;
-      default:
-        ++stats_.rejected_other;
-        spdlog::warn(fmt::runtime("worker {}: gradient refused: {}"), id_, ack.reason());
-    }
-    if (!ack.weights_follow()) continue;
-    // Right behind the Ack; a lost connection is found again at the next push's Ack.
-    const auto weights_waiting = Clock::now();
-    wait = Await(wire::Envelope::kWeightsReply, interrupted);
-    stats_.seconds_waiting += std::chrono::duration<double>(Clock::now() - weights_waiting).count();
-    if (!wait.ok()) return wait.status();
-    if (*wait == Wait::kStop) return finish("stopped");
-    if (*wait == Wait::kInterrupted) return finish("interrupted");
-    if (*wait != Wait::kGot) {
-      registered = false;
-      next_ready = false;
-      continue;
-    }
-    if (Status status = TakeWeights(in_.weights_reply()); !status.ok()) return status;
   }
 }
 

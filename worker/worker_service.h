@@ -5,10 +5,11 @@
 // (worker/actor_critic.h for a3c and a2c, worker/vpg.h for vpg) from the weights it has,
 // rollouts_per_push times summed (worker/rollout_sum.h), push the gradient tagged with the
 // version it was computed from and the version it holds, and take the fresh weights that
-// follow the acknowledgement when the learner sends them. With overlap on (a3c and vpg)
-// the worker computes its next rollout while its push is in flight: one push outstanding
-// at a time, so the next push is computed from weights one round trip older, and its
-// version says so (the learner counts and bounds the staleness). Liveness follows the Paranoid
+// follow the acknowledgement when the learner sends them. With pushes in flight (a3c and
+// vpg) the worker computes its next rollouts while up to that many pushes await their
+// acknowledgement, so a push is computed from weights up to that many round trips older,
+// and its version says so (the learner counts and bounds the staleness); answers that
+// have come are taken between rollouts without waiting. Liveness follows the Paranoid
 // Pirate pattern: the worker sends a heartbeat when it has sent nothing for a heartbeat interval,
 // takes any frame from the learner as a sign of life, and when the learner has been silent for
 // heartbeat_interval * liveness it drops the connection, waits (back-off doubling from
@@ -23,6 +24,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdint>
+#include <deque>
 #include <memory>
 #include <optional>
 #include <span>
@@ -45,8 +47,8 @@ namespace taxirl {
 inline constexpr std::chrono::milliseconds kInitialReconnectDelay{100};
 inline constexpr std::chrono::milliseconds kMaxReconnectDelay{3200};
 
-// Whether the next rollout is computed while a push is in flight.
-enum class Overlap { kOff, kOn };
+// Pushes awaiting their acknowledgement while the next rollout is computed, at most.
+inline constexpr int kMaxPushesInFlight = 8;
 
 struct WorkerOptions {
   std::string connect = "tcp://127.0.0.1:5555";  // the learner's endpoint
@@ -60,15 +62,16 @@ struct WorkerOptions {
   std::string curve_server_key;
   // Give up after the learner has been unreachable this long (0: retry for ever).
   double give_up_seconds = 0.0;
-  // kOn: compute the next rollout while the push is in flight (a3c and vpg; a2c's
-  // synchronous step always waits). kOff: one rollout, one round trip, as in the paper.
-  Overlap overlap = Overlap::kOn;
+  // Pushes that may await their Ack while the next rollout is computed (a3c and vpg;
+  // a2c's synchronous step always waits). 0: one rollout, one round trip, as in the
+  // paper; each more hides one more round trip and adds about one version of staleness.
+  int pushes_in_flight = 2;
 
   Status Validate() const;
 };
 
 // Adds --connect, --id, --seed, --gradient-encoding, --curve-key, --curve-server-key,
-// --give-up-after and --overlap.
+// --give-up-after and --pushes-in-flight.
 void AddWorkerOptions(CLI::App* app, WorkerOptions* options);
 
 struct WorkerStats {
@@ -105,10 +108,16 @@ class WorkerService {
  private:
   WorkerService(const WorkerOptions& options, std::unique_ptr<ClientTransport> transport);
 
-  // What came while waiting for an answer.
-  enum class Wait { kGot, kStop, kLost, kNotRegistered, kInterrupted };
-  // Waits for a message with body `wanted`, heartbeating and handling the rest.
-  Result<Wait> Await(wire::Envelope::BodyCase wanted, const std::atomic<bool>* interrupted);
+  // What came while waiting for an answer (kNothing: nothing yet, when not blocking).
+  enum class Wait { kGot, kNothing, kStop, kLost, kNotRegistered, kInterrupted };
+  enum class Blocking { kYes, kNo };
+  // Waits for a message with body `wanted`, heartbeating and handling the rest; with
+  // Blocking::kNo it takes only what has already come.
+  Result<Wait> Await(wire::Envelope::BodyCase wanted, const std::atomic<bool>* interrupted,
+                     Blocking blocking = Blocking::kYes);
+  // Takes the answers to pushes in flight until at most `keep` remain, waiting only for
+  // those beyond `keep`, and the weights that follow them.
+  Result<Wait> TakeAnswers(size_t keep, const std::atomic<bool>* interrupted);
   Status Send(wire::Envelope* envelope);
   Status Register(const wire::RegisterReply& reply);
   Status TakeWeights(const wire::WeightsReply& reply);
@@ -133,6 +142,7 @@ class WorkerService {
   RolloutGradient gradient_;  // the next push's, computed from computed_from_
   RolloutGradient scratch_;
   uint64_t computed_from_ = 0;
+  std::deque<uint64_t> in_flight_;  // the versions the unanswered pushes were computed from
   wire::Envelope in_;
   wire::Envelope out_;
   std::string frame_;

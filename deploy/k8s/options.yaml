@@ -59,5 +59,5 @@ data:
   TAXIRL_CURVE_KEY: /etc/taxirl/keys/worker.key
   TAXIRL_CURVE_SERVER_KEY: /etc/taxirl/keys/learner.pub
   TAXIRL_GIVE_UP_AFTER: ""
-  TAXIRL_OVERLAP: ""
+  TAXIRL_PUSHES_IN_FLIGHT: ""
   TAXIRL_LOG_LEVEL: ""

@@ -22,10 +22,10 @@ namespace {
 using std::chrono::milliseconds;
 constexpr milliseconds kDeadline{5000};
 
-WorkerOptions Worker(Overlap overlap = Overlap::kOn) {
+WorkerOptions Worker(int pushes_in_flight) {
   WorkerOptions options;
   options.id = "w";
-  options.overlap = overlap;
+  options.pushes_in_flight = pushes_in_flight;
   return options;
 }
 
@@ -141,7 +141,7 @@ TEST(WorkerServiceTest, OverlappedPushCarriesTheVersionItWasComputedFromAndOneIs
   FakeNetwork network;
   ScriptedLearner learner(&network);
   const TrainOptions options = SmallClassic();
-  WorkerThread worker(&network, Worker());
+  WorkerThread worker(&network, Worker(1));
   learner.Welcome(options);
 
   auto first = learner.Next();
@@ -181,11 +181,58 @@ TEST(WorkerServiceTest, OverlappedPushCarriesTheVersionItWasComputedFromAndOneIs
   EXPECT_EQ(stats->staleness_sum, (7 - 0) + (9 - 0));
 }
 
+// Two pushes in flight: the second leaves before the first is answered, a third waits for
+// an answer, and the answers are matched to the pushes in order.
+TEST(WorkerServiceTest, TwoPushesInFlightCarryTheVersionsTheyWereComputedFrom) {
+  FakeNetwork network;
+  ScriptedLearner learner(&network);
+  const TrainOptions options = SmallClassic();
+  WorkerThread worker(&network, Worker(2));
+  learner.Welcome(options);
+
+  for (int k = 0; k < 2; ++k) {
+    auto push = learner.Next();
+    ASSERT_TRUE(push && push->has_gradient_push()) << "push " << k;
+    EXPECT_EQ(push->gradient_push().version(), 0u);
+    EXPECT_EQ(push->gradient_push().held_version(), 0u);
+  }
+  // Two in flight: no third before an answer, however long the learner takes.
+  EXPECT_EQ(learner.Next(milliseconds(100)), std::nullopt);
+
+  learner.SendAck(wire::Ack::VERDICT_APPLIED, 7, /*weights_follow=*/true);
+  learner.SendWeights(options, 7);
+  // The third was computed while two were in flight, from version 0.
+  auto third = learner.Next();
+  ASSERT_TRUE(third && third->has_gradient_push());
+  EXPECT_EQ(third->gradient_push().version(), 0u);
+  EXPECT_EQ(third->gradient_push().held_version(), 7u);
+  EXPECT_EQ(learner.Next(milliseconds(100)), std::nullopt);
+
+  learner.SendAck(wire::Ack::VERDICT_STALE, 9, /*weights_follow=*/false);
+  // The fourth was computed after the third left, from the weights of version 7.
+  auto fourth = learner.Next();
+  ASSERT_TRUE(fourth && fourth->has_gradient_push());
+  EXPECT_EQ(fourth->gradient_push().version(), 7u);
+  EXPECT_EQ(fourth->gradient_push().held_version(), 7u);
+
+  wire::Envelope stop;
+  stop.mutable_stop()->set_reason("solved");
+  learner.Send(stop);
+  const std::optional<WorkerStats> stats = worker.Join();
+  ASSERT_TRUE(stats);
+  EXPECT_EQ(stats->pushes, 4);
+  EXPECT_EQ(stats->applied, 1);
+  EXPECT_EQ(stats->rejected_stale, 1);
+  EXPECT_EQ(stats->weights_received, 2);
+  // The first two answers, to pushes computed from version 0.
+  EXPECT_EQ(stats->staleness_sum, (7 - 0) + (9 - 0));
+}
+
 TEST(WorkerServiceTest, WithoutOverlapEachPushIsComputedFromTheWeightsItHolds) {
   FakeNetwork network;
   ScriptedLearner learner(&network);
   const TrainOptions options = SmallClassic();
-  WorkerThread worker(&network, Worker(Overlap::kOff));
+  WorkerThread worker(&network, Worker(0));
   learner.Welcome(options);
   ASSERT_TRUE(learner.Next());
   learner.SendAck(wire::Ack::VERDICT_APPLIED, 4, /*weights_follow=*/true);
@@ -200,12 +247,14 @@ TEST(WorkerServiceTest, WithoutOverlapEachPushIsComputedFromTheWeightsItHolds) {
   ASSERT_TRUE(worker.Join());
 }
 
-// A real learner with max_staleness 0: an overlapped push is always one version behind
-// the push before it, so every other push is too stale and rejected, counted the same on
-// both sides; without overlap none is.
+// A real learner with max_staleness 0, behind a network whose round trip is far longer than
+// a rollout: with one push in flight, a push is always one version behind the push before
+// it, so every other push is too stale and rejected, counted the same on both sides; with
+// none in flight, no push is.
 TEST(WorkerServiceTest, OverlappedPushesAreRejectedWhenTooStaleAndCountedOnBothSides) {
-  for (Overlap overlap : {Overlap::kOn, Overlap::kOff}) {
+  for (int pushes_in_flight : {1, 0}) {
     FakeNetwork network;
+    network.set_faults({.delay = milliseconds(20)});
     TrainOptions options = SmallClassic();
     options.max_staleness = 0;
     options.max_steps = 2000;
@@ -215,7 +264,7 @@ TEST(WorkerServiceTest, OverlappedPushesAreRejectedWhenTooStaleAndCountedOnBothS
     learner_options.drain = milliseconds(50);
     auto learner = LearnerService::Create(options, learner_options, network.Bind());
     ASSERT_TRUE(learner.ok()) << learner.status().message();
-    WorkerThread worker(&network, Worker(overlap));
+    WorkerThread worker(&network, Worker(pushes_in_flight));
     bool done = false;
     const auto end = std::chrono::steady_clock::now() + kDeadline;
     while (!done && std::chrono::steady_clock::now() < end) {
@@ -229,7 +278,7 @@ TEST(WorkerServiceTest, OverlappedPushesAreRejectedWhenTooStaleAndCountedOnBothS
     const std::optional<WorkerStats> stats = worker.Join();
     ASSERT_TRUE(stats);
     EXPECT_EQ(stats->rejected_stale, learned.rejected_stale);
-    if (overlap == Overlap::kOn) {
+    if (pushes_in_flight == 1) {
       // Push 1 from version 0 applied, push 2 (also from 0) stale, push 3 from 1 applied...
       EXPECT_GT(learned.rejected_stale, 0);
       EXPECT_NEAR(static_cast<double>(learned.rejected_stale), static_cast<double>(learned.updates),
