@@ -19,6 +19,7 @@
 #include "common/curve_setup.h"
 #include "common/frame_limits.h"
 #include "common/process_limits.h"
+#include "common/processor_affinity.h"
 #include "common/stop_signal.h"
 #include "common/train_flags.h"
 #include "common/transport.h"
@@ -39,12 +40,16 @@ int main(int argc, char** argv) {
   bool http_public = false;
   bool insecure = false;
   bool force = false;
+  int cpu = -1;
   TrainOptions options;
   LearnerOptions learner;
   cli::AddStandardOptions(&app, &quiet);
   AddTrainOptions(&app, &options);
   AddLearnerOptions(&app, &learner);
   std::optional<cli::HelpGroup> group;
+  group.emplace(&app, cli::kRunGroup);
+  app.add_option("--cpu", cpu, "Run on this processor only (0-based among the allowed; -1: any)")
+      ->capture_default_str();
   group.emplace(&app, cli::kOutputGroup);
   app.add_flag("--force", force, "Overwrite an existing --checkpoint file (without --resume)");
   app.add_flag("--json", json, "End with one JSON object on stdout instead of the report");
@@ -86,6 +91,13 @@ int main(int argc, char** argv) {
   if (!frame_limit.ok()) {
     std::cerr << "taxi-learner: error: " << frame_limit.status().message() << "\n";
     return cli::kExitUsage;
+  }
+  // Before ZeroMQ or the dashboard start a thread, so that every thread follows.
+  if (cpu >= 0) {
+    if (Status status = PinToProcessor(cpu); !status.ok()) {
+      std::cerr << "taxi-learner: error: " << status.message() << "\n";
+      return cli::kExitUsage;
+    }
   }
   cli::PrintEffectiveOptions(app, quiet);
   // The run's config file: these options, unless they were read from it (taxi train wrote

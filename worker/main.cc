@@ -11,6 +11,7 @@
 
 #include "common/cli.h"
 #include "common/curve_setup.h"
+#include "common/processor_affinity.h"
 #include "common/stop_signal.h"
 #include "common/transport.h"
 #include "worker/worker_service.h"
@@ -24,8 +25,14 @@ int main(int argc, char** argv) {
   bool json = false;
   std::string log_level = "info";
   WorkerOptions options;
+  int cpu = -1;
   cli::AddStandardOptions(&app, &quiet);
   AddWorkerOptions(&app, &options);
+  {
+    const cli::HelpGroup run(&app, cli::kRunGroup);
+    app.add_option("--cpu", cpu, "Run on this processor only (0-based among the allowed; -1: any)")
+        ->capture_default_str();
+  }
   {
     const cli::HelpGroup output(&app, cli::kOutputGroup);
     app.add_flag("--json", json, "End with one JSON object of this worker's counters on stdout");
@@ -37,6 +44,13 @@ int main(int argc, char** argv) {
   if (Status status = options.Validate(); !status.ok()) {
     std::cerr << "taxi-worker: error: " << status.message() << "\n";
     return cli::kExitUsage;
+  }
+  // Before ZeroMQ starts its I/O thread, so that it follows.
+  if (cpu >= 0) {
+    if (Status status = PinToProcessor(cpu); !status.ok()) {
+      std::cerr << "taxi-worker: error: " << status.message() << "\n";
+      return cli::kExitUsage;
+    }
   }
   cli::PrintEffectiveOptions(app, quiet);
   // Logs go to stderr: stdout carries only the report (one JSON object with --json).

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "common/cli.h"
+#include "common/processor_affinity.h"
 #include "common/random.h"
 #include "common/stop_signal.h"
 #include "common/train_flags.h"
@@ -221,6 +222,8 @@ int RunDistributed(const TrainOptions& options, const LaunchOptions& launch) {
   }
   const std::atomic<bool>& interrupted = *InstallStopSignalHandlers();
 
+  const int processors = AllowedProcessorCount();
+  const bool pin = launch.pin && processors > 1;
   int exit_code = cli::kExitOk;
   Child learner{"taxi-learner", -1, std::nullopt};
   std::vector<Child> workers(launch.workers);
@@ -243,6 +246,7 @@ int RunDistributed(const TrainOptions& options, const LaunchOptions& launch) {
     if (!launch.http.empty()) args.insert(args.end(), {"--http", launch.http});
     if (launch.http_public) args.push_back("--http-public");
     if (launch.resume == ResumeMode::kContinue) args.push_back("--resume");
+    if (pin) args.insert(args.end(), {"--cpu", std::to_string(processors - 1)});
     auto pid = Spawn(learner_program, args);
     if (!pid.ok()) {
       std::cerr << "taxi train: " << pid.status().message() << "\n";
@@ -254,9 +258,14 @@ int RunDistributed(const TrainOptions& options, const LaunchOptions& launch) {
   for (int k = 0; k < launch.workers && exit_code == cli::kExitOk; ++k) {
     workers[k].name = "taxi-worker " + std::to_string(k);
     const uint64_t seed = Rng::DeriveSeed(options.seed, static_cast<uint64_t>(k));
-    auto pid = Spawn(worker_program, {"--connect", endpoint, "--seed", std::to_string(seed), "--id",
-                                      "worker-" + std::to_string(k), "--quiet", "--log-level",
-                                      "warn", "--give-up-after", "30"});
+    std::vector<std::string> args = {"--connect", endpoint,
+                                     "--seed",    std::to_string(seed),
+                                     "--id",      "worker-" + std::to_string(k),
+                                     "--quiet",   "--log-level",
+                                     "warn",      "--give-up-after",
+                                     "30"};
+    if (pin) args.insert(args.end(), {"--cpu", std::to_string(k % processors)});
+    auto pid = Spawn(worker_program, args);
     if (!pid.ok()) {
       std::cerr << "taxi train: " << pid.status().message() << "\n";
       exit_code = cli::kExitFailure;

@@ -29,6 +29,10 @@ struct LaunchOptions {
   // The run folder (it must exist): the launcher writes its config, the learner the rest.
   std::string run_dir;
   ResumeMode resume = ResumeMode::kFresh;  // kContinue: the learner resumes the run
+  // Pin the learner to the last allowed processor and worker k to processor k (modulo
+  // their number): on a VM a wake-up across processors costs several times one on the
+  // same processor (bench/platform_bench.cc). Nothing is pinned on one processor.
+  bool pin = true;
 };
 
 // Trains `options` with a learner and launch.workers workers; returns the exit status

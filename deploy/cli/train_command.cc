@@ -90,6 +90,9 @@ int Train(int argc, const char* const* argv) {
                  "(loopback, e.g. 127.0.0.1:8080; port 0 picks a free one)");
   app.add_flag("--http-public", launch.http_public,
                "Allow --http on a non-loopback address (needs the learner's CURVE)");
+  cli::AddChoiceOption(&app, "--pin", {{"on", true}, {"off", false}}, &launch.pin,
+                       "Distributed: each process on a processor of its own where there are "
+                       "enough (the learner on the last, the workers round the rest)");
   group.emplace(&app, cli::kOutputGroup);
   app.add_flag("--json", json, "End with one JSON object on stdout instead of the report");
   app.add_option("--run-dir", run_dir,
