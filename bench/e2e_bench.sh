@@ -6,10 +6,14 @@
 #   bench/e2e_bench.sh [BUILD_DIR] [SEEDS] [GAMES] [WORKER_COUNTS] [ROLLOUTS_PER_PUSH]
 #   bench/e2e_bench.sh build 5 "classic three" "0 1 2 4" "1 8 32"
 #   WORKER_ARGS="--pushes-in-flight 2" bench/e2e_bench.sh build 5 classic 2
+#   PIN=off bench/e2e_bench.sh build 5 classic 2     # processes not pinned
+#   FIXED_SECONDS=3 bench/e2e_bench.sh build 3 classic "0 2"  # steady steps/s: 3 s, no stop when solved
 #
 # Each distributed run is one taxi-learner and N taxi-worker processes on a private ipc://
 # endpoint, as `taxi train --workers N` starts them, with the default options but
-# --rollouts-per-push; worker k of seed s gets seed 1000*s+k. "seconds" is the learner's:
+# --rollouts-per-push; worker k of seed s gets seed 1000*s+k. As taxi train pins them (PIN=on,
+# the default), the learner runs on the last processor and worker k on processor k-1 modulo
+# their number. "seconds" is the learner's:
 # from the first worker's registration to the solved exact check, exact checks included
 # (in-process: from the start of training). "cpu_seconds" is user+system CPU of every
 # process of the run (getrusage through /usr/bin/time), the figure to trust on a loaded
@@ -23,6 +27,11 @@ GAMES=${3:-"classic three"}
 WORKER_COUNTS=${4:-"0 1 2 4"}
 ROLLOUTS=${5:-"default"}
 read -r -a WORKER_OPTIONS <<< "${WORKER_ARGS:-}"  # more options for every taxi-worker
+PIN=${PIN:-on}
+LIMITS=(--max-steps 5000000 --max-seconds 120)
+[[ -n ${FIXED_SECONDS:-} ]] && LIMITS=(--max-seconds "$FIXED_SECONDS" --stop-when-solved no)
+PROCESSORS=$(nproc)
+pin_to() { [[ $PIN == on && $PROCESSORS -gt 1 ]] && echo "--cpu $1"; true; }
 LEARNER="$BUILD_DIR/learner/taxi-learner"
 WORKER="$BUILD_DIR/worker/taxi-worker"
 TAXI="$BUILD_DIR/deploy/taxi"
@@ -49,28 +58,28 @@ for game in $GAMES; do
         rm -f "$FOLDER"/*.time "$FOLDER"/*.json "$FOLDER"/*.err
         if [[ $workers == 0 ]]; then
           /usr/bin/time -o "$FOLDER/learner.time" -f "$TIME_FORMAT" \
-            "$TAXI" train --in-process --json --game "$game" --seed "$seed" --max-steps 5000000 \
-            --max-seconds 120 > "$FOLDER/learner.json" 2> "$FOLDER/learner.err" || true
+            "$TAXI" train --in-process --json --game "$game" --seed "$seed" "${LIMITS[@]}" \
+            > "$FOLDER/learner.json" 2> "$FOLDER/learner.err" || true
         else
           endpoint="ipc://$FOLDER/l.sock"
           PIDS=()
           /usr/bin/time -o "$FOLDER/learner.time" -f "$TIME_FORMAT" \
             "$LEARNER" --quiet --log-level info --progress-interval 0 --json --bind "$endpoint" \
-            --game "$game" --seed "$seed" --max-steps 5000000 --max-seconds 120 \
-            --workers "$workers" "${rollout_args[@]}" > "$FOLDER/learner.json" 2> "$FOLDER/learner.err" &
+            --game "$game" --seed "$seed" "${LIMITS[@]}" \
+            --workers "$workers" "${rollout_args[@]}" $(pin_to $((PROCESSORS - 1))) > "$FOLDER/learner.json" 2> "$FOLDER/learner.err" &
           PIDS+=("$!")
           for k in $(seq 1 "$workers"); do
             /usr/bin/time -o "$FOLDER/w$k.time" -f "$TIME_FORMAT" \
               "$WORKER" --quiet --log-level warn --json --connect "$endpoint" --id "w$k" \
-              --seed $((1000 * seed + k)) --give-up-after 30 "${WORKER_OPTIONS[@]}" > "$FOLDER/w$k.json" 2> "$FOLDER/w$k.err" &
+              --seed $((1000 * seed + k)) --give-up-after 30 "${WORKER_OPTIONS[@]}" $(pin_to $(((k - 1) % PROCESSORS))) > "$FOLDER/w$k.json" 2> "$FOLDER/w$k.err" &
             PIDS+=("$!")
           done
           wait "${PIDS[@]}" || true
         fi
-        python3 - "$FOLDER" "$workers" "$game" "$seed" "$rollouts" "${WORKER_ARGS:-}" >> "$RUNS" <<'PY'
+        python3 - "$FOLDER" "$workers" "$game" "$seed" "$rollouts" "${WORKER_ARGS:-}" "$PIN" >> "$RUNS" <<'PY'
 import glob, json, re, sys
 folder, workers, game, seed, rollouts = sys.argv[1], int(sys.argv[2]), sys.argv[3], int(sys.argv[4]), sys.argv[5]
-worker_args = sys.argv[6]
+worker_args, pin = sys.argv[6], sys.argv[7]
 learner = json.loads(open(f"{folder}/learner.json").read().strip().splitlines()[-1])
 cpu = sum(sum(map(float, open(t).read().split()[-2:])) for t in glob.glob(f"{folder}/*.time"))
 run = {"game": game, "workers": workers, "rollouts_per_push": rollouts, "seed": seed,
@@ -79,6 +88,7 @@ run = {"game": game, "workers": workers, "rollouts_per_push": rollouts, "seed": 
        "cpu_seconds": round(cpu, 3), "cpu_us_per_step": round(1e6 * cpu / max(learner["env_steps"], 1), 3)}
 if workers > 0:
     run["worker_args"] = worker_args
+    run["pin"] = pin
     ws = [json.loads(open(f"{folder}/w{k}.json").read().strip().splitlines()[-1]) for k in range(1, workers + 1)]
     run["worker_waiting_share"] = round(sum(w["seconds_waiting"] for w in ws) / max(sum(w["seconds"] for w in ws), 1e-9), 3)
     run["rejected_stale"] = learner["rejected_stale"]
@@ -99,13 +109,14 @@ import json, statistics, sys
 runs = [json.loads(line) for line in open(sys.argv[1])]
 groups = {}
 for run in runs:
-    groups.setdefault((run["game"], run["workers"], run["rollouts_per_push"], run.get("worker_args", "")), []).append(run)
+    groups.setdefault((run["game"], run["workers"], run["rollouts_per_push"], run.get("worker_args", ""),
+                       run.get("pin", "")), []).append(run)
 def median(group, key):
     values = [r[key] for r in group if key in r]
     return statistics.median(values) if values else None
-for (game, workers, rollouts, worker_args), group in groups.items():
+for (game, workers, rollouts, worker_args, pin), group in groups.items():
     print(json.dumps({"summary": True, "game": game, "workers": workers, "rollouts_per_push": rollouts,
-                      "worker_args": worker_args,
+                      "worker_args": worker_args, "pin": pin,
                       "runs": len(group), "solved": sum(r["solved"] for r in group),
                       "median_seconds": round(median(group, "seconds"), 3),
                       "max_seconds": round(max(r["seconds"] for r in group), 3),
