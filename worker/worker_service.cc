@@ -278,6 +278,53 @@ Result<WorkerService::Wait> WorkerService::TakeAnswers(size_t keep,
   return Wait::kNothing;
 }
 
+Result<WorkerService::Wait> WorkerService::Join(const std::atomic<bool>* interrupted) {
+  in_flight_.clear();  // answers to a connection that is gone do not come
+  out_.Clear();
+  wire::Register* request = out_.mutable_register_();
+  request->set_worker_id(id_);
+  request->set_seed(options_.seed);
+  if (Status status = Send(&out_); !status.ok()) return status;
+  auto wait = Await(wire::Envelope::kRegisterReply, interrupted);
+  if (!wait.ok() || *wait == Wait::kStop || *wait == Wait::kInterrupted) return wait;
+  // Not let in (lost, its id still held, a full table): again after the back-off.
+  if (*wait != Wait::kGot) return Wait::kLost;
+  if (Status status = Register(in_.register_reply()); !status.ok()) return status;
+  out_.Clear();
+  out_.mutable_weights_request()->set_worker_id(id_);
+  if (Status status = Send(&out_); !status.ok()) return status;
+  wait = Await(wire::Envelope::kWeightsReply, interrupted);
+  if (!wait.ok() || *wait == Wait::kStop || *wait == Wait::kInterrupted) return wait;
+  // Lost again or forgotten: registered again at once.
+  if (*wait != Wait::kGot) return Wait::kNotRegistered;
+  if (Status status = TakeWeights(in_.weights_reply()); !status.ok()) return status;
+  reconnect_delay_ = kInitialReconnectDelay;
+  ++stats_.registrations;
+  spdlog::info(fmt::runtime("worker {}: registered with {} at version {}"), id_, options_.connect,
+               version_);
+  return Wait::kGot;
+}
+
+Status WorkerService::Push() {
+  out_.Clear();
+  wire::GradientPush* push = out_.mutable_gradient_push();
+  push->set_worker_id(id_);
+  push->set_version(computed_from_);
+  push->set_held_version(version_);
+  push->set_want_weights(true);
+  EncodeGradient(shape_, gradient_.gradient, options_.gradient_encoding, push);
+  push->mutable_counters()->set_env_steps(gradient_.env_steps);
+  push->mutable_counters()->set_episodes(gradient_.episodes_finished);
+  push->mutable_counters()->set_sum_of_returns(gradient_.episode_return_sum);
+  stats_.env_steps += gradient_.env_steps;
+  stats_.episodes += gradient_.episodes_finished;
+  if (Status status = Send(&out_); !status.ok()) return status;
+  ++stats_.pushes;
+  stats_.bytes_pushed += static_cast<int64_t>(frame_.size());
+  in_flight_.push_back(computed_from_);
+  return Status::Ok();
+}
+
 Result<WorkerStats> WorkerService::Run(const std::atomic<bool>* interrupted) {
   std::optional<Clock::time_point> started;
   bool registered = false;
@@ -287,77 +334,32 @@ Result<WorkerStats> WorkerService::Run(const std::atomic<bool>* interrupted) {
     return stats_;
   };
   while (true) {
+    Result<Wait> wait = Wait::kNothing;
     if (!registered) {
-      in_flight_.clear();  // answers to a connection that is gone do not come
-      out_.Clear();
-      wire::Register* request = out_.mutable_register_();
-      request->set_worker_id(id_);
-      request->set_seed(options_.seed);
-      if (Status status = Send(&out_); !status.ok()) return status;
-      auto wait = Await(wire::Envelope::kRegisterReply, interrupted);
-      if (!wait.ok()) return wait.status();
-      if (*wait == Wait::kStop) return finish("stopped");
-      if (*wait == Wait::kInterrupted) return finish("interrupted");
-      if (*wait != Wait::kGot) {
-        auto again = Reconnect(interrupted);
-        if (!again.ok()) return again.status();
-        if (!*again) return finish("gave up");
-        continue;
+      wait = Join(interrupted);
+      registered = wait.ok() && *wait == Wait::kGot;
+      if (registered && !started) started = Clock::now();
+    } else {
+      // a2c's synchronous step waits for every answer; a3c and vpg compute ahead.
+      const size_t window =
+          train_->algorithm == Algorithm::kA2c ? 0 : static_cast<size_t>(options_.pushes_in_flight);
+      Rollout();  // from the newest weights held, while up to `window` pushes are in flight
+      // Room for this push: the answers beyond the window are waited for.
+      wait = TakeAnswers(window == 0 ? 0 : window - 1, interrupted);
+      if (wait.ok() && *wait == Wait::kNothing) {
+        if (Status status = Push(); !status.ok()) return status;
+        // Window 0 waits for this push's answer; otherwise what has come is taken.
+        wait = TakeAnswers(window, interrupted);
       }
-      if (Status status = Register(in_.register_reply()); !status.ok()) return status;
-      out_.Clear();
-      out_.mutable_weights_request()->set_worker_id(id_);
-      if (Status status = Send(&out_); !status.ok()) return status;
-      wait = Await(wire::Envelope::kWeightsReply, interrupted);
-      if (!wait.ok()) return wait.status();
-      if (*wait == Wait::kStop) return finish("stopped");
-      if (*wait == Wait::kInterrupted) return finish("interrupted");
-      if (*wait != Wait::kGot) continue;  // lost again or forgotten: register again
-      if (Status status = TakeWeights(in_.weights_reply()); !status.ok()) return status;
-      registered = true;
-      reconnect_delay_ = kInitialReconnectDelay;
-      ++stats_.registrations;
-      if (!started) started = Clock::now();
-      spdlog::info(fmt::runtime("worker {}: registered with {} at version {}"), id_,
-                   options_.connect, version_);
-    }
-
-    // a2c's synchronous step waits for every answer; a3c and vpg compute ahead.
-    const size_t window =
-        train_->algorithm == Algorithm::kA2c ? 0 : static_cast<size_t>(options_.pushes_in_flight);
-    Rollout();  // from the newest weights held, while up to `window` pushes are in flight
-    // Room for this push: the answers beyond the window are waited for.
-    auto wait = TakeAnswers(window == 0 ? 0 : window - 1, interrupted);
-    if (wait.ok() && *wait == Wait::kNothing) {
-      out_.Clear();
-      wire::GradientPush* push = out_.mutable_gradient_push();
-      push->set_worker_id(id_);
-      push->set_version(computed_from_);
-      push->set_held_version(version_);
-      push->set_want_weights(true);
-      EncodeGradient(shape_, gradient_.gradient, options_.gradient_encoding, push);
-      push->mutable_counters()->set_env_steps(gradient_.env_steps);
-      push->mutable_counters()->set_episodes(gradient_.episodes_finished);
-      push->mutable_counters()->set_sum_of_returns(gradient_.episode_return_sum);
-      stats_.env_steps += gradient_.env_steps;
-      stats_.episodes += gradient_.episodes_finished;
-      if (Status status = Send(&out_); !status.ok()) return status;
-      ++stats_.pushes;
-      stats_.bytes_pushed += static_cast<int64_t>(frame_.size());
-      in_flight_.push_back(computed_from_);
-      // Window 0 waits for this push's answer; otherwise what has come is taken.
-      wait = TakeAnswers(window, interrupted);
     }
     if (!wait.ok()) return wait.status();
     if (*wait == Wait::kStop) return finish("stopped");
     if (*wait == Wait::kInterrupted) return finish("interrupted");
-    if (*wait == Wait::kNotRegistered || *wait == Wait::kLost) {
-      registered = false;
-      if (*wait == Wait::kLost) {
-        auto again = Reconnect(interrupted);
-        if (!again.ok()) return again.status();
-        if (!*again) return finish("gave up");
-      }
+    if (*wait == Wait::kNotRegistered || *wait == Wait::kLost) registered = false;
+    if (*wait == Wait::kLost) {
+      auto again = Reconnect(interrupted);
+      if (!again.ok()) return again.status();
+      if (!*again) return finish("gave up");
     }
   }
 }

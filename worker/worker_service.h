@@ -119,6 +119,12 @@ class WorkerService {
   // those beyond `keep`, and the weights that follow them.
   Result<Wait> TakeAnswers(size_t keep, const std::atomic<bool>* interrupted);
   Status Send(wire::Envelope* envelope);
+  // Registers and pulls the weights: kGot when both came; kLost when not let in (register
+  // again after the back-off), kNotRegistered when the weights did not come (at once),
+  // kStop or kInterrupted.
+  Result<Wait> Join(const std::atomic<bool>* interrupted);
+  // Sends gradient_ as the next push, tagged with its versions, and counts it in flight.
+  Status Push();
   Status Register(const wire::RegisterReply& reply);
   Status TakeWeights(const wire::WeightsReply& reply);
   // Computes the next push's gradient from weights_ into gradient_.
