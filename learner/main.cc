@@ -21,6 +21,7 @@
 #include "common/curve_setup.h"
 #include "common/frame_limits.h"
 #include "common/process_limits.h"
+#include "common/processor_affinity.h"
 #include "common/stop_signal.h"
 #include "common/train_flags.h"
 #include "common/transport.h"
@@ -41,6 +42,7 @@ struct ProgramFlags {
   bool http_public = false;
   bool insecure = false;
   bool force = false;
+  int cpu = -1;  // the processor to run on, -1: any
   TrainOptions train;
   LearnerOptions learner;
 };
@@ -56,6 +58,10 @@ void AddProgramFlags(CLI::App* app, ProgramFlags* flags) {
   AddTrainOptions(app, &flags->train);
   AddLearnerOptions(app, &flags->learner);
   std::optional<cli::HelpGroup> group;
+  group.emplace(app, cli::kRunGroup);
+  app->add_option("--cpu", flags->cpu,
+                  "Run on this processor only (0-based among the allowed; -1: any)")
+      ->capture_default_str();
   group.emplace(app, cli::kOutputGroup);
   app->add_flag("--force", flags->force,
                 "Overwrite an existing --checkpoint file (without --resume)");
@@ -225,6 +231,12 @@ int main(int argc, char** argv) {
   // Every gradient is one message: a network whose push cannot be one is refused (row 13).
   const Result<int64_t> frame_limit = FrameLimitBytes(flags.train.network_shape());
   if (!frame_limit.ok()) return Fail(frame_limit.status().message(), cli::kExitUsage);
+  // Before ZeroMQ or the dashboard start a thread, so that every thread follows.
+  if (flags.cpu >= 0) {
+    if (Status status = PinToProcessor(flags.cpu); !status.ok()) {
+      return Fail(status.message(), cli::kExitUsage);
+    }
+  }
   cli::PrintEffectiveOptions(app, flags.quiet);
   const Result<std::string> config_text = RunFolderConfig(app, &flags.learner, flags.train);
   if (!config_text.ok()) return Fail(config_text.status().message(), cli::kExitFailure);

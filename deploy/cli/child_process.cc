@@ -8,6 +8,7 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <thread>
 
 #include "common/stop_signal.h"
@@ -29,6 +30,25 @@ void SignalAll(const std::vector<ChildProcess*>& children, int signal_number) {
 }
 
 }  // namespace
+
+std::string FindProgram(const std::string& program_dir, const std::string& name,
+                        const std::string& build_folder) {
+  std::vector<std::filesystem::path> candidates;
+  if (!program_dir.empty()) {
+    candidates.push_back(std::filesystem::path(program_dir) / name);
+  } else {
+    std::error_code error;
+    const auto self = std::filesystem::read_symlink("/proc/self/exe", error);
+    if (!error) {
+      candidates.push_back(self.parent_path() / name);
+      candidates.push_back(self.parent_path().parent_path() / build_folder / name);
+    }
+  }
+  for (const auto& candidate : candidates) {
+    if (access(candidate.c_str(), X_OK) == 0) return candidate.string();
+  }
+  return "";
+}
 
 Result<pid_t> Spawn(const std::string& program, const std::vector<std::string>& args) {
   std::vector<char*> argv;

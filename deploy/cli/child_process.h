@@ -1,5 +1,6 @@
-// The launcher's child processes: start a program, reap it without blocking, wait for a
-// group with a deadline, and end the stragglers (SIGTERM, then SIGKILL), always reaped.
+// The launcher's child processes: find a program, start it, reap it without blocking,
+// wait for a group with a deadline, and end the stragglers (SIGTERM, then SIGKILL),
+// always reaped.
 //
 // A child dies with the process that started it (PR_SET_PDEATHSIG), however that process
 // ends, and starts with SIGINT and SIGTERM blocked until its own stop-signal handlers are
@@ -22,6 +23,12 @@ struct ChildProcess {
   pid_t pid = -1;             // -1: not started
   std::optional<int> status;  // the wait status once reaped
 };
+
+// The executable `name`: in `program_dir` when it is not empty, else beside the running
+// program or in its build tree's `build_folder` (../learner/taxi-learner); "" when none is
+// there.
+std::string FindProgram(const std::string& program_dir, const std::string& name,
+                        const std::string& build_folder);
 
 // Starts `program` with `args` (argv[1]...); the child's pid. A program that cannot be
 // executed exits 127 after a message on stderr.

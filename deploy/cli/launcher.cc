@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "common/cli.h"
+#include "common/processor_affinity.h"
 #include "common/random.h"
 #include "common/stop_signal.h"
 #include "common/train_flags.h"
@@ -38,25 +39,6 @@ constexpr std::chrono::seconds kLearnerGrace{10};
 constexpr std::chrono::milliseconds kSupervisePeriod{20};
 // A worker that cannot reach the learner for this long exits (its --give-up-after).
 constexpr char kWorkerGiveUpSeconds[] = "30";
-
-std::string FindProgram(const std::string& program_dir, const std::string& name,
-                        const std::string& build_folder) {
-  std::vector<std::filesystem::path> candidates;
-  if (!program_dir.empty()) {
-    candidates.push_back(std::filesystem::path(program_dir) / name);
-  } else {
-    std::error_code error;
-    const auto self = std::filesystem::read_symlink("/proc/self/exe", error);
-    if (!error) {
-      candidates.push_back(self.parent_path() / name);
-      candidates.push_back(self.parent_path().parent_path() / build_folder / name);
-    }
-  }
-  for (const auto& candidate : candidates) {
-    if (access(candidate.c_str(), X_OK) == 0) return candidate.string();
-  }
-  return "";
-}
 
 // The run's config: the training options and the worker count, a file both the learner
 // (`--config`) and `taxi train --config` read back.
@@ -117,7 +99,13 @@ bool StartProcesses(const TrainOptions& options, const LaunchOptions& launch,
                     const std::string& learner_program, const std::string& worker_program,
                     const std::string& config, const std::string& endpoint,
                     RunProcesses* processes) {
-  auto learner = Spawn(learner_program, LearnerArgs(launch, config, endpoint));
+  // Pinned where there is more than one processor: the learner on the last, worker k on
+  // processor k modulo their number (LaunchOptions::pin).
+  const int processors = AllowedProcessorCount();
+  const bool pin = launch.pin && processors > 1;
+  std::vector<std::string> learner_args = LearnerArgs(launch, config, endpoint);
+  if (pin) learner_args.insert(learner_args.end(), {"--cpu", std::to_string(processors - 1)});
+  auto learner = Spawn(learner_program, learner_args);
   if (!learner.ok()) {
     std::cerr << "taxi train: " << learner.status().message() << "\n";
     return false;
@@ -127,7 +115,9 @@ bool StartProcesses(const TrainOptions& options, const LaunchOptions& launch,
   for (int k = 0; k < launch.workers; ++k) {
     ChildProcess& worker = processes->workers[k];
     worker.name = "taxi-worker " + std::to_string(k);
-    auto pid = Spawn(worker_program, WorkerArgs(options, endpoint, k));
+    std::vector<std::string> worker_args = WorkerArgs(options, endpoint, k);
+    if (pin) worker_args.insert(worker_args.end(), {"--cpu", std::to_string(k % processors)});
+    auto pid = Spawn(worker_program, worker_args);
     if (!pid.ok()) {
       std::cerr << "taxi train: " << pid.status().message() << "\n";
       return false;

@@ -75,7 +75,7 @@ struct TrainFlags {
   int workers = 2;
   std::string run_dir;
   std::string resume;
-  launcher::LaunchOptions launch;  // its dashboard options; the rest is filled in Train
+  launcher::LaunchOptions launch;  // its dashboard and pinning; the rest is filled in Train
 };
 
 void AddTrainFlags(CLI::App* app, TrainFlags* flags) {
@@ -91,6 +91,9 @@ void AddTrainFlags(CLI::App* app, TrainFlags* flags) {
                   "(loopback, e.g. 127.0.0.1:8080; port 0 picks a free one)");
   app->add_flag("--http-public", flags->launch.http_public,
                 "Allow --http on a non-loopback address (needs the learner's CURVE)");
+  cli::AddChoiceOption(app, "--pin", {{"on", true}, {"off", false}}, &flags->launch.pin,
+                       "Distributed: each process on a processor of its own where there are "
+                       "enough (the learner on the last, the workers round the rest)");
   group.emplace(app, cli::kOutputGroup);
   app->add_flag("--json", flags->json, "End with one JSON object on stdout instead of the report");
   app->add_option("--run-dir", flags->run_dir,
