@@ -1,10 +1,13 @@
 #!/usr/bin/env python3
 """Markdown tables for bench/RESULTS.md from the JSON of issue 10's and 11's benchmarks.
 
-  results_tables.py [--load F] [--model F] [--latency F] [--curve F]
+  results_tables.py [--load F] [--model F] [--latency F] [--curve F] [--platform F] [--e2e F...]
 
 --load: bench/learner_load; --model: bench/scaling_model.py (with --real); --latency and
---curve: bench/service_bench.py. Prints the tables; the prose around them is written by hand.
+--curve: bench/service_bench.py; --platform: bench/platform_bench --benchmark_format=json;
+--e2e: the output of bench/e2e_bench.sh (one or more files, their summaries in one table,
+"vs in-process" against the in-process row of the same game). Prints the tables; the prose
+around them is written by hand.
 """
 
 import argparse
@@ -122,13 +125,63 @@ def curve_table(curve):
     print()
 
 
+def platform_table(platform):
+    names = {"BM_SystemCall": "a system call (getpid)",
+             "BM_ThreadWakeupRoundTrip/0": "wake-up round trip, threads, same processor",
+             "BM_ThreadWakeupRoundTrip/1": "wake-up round trip, threads, other processor",
+             "BM_ProcessWakeupRoundTrip/0": "wake-up round trip, processes, same processor",
+             "BM_ProcessWakeupRoundTrip/1": "wake-up round trip, processes, other processor"}
+    print("| operation | wall us | CPU us (this thread) |")
+    print("| --- | --- | --- |")
+    for b in platform["benchmarks"]:
+        name = b["name"].split("/iterations")[0]
+        scale = {"ns": 1e-3, "us": 1.0, "ms": 1e3}[b["time_unit"]]
+        print(f"| {names.get(name, name)} | {b['real_time'] * scale:.2f} | "
+              f"{b['cpu_time'] * scale:.2f} |")
+    print()
+
+
+def e2e_table(paths):
+    summaries = []
+    for path in paths:
+        with open(path) as f:
+            summaries += [s for s in map(json.loads, filter(str.strip, f)) if s.get("summary")]
+    base = {s["game"]: s for s in summaries if s["workers"] == 0}
+    print("| game | run | solved | median s | median env steps | median steps/s | vs in-process | "
+          "CPU us per env step | learner CPU us per push | workers waiting |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    for s in summaries:
+        if s["workers"] == 0:
+            run = "in-process"
+        else:
+            run = f"{s['workers']} worker{'s' if s['workers'] > 1 else ''}"
+            details = [f"pin {s['pin']}"] if s.get("pin") else []
+            if s.get("worker_args"):
+                details.append(s["worker_args"].replace("--", ""))
+            if s["rollouts_per_push"] != "default":
+                details.append(f"rollouts {s['rollouts_per_push']}")
+            if details:
+                run += " (" + ", ".join(details) + ")"
+        ratio = (s["median_steps_per_second"] / base[s["game"]]["median_steps_per_second"]
+                 if s["game"] in base else None)
+        print(f"| {s['game']} | {run} | {s['solved']}/{s['runs']} | {s['median_seconds']:.3f} | "
+              f"{s['median_env_steps']:,} | {s['median_steps_per_second']:,} | "
+              f"{fmt(ratio, 2) if ratio else '-'} | {fmt(s['median_cpu_us_per_step'], 2)} | "
+              f"{fmt(s['median_learner_us_per_push'])} | "
+              f"{fmt(s['median_worker_waiting_share'], 2)} |")
+    print()
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    for name in ["load", "model", "latency", "curve"]:
+    for name in ["load", "model", "latency", "curve", "platform"]:
         parser.add_argument("--" + name)
+    parser.add_argument("--e2e", nargs="+")
     args = parser.parse_args()
+    if args.e2e:
+        e2e_table(args.e2e)
     for name, table in [("load", load_table), ("model", model_table), ("latency", latency_table),
-                        ("curve", curve_table)]:
+                        ("curve", curve_table), ("platform", platform_table)]:
         path = getattr(args, name)
         if path:
             with open(path) as f:
