@@ -1,6 +1,9 @@
 #include "common/curve_setup.h"
 
 #include <algorithm>
+#include <optional>
+#include <string>
+#include <vector>
 
 namespace taxirl {
 namespace {
@@ -13,50 +16,62 @@ Status BothOrNeither(const std::string& first_option, const std::string& first,
                                  (first.empty() ? second_option : first_option));
 }
 
+// The two files of one side's CURVE set-up: its own key pair (--curve-key) and the public
+// keys of the other side.
+struct CurveFiles {
+  CurveKeyPair own;
+  std::vector<std::string> public_keys;
+};
+
+// Reads both files, or neither when neither is given (nullopt); one without the other is
+// bad usage. Errors name the option whose file failed.
+Result<std::optional<CurveFiles>> ReadCurveFiles(const std::string& key_pair_file,
+                                                 const std::string& public_keys_option,
+                                                 const std::string& public_keys_file) {
+  if (Status status =
+          BothOrNeither("--curve-key", key_pair_file, public_keys_option, public_keys_file);
+      !status.ok()) {
+    return status;
+  }
+  if (key_pair_file.empty()) return std::optional<CurveFiles>();
+  Result<CurveKeyPair> keys = ReadCurveKeyPair(key_pair_file);
+  if (!keys.ok()) return Status::InvalidArgument("--curve-key: " + keys.status().message());
+  Result<std::vector<std::string>> public_keys = ReadCurvePublicKeys(public_keys_file);
+  if (!public_keys.ok()) {
+    return Status::InvalidArgument(public_keys_option + ": " + public_keys.status().message());
+  }
+  return std::optional<CurveFiles>(CurveFiles{*keys, *public_keys});
+}
+
 }  // namespace
 
 Result<ServerSecurity> LoadServerSecurity(const std::string& key_pair_file,
                                           const std::string& allowed_keys_file) {
-  if (Status status =
-          BothOrNeither("--curve-key", key_pair_file, "--curve-allowed", allowed_keys_file);
-      !status.ok()) {
-    return status;
-  }
+  Result<std::optional<CurveFiles>> files =
+      ReadCurveFiles(key_pair_file, "--curve-allowed", allowed_keys_file);
+  if (!files.ok()) return files.status();
   ServerSecurity security;
-  if (key_pair_file.empty()) return security;
-  Result<CurveKeyPair> keys = ReadCurveKeyPair(key_pair_file);
-  if (!keys.ok()) return Status::InvalidArgument("--curve-key: " + keys.status().message());
-  Result<std::vector<std::string>> allowed = ReadCurvePublicKeys(allowed_keys_file);
-  if (!allowed.ok()) {
-    return Status::InvalidArgument("--curve-allowed: " + allowed.status().message());
-  }
-  security.server_keys = *keys;
-  security.allowed_client_keys = *allowed;
+  if (!*files) return security;
+  security.server_keys = (*files)->own;
+  security.allowed_client_keys = (*files)->public_keys;
   return security;
 }
 
 Result<ClientSecurity> LoadClientSecurity(const std::string& key_pair_file,
                                           const std::string& server_key_file) {
-  if (Status status =
-          BothOrNeither("--curve-key", key_pair_file, "--curve-server-key", server_key_file);
-      !status.ok()) {
-    return status;
-  }
+  Result<std::optional<CurveFiles>> files =
+      ReadCurveFiles(key_pair_file, "--curve-server-key", server_key_file);
+  if (!files.ok()) return files.status();
   ClientSecurity security;
-  if (key_pair_file.empty()) return security;
-  Result<CurveKeyPair> keys = ReadCurveKeyPair(key_pair_file);
-  if (!keys.ok()) return Status::InvalidArgument("--curve-key: " + keys.status().message());
-  Result<std::vector<std::string>> server = ReadCurvePublicKeys(server_key_file);
-  if (!server.ok()) {
-    return Status::InvalidArgument("--curve-server-key: " + server.status().message());
-  }
-  if (server->size() != 1) {
+  if (!*files) return security;
+  const std::vector<std::string>& server = (*files)->public_keys;
+  if (server.size() != 1) {
     return Status::InvalidArgument("--curve-server-key '" + server_key_file +
                                    "': required exactly one public key, got " +
-                                   std::to_string(server->size()));
+                                   std::to_string(server.size()));
   }
-  security.client_keys = *keys;
-  security.server_public_key = server->front();
+  security.client_keys = (*files)->own;
+  security.server_public_key = server.front();
   return security;
 }
 
