@@ -75,7 +75,8 @@ LearnerService::LearnerService(const TrainOptions& options, const LearnerOptions
       trainer_(std::move(trainer)),
       server_(&trainer_->server()),
       shape_(options.network_shape()),
-      admission_(PushLimits::For(options, options.rollouts_per_push), GradientRule{}),
+      admission_(PushLimits::For(options, options.rollouts_per_push), GradientRule{},
+                 options.network_shape()),
       registrations_(kRegistrationsPerSecond, kRegistrationBurst),
       a2c_step_(learner.a2c_step_deadline) {
   batch_.reserve(kMaxBatch);
@@ -307,15 +308,20 @@ void LearnerService::HandleGradient(const PeerId& peer, const wire::GradientPush
                                            counters.sum_of_returns());
   if (status.ok()) status = DecodeGradient(shape_, push, &update_.gradient);
   double norm = 0.0;
-  if (status.ok()) {
-    status = admission_.CheckGradient(
-        std::span<const float>(update_.gradient.data(), update_.gradient.size()), &norm);
-  }
+  const std::span<const float> gradient(update_.gradient.data(), update_.gradient.size());
+  if (status.ok()) status = admission_.CheckGradient(gradient, &norm);
+  if (status.ok()) status = admission_.CheckPolicyHead(gradient);
   if (!status.ok()) {
     {
       std::lock_guard<std::mutex> lock(stats_mutex_);
       ++invalid_;
       outliers_ = admission_.outliers();
+      implausible_ = admission_.implausible();
+    }
+    if (int64_t suppressed = 0; refused_push_log_.Allow(Clock::now(), &suppressed)) {
+      spdlog::warn(fmt::runtime("learner: push from worker '{}' refused: {}{}"), push.worker_id(),
+                   status.message(),
+                   suppressed > 0 ? fmt::format(" ({} more refusals not logged)", suppressed) : "");
     }
     trainer_->Refused(status.message());
     answer.verdict = wire::Ack::VERDICT_INVALID;
@@ -549,6 +555,7 @@ PeerCounters LearnerService::Peers() const {
           .pushes = pushes_,
           .a2c_left_out = a2c_left_out_,
           .rejected_outlier = outliers_,
+          .rejected_implausible = implausible_,
           .registrations_refused = registrations_refused_};
 }
 
@@ -640,6 +647,7 @@ void LearnerService::FillStats(wire::StatsReply* reply) const {
   reply->set_workers_seen(s.workers_seen);
   reply->set_refused_handshakes(transport_->denied_handshakes());
   reply->set_rejected_outlier(s.rejected_outlier);
+  reply->set_rejected_implausible(s.rejected_implausible);
   reply->set_registrations_refused(s.registrations_refused);
 }
 
@@ -690,6 +698,7 @@ TrainingStats StatsFromWire(const wire::StatsReply& reply) {
   stats.finished = reply.finished();
   stats.evaluations = reply.evaluations();
   stats.rejected_outlier = reply.rejected_outlier();
+  stats.rejected_implausible = reply.rejected_implausible();
   stats.registrations_refused = reply.registrations_refused();
   return stats;
 }

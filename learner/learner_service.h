@@ -13,8 +13,9 @@
 //     (or those that came before the step's deadline), then applies their mean and answers them all
 //     (learner/a2c_step.h). Before any of a push is used, its counters and its gradient
 //     pass PushAdmission (learner/push_admission.h: counters the rollouts can hold, a finite
-//     norm not far above the recent ones); a refused push is answered VERDICT_INVALID with
-//     the rule, and its counters are never added. A gradient older than max_staleness
+//     norm not far above the recent ones, a policy head whose actions' gradients sum to
+//     zero); a refused push is answered VERDICT_INVALID with the rule, logged (at most 10 a
+//     second), and its counters are never added. A gradient older than max_staleness
 //     versions is rejected and counted, as are gradients of the wrong size or not finite;
 //   - Heartbeat both ways (Paranoid Pirate): a worker silent for
 //     heartbeat_interval * heartbeat_liveness is forgotten;
@@ -189,7 +190,7 @@ class LearnerService {
   std::map<std::string, Worker> workers_;  // by worker id
   PushAdmission admission_;
   TokenBucket registrations_;
-  LogLimiter register_log_, forget_log_, refuse_log_;
+  LogLimiter register_log_, forget_log_, refuse_log_, refused_push_log_;
   A2cStep a2c_step_;
   std::map<std::string, Answer> a2c_answers_;  // by worker id: the pushes in a2c_step_
   RolloutGradient a2c_mean_;
@@ -222,7 +223,8 @@ class LearnerService {
   int64_t a2c_left_out_ = 0;
   int64_t malformed_ = 0;
   int64_t invalid_ = 0;
-  int64_t outliers_ = 0;  // admission_.outliers(), for other threads
+  int64_t outliers_ = 0;     // admission_.outliers(), for other threads
+  int64_t implausible_ = 0;  // admission_.implausible(), for other threads
   int64_t registrations_refused_ = 0;
 };
 

@@ -52,8 +52,9 @@ double StableNorm(std::span<const float> values) {
   return std::isfinite(sum) ? std::sqrt(sum) : INFINITY;
 }
 
-PushAdmission::PushAdmission(const PushLimits& limits, const GradientRule& rule)
-    : limits_(limits), rule_(rule) {
+PushAdmission::PushAdmission(const PushLimits& limits, const GradientRule& rule,
+                             const NetworkShape& shape)
+    : limits_(limits), rule_(rule), shape_(shape) {
   recent_norms_.reserve(static_cast<size_t>(std::max(1, rule_.window)));
   sorted_.reserve(recent_norms_.capacity());
 }
@@ -103,6 +104,46 @@ Status PushAdmission::CheckGradient(std::span<const float> gradient, double* nor
                                      Number(rule_.outlier_multiple) + " x the median " +
                                      Number(median) + " of the last " +
                                      std::to_string(recent_norms_.size()) + " accepted");
+    }
+  }
+  return Status::Ok();
+}
+
+Status PushAdmission::CheckPolicyHead(std::span<const float> gradient) {
+  if (static_cast<int64_t>(gradient.size()) != shape_.num_parameters()) {
+    return Status::InvalidArgument("gradient: required " + std::to_string(shape_.num_parameters()) +
+                                   " values, got " + std::to_string(gradient.size()));
+  }
+  // The output layer is stored in x out, column-major (common/actor_critic_net.h): the
+  // weight from hidden unit i into output k is at k * inputs + i; its biases follow.
+  const int last = shape_.num_layers() - 1;
+  const int64_t inputs = shape_.layer_inputs(last);
+  const float* weights = gradient.data() + shape_.weight_offset(last);
+  const float* biases = gradient.data() + shape_.bias_offset(last);
+  // Row `row` (0..inputs-1: hidden unit `row`; inputs: the biases): the sum over the
+  // actions and the sum of their sizes, in double, so that the check adds no rounding.
+  auto sums = [&](int64_t row, double* sum, double* size) {
+    *sum = 0.0;
+    *size = 0.0;
+    for (int k = 0; k < kNumActions; ++k) {
+      const double value = row < inputs ? weights[k * inputs + row] : biases[k];
+      *sum += value;
+      *size += std::abs(value);
+    }
+  };
+  const double floor = rule_.head_sum_floor * StableNorm(gradient);
+  for (int64_t row = 0; row <= inputs; ++row) {
+    double sum, size;
+    sums(row, &sum, &size);
+    const double tolerance = rule_.head_sum_relative * size + floor;
+    if (std::abs(sum) > tolerance) {
+      ++implausible_;
+      const std::string what =
+          row < inputs ? "the policy head's weights from hidden unit " + std::to_string(row)
+                       : std::string("the policy head's biases");
+      return Status::InvalidArgument("gradient not of a softmax policy: " + what + " sum to " +
+                                     Number(sum) + " over the actions, required 0 (within " +
+                                     Number(tolerance) + ")");
     }
   }
   return Status::Ok();

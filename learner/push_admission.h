@@ -1,7 +1,7 @@
 // PushAdmission: the learner's rules for what one worker's gradient push may claim and
 // carry, so that no peer can stop, stall or poison a run (SPEC 6, issue 11 rows 2-5).
 //
-// Two kinds of checks, both before anything of the push is used:
+// Three checks, all before anything of the push is used:
 //   - Counters (CheckCounters): the env steps, episodes and sum of returns a push reports
 //     must fit what its rollouts can hold: env steps in [1, rollouts x steps per rollout],
 //     episodes in [0, env steps], the sum of returns finite and within episodes x the
@@ -14,6 +14,17 @@
 //     `outlier_multiple` x the median norm of the last `window` accepted ones is rejected.
 //     A real gradient's norm moves slowly as training goes; an injected one (all ones, 1e17)
 //     is orders of magnitude off. Accepted norms feed the window (Accepted()).
+//   - The gradient's structure (CheckPolicyHead): every loss a learning rule descends is a
+//     function of the policy pi = softmax(logits) (-A log pi(a), the entropy bonus) plus the
+//     value loss, and d f(pi) / d logits sums to zero over the actions at every step
+//     (masked actions get zero). The policy head's weights into logit k are
+//     sum_t h_i(t) g_k(t), so for every hidden unit i the gradients of its weights into
+//     the kNumActions logits sum to zero, and so do those of the logits' biases. A real
+//     gradient of a3c, a2c or vpg holds this to float rounding whatever its norm; an
+//     injected one (issue 11 row 2: 2,000 all-ones pushes destroyed a solved model, and
+//     their norm is a real gradient's) does not. It is a filter against gradients not
+//     computed by a rule, not a proof that one was: the hidden layers and the value head
+//     have no such identity.
 //
 // The caller applies a push only after both checks said yes, and reports a rejected
 // gradient as rejected, never as applied.
@@ -26,6 +37,7 @@
 #include <string>
 #include <vector>
 
+#include "common/actor_critic_net.h"
 #include "common/status.h"
 #include "common/train_options.h"
 
@@ -48,6 +60,25 @@ struct GradientRule {
   // (a2c on classic had 10% of its gradients refused at 10x and never solved), so the rule
   // is for gross injections (1e17, 1e30); clipping (grad_clip) bounds the rest.
   double outlier_multiple = 1000.0;
+
+  // CheckPolicyHead's tolerance, per hidden unit i (and the biases):
+  //   |sum_k G_ik| <= head_sum_relative * sum_k |G_ik| + head_sum_floor * |G|,
+  // |G| the L2 norm of the whole gradient. Why these values: each step's logit gradient
+  // sums to zero within a few float ulps of its size, and G_ik is a float sum over the
+  // push's steps (20 for one a3c rollout, 320 for 16 summed, 80 for an a2c step, thousands
+  // for vpg's episodes), each term rounded to ~6e-8 relative. A row whose terms cancel
+  // across steps (a unit barely active, advantages of both signs) keeps the rounding of
+  // its large terms in a small sum: real gradients showed |sum| up to 2% of sum |G| in such
+  // rows, but never more than 1e-9 |G| beyond the relative term. And a policy so confident
+  // that the other actions' probabilities round away next to 1 gives steps whose logit
+  // gradient does not sum to zero in float at all; those are ~1e-20 of the gradient, whose
+  // norm the value loss carries. So: 1e-3 relative, plus a millionth of the norm; the
+  // worst real gradient of tests/learner/push_admission_test.cc uses about 1% of that.
+  // The floor is relative to the gradient's own norm, not a fixed number, because RMSProp
+  // and Adam divide the scale out (an all-ones gradient times 1e-9 would steer them as
+  // the plain one does), and an all-ones gradient fails at any scale: |sum| = sum |G|.
+  double head_sum_relative = 1e-3;
+  double head_sum_floor = 1e-6;  // of |G|
 };
 
 // The L2 norm of `values`: summed in float (vectorised, relative error ~1e-6) unless that
@@ -58,7 +89,8 @@ double StableNorm(std::span<const float> values);
 
 class PushAdmission {
  public:
-  PushAdmission(const PushLimits& limits, const GradientRule& rule);
+  // `shape` is the network the gradients are of (where its policy head lies).
+  PushAdmission(const PushLimits& limits, const GradientRule& rule, const NetworkShape& shape);
 
   // OK, or InvalidArgument saying which counter is out of what bound.
   Status CheckCounters(int64_t env_steps, int64_t episodes, double sum_of_returns) const;
@@ -67,16 +99,23 @@ class PushAdmission {
   // outlier by the rule above. Counts the outliers.
   Status CheckGradient(std::span<const float> gradient, double* norm = nullptr);
 
+  // OK, or InvalidArgument naming the head row whose actions' gradients do not sum to
+  // zero within the rule's tolerance (above). `gradient` must be finite and of the shape's
+  // size (CheckGradient and DecodeGradient say so first). Counts the implausible ones.
+  Status CheckPolicyHead(std::span<const float> gradient);
+
   // Feeds the norm of a gradient that was applied into the window.
   void Accepted(double norm);
 
   int64_t outliers() const { return outliers_; }
+  int64_t implausible() const { return implausible_; }
   // The median of the window; 0 while it is empty.
   double MedianNorm() const;
 
  private:
   PushLimits limits_;
   GradientRule rule_;
+  NetworkShape shape_;
   // The last `window` accepted norms, a ring (next_ is where the next one goes), and a
   // scratch copy for the median: allocated once, nothing per push.
   std::vector<double> recent_norms_;
@@ -84,6 +123,7 @@ class PushAdmission {
   mutable std::vector<double> sorted_;
   int64_t accepted_ = 0;
   int64_t outliers_ = 0;
+  int64_t implausible_ = 0;
 };
 
 }  // namespace taxirl

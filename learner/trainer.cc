@@ -448,6 +448,7 @@ TrainingStats Trainer::stats() const {
   stats.pushes = peers_.pushes;
   stats.a2c_left_out = peers_.a2c_left_out;
   stats.rejected_outlier = peers_.rejected_outlier;
+  stats.rejected_implausible = peers_.rejected_implausible;
   stats.registrations_refused = peers_.registrations_refused;
   stats.learning_rate = rate;
   stats.seconds = SecondsNow();

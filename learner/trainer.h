@@ -90,7 +90,8 @@ struct PeerCounters {
   int64_t malformed_frames = 0;
   int64_t pushes = 0;
   int64_t a2c_left_out = 0;
-  int64_t rejected_outlier = 0;  // of rejected_undecodable: norm outliers
+  int64_t rejected_outlier = 0;      // of rejected_undecodable: norm outliers
+  int64_t rejected_implausible = 0;  // of rejected_undecodable: not a softmax policy's
   int64_t registrations_refused = 0;
 };
 

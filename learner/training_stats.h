@@ -26,8 +26,9 @@ struct TrainingStats {
   int64_t episodes = 0;
   int64_t updates = 0;
   int64_t rejected_stale = 0;
-  int64_t rejected_invalid = 0;  // wrong size, not finite, impossible counters, outliers
-  int64_t rejected_outlier = 0;  // of them: a norm far above the recent ones (push_admission.h)
+  int64_t rejected_invalid = 0;      // wrong size, not finite, impossible counters, outliers
+  int64_t rejected_outlier = 0;      // of them: a norm far above the recent ones (push_admission.h)
+  int64_t rejected_implausible = 0;  // of them: the policy head's gradients do not sum to zero
 
   // --- The peers (the service's; in-process: the one learning rule) ---
   int workers_alive = 0;

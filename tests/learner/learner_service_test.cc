@@ -19,6 +19,7 @@
 #include "common/wire_codec.h"
 #include "learner/training_report.h"
 #include "tests/testing/fake_network.h"
+#include "tests/testing/plausible_gradient.h"
 
 namespace taxirl {
 namespace {
@@ -98,8 +99,12 @@ class LearnerServiceTest : public ::testing::Test {
     return envelope;
   }
 
+  // Made-up gradients, with a policy head a softmax policy's could have (the learner
+  // refuses others: learner/push_admission.h).
   Eigen::VectorXf SomeGradient() const {
-    return Eigen::VectorXf::Constant(options_.network_shape().num_parameters(), 0.01f);
+    return testutil::WithZeroSumPolicyHead(
+        options_.network_shape(),
+        Eigen::VectorXf::Constant(options_.network_shape().num_parameters(), 0.01f));
   }
 
   // A gradient of its own for each k, so that order and means show in the weights.
@@ -107,7 +112,7 @@ class LearnerServiceTest : public ::testing::Test {
     const int64_t n = options_.network_shape().num_parameters();
     Eigen::VectorXf gradient(n);
     for (int64_t i = 0; i < n; ++i) gradient[i] = 0.01f * static_cast<float>((i * (k + 3)) % 7 - 3);
-    return gradient;
+    return testutil::WithZeroSumPolicyHead(options_.network_shape(), gradient);
   }
 
   // Serves until `client` has a frame other than a heartbeat; its bytes, undecoded.
@@ -833,6 +838,42 @@ TEST_F(HostilePeerTest, GradientsFarAboveTheRecentNormsAreRefusedAndCounted) {
   EXPECT_EQ(reply->stats_reply().rejected_outlier(), 3);
 }
 
+// Row 2: 2,000 all-ones gradients destroyed a solved model. Their norm is a real
+// gradient's (no outlier), but no softmax policy has such a gradient: its policy head's
+// rows sum to 6, not 0. Refused, counted apart, the weights untouched, never "applied".
+TEST_F(HostilePeerTest, AllOnesGradientsAreRefusedAsNotOfASoftmaxPolicyAndCounted) {
+  Start(SmallClassic());
+  auto real = network_.Connect();
+  auto hostile = network_.Connect();
+  Register(real.get(), "real");
+  Register(hostile.get(), "hostile");
+  const int64_t n = options_.network_shape().num_parameters();
+  // Before the outlier rule's warmup and after it: the structure needs no history.
+  for (int round = 0; round < 2; ++round) {
+    const Eigen::VectorXf before = Weights();
+    for (int i = 0; i < 50; ++i) {
+      const wire::Ack ack =
+          PushAndAck(hostile.get(), Push("hostile", Version(), Eigen::VectorXf::Ones(n)));
+      ASSERT_EQ(ack.verdict(), wire::Ack::VERDICT_INVALID) << i;
+      EXPECT_NE(ack.reason().find("not of a softmax policy"), std::string::npos) << ack.reason();
+    }
+    EXPECT_EQ(Weights(), before);
+    RealPushes(real.get(), "real", GradientRule{}.warmup + 4);  // the real worker goes on
+  }
+  const LearnerStats stats = service_->stats();
+  EXPECT_EQ(stats.rejected_implausible, 100);
+  EXPECT_EQ(stats.rejected_outlier, 0);
+  EXPECT_EQ(stats.rejected_invalid, 100);
+  EXPECT_EQ(stats.updates, 2 * (GradientRule{}.warmup + 4));
+  wire::Envelope request;
+  request.mutable_stats_request();
+  Send(hostile.get(), request);
+  auto reply = Next(hostile.get());
+  ASSERT_TRUE(reply && reply->has_stats_reply());
+  EXPECT_EQ(reply->stats_reply().rejected_implausible(), 100);
+  EXPECT_EQ(StatsFromWire(reply->stats_reply()).rejected_implausible, 100);
+}
+
 TEST_F(HostilePeerTest, AHugeGradientBeforeTheWarmupIsClippedNotZeroed) {
   TrainOptions options = SmallClassic();
   options.grad_clip = 40;
@@ -841,8 +882,11 @@ TEST_F(HostilePeerTest, AHugeGradientBeforeTheWarmupIsClippedNotZeroed) {
   Register(client.get(), "w");
   const Eigen::VectorXf before = Weights();
   const int64_t n = options_.network_shape().num_parameters();
-  const wire::Ack ack = PushAndAck(client.get(), Push("w", 0, Eigen::VectorXf::Constant(n, 1e30f)));
-  ASSERT_EQ(ack.verdict(), wire::Ack::VERDICT_APPLIED);
+  const wire::Ack ack = PushAndAck(
+      client.get(), Push("w", 0,
+                         testutil::WithZeroSumPolicyHead(options_.network_shape(),
+                                                         Eigen::VectorXf::Constant(n, 1e30f))));
+  ASSERT_EQ(ack.verdict(), wire::Ack::VERDICT_APPLIED) << ack.reason();
   const Eigen::VectorXf after = Weights();
   EXPECT_TRUE(after.allFinite());
   EXPECT_GT((after - before).norm(), 0.0f) << "an applied update moved the weights";
