@@ -151,7 +151,14 @@ void BM_LearnerPushesApplied(benchmark::State& state) {
   out.mutable_register_()->set_worker_id("bench");
   if (!call(wire::Envelope::kRegisterReply)) return state.SkipWithError("register");
   const NetworkShape shape = options.network_shape();
-  const Eigen::VectorXf gradient = Eigen::VectorXf::Constant(shape.num_parameters(), 1e-4f);
+  // A real rollout's gradient: the learner refuses made-up ones (learner/push_admission.h).
+  ActorCritic rule(ActorCriticOptionsFrom(options), shape, options.game, 1);
+  ActorCriticNet net(shape, 1);
+  net.Initialize(1);
+  RolloutGradient rollout;
+  rule.ComputeGradient(std::span<const float>(net.parameters().data(), net.num_parameters()),
+                       &rollout);
+  const Eigen::VectorXf& gradient = rollout.gradient;
   uint64_t version = 0;
   int64_t applied = 0;
   // The gradient is encoded once, as the bare echo builds its payload once: the loop times

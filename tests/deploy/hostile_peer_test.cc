@@ -4,7 +4,8 @@
 // the worker's code). It tries rows 10 (taking the real worker's id, every 2 ms), 3 (a push
 // claiming 20,000,000 env steps) and 5 (a flood of 1e17 gradients); the test asserts
 // that each attack is refused, that the learner's counters say so, and that the real worker
-// still trains the classic game to solved.
+// still trains the classic game to solved. A second test floods a solved run with row 2's
+// all-ones gradients (and row 5's 1e17 ones before any real gradient came).
 //
 // Every process is owned by a BackgroundProcess, killed and reaped also when the test fails;
 // waits are polls with a deadline.
@@ -140,6 +141,27 @@ class HostilePeerProcessTest : public ::testing::Test {
                                                              folder_ / (name + ".err")));
     return processes_.back().get();
   }
+  // Starts a learner of the classic game that neither stops at a step limit nor when
+  // solved (every attack then comes while it trains); its endpoint, "" on failure.
+  std::string StartLearner(BackgroundProcess** learner) {
+    *learner = Start({kLearner, "--bind", "tcp://127.0.0.1:*", "--quiet", "--json",
+                      "--progress-interval", "0", "--game", "classic", "--seed", "1", "--max-steps",
+                      "0", "--stop-when-solved", "no", "--run-dir", (folder_ / "run").string()});
+    std::string endpoint;
+    WaitFor(
+        [&] {
+          std::smatch match;
+          const std::string err = (*learner)->Stderr();
+          if (!std::regex_search(err, match,
+                                 std::regex("listening on (tcp://127\\.0\\.0\\.1:[0-9]+)"))) {
+            return false;
+          }
+          endpoint = match[1].str();
+          return true;
+        },
+        seconds(20));
+    return endpoint;
+  }
   // The stats as the learner sends them to anyone who asks.
   std::optional<wire::StatsReply> Stats(HostileClient* client) {
     client->Send(HostileClient::StatsRequest());
@@ -157,24 +179,9 @@ class HostilePeerProcessTest : public ::testing::Test {
 
 TEST_F(HostilePeerProcessTest,
        HugeGradientsImpossibleCountersAndAHijackedIdFailAndTheRealWorkerSolves) {
-  BackgroundProcess* learner =
-      Start({kLearner, "--bind", "tcp://127.0.0.1:*", "--quiet", "--json", "--progress-interval",
-             "0", "--game", "classic", "--seed", "1", "--max-steps", "0", "--stop-when-solved",
-             "no", "--run-dir", (folder_ / "run").string()});
-  std::string endpoint;
-  ASSERT_TRUE(WaitFor(
-      [&] {
-        std::smatch match;
-        const std::string err = learner->Stderr();
-        if (!std::regex_search(err, match,
-                               std::regex("listening on (tcp://127\\.0\\.0\\.1:[0-9]+)"))) {
-          return false;
-        }
-        endpoint = match[1].str();
-        return true;
-      },
-      seconds(20)))
-      << learner->Stderr();
+  BackgroundProcess* learner = nullptr;
+  const std::string endpoint = StartLearner(&learner);
+  ASSERT_FALSE(endpoint.empty()) << learner->Stderr();
   BackgroundProcess* worker = Start({kWorker, "--connect", endpoint, "--seed", "1", "--id",
                                      "worker-1", "--quiet", "--json", "--give-up-after", "30"});
 
@@ -266,6 +273,96 @@ TEST_F(HostilePeerProcessTest,
   EXPECT_TRUE(worker->ExitsCleanly(seconds(10))) << worker->Stderr();
   EXPECT_EQ(testutil::JsonNumber(worker->Stdout(), "registrations"), 1)
       << "the real worker kept its id: " << worker->Stdout();
+}
+
+// Row 2: 2,000 valid pushes of an all-ones gradient took a solved classic model (7.93) to
+// -200. Their norm is a real gradient's, so the norm rule lets them by; the policy head's
+// structure does not (learner/push_admission.h). Row 5's 1e17 gradients, pushed before the
+// real worker's first one (no norm history yet: the outlier rule cannot apply), fail the
+// same way.
+TEST_F(HostilePeerProcessTest, AFloodOfAllOnesGradientsIsRefusedAndTheSolvedModelStaysSolved) {
+  BackgroundProcess* learner = nullptr;
+  const std::string endpoint = StartLearner(&learner);
+  ASSERT_FALSE(endpoint.empty()) << learner->Stderr();
+  HostileClient hostile(endpoint);
+  hostile.Send(HostileClient::Register("hostile"));
+  std::optional<wire::Envelope> reply = hostile.Next();
+  ASSERT_TRUE(reply && reply->has_register_reply());
+  const int64_t num_parameters = reply->register_reply().shape().num_parameters();
+
+  // Pushes `count` gradients of `value` everywhere, each from the version the last answer
+  // named; returns how many were applied, and counts the structure refusals.
+  int implausible = 0;
+  auto flood = [&](float value, int count) {
+    std::optional<wire::StatsReply> stats = Stats(&hostile);
+    EXPECT_TRUE(stats);
+    uint64_t version = stats ? stats->version() : 0;
+    int applied = 0;
+    for (int i = 0; i < count; ++i) {
+      hostile.Send(HostileClient::Push("hostile", version, num_parameters, value, 20));
+      std::optional<wire::Ack> ack = hostile.NextAck();
+      if (!ack) {
+        ADD_FAILURE() << "no answer to push " << i;
+        break;
+      }
+      version = ack->version();
+      applied += ack->verdict() == wire::Ack::VERDICT_APPLIED;
+      implausible += ack->reason().find("not of a softmax policy") != std::string::npos;
+    }
+    return applied;
+  };
+  EXPECT_EQ(flood(1e17f, 100), 0) << "row 5 before any real gradient";
+  EXPECT_EQ(implausible, 100);
+
+  BackgroundProcess* worker = Start({kWorker, "--connect", endpoint, "--seed", "1", "--id",
+                                     "worker-1", "--quiet", "--json", "--give-up-after", "30"});
+  std::optional<wire::StatsReply> stats;
+  ASSERT_TRUE(WaitFor(
+      [&] {
+        hostile.Send(HostileClient::Heartbeat("hostile"));
+        stats = Stats(&hostile);
+        return stats && stats->solved();
+      },
+      seconds(180)))
+      << learner->Stderr();
+  const double solved_score = stats->score();
+
+  EXPECT_EQ(flood(1.0f, 2000), 0) << "row 2 on a solved model";
+  EXPECT_EQ(implausible, 2100);
+  stats = Stats(&hostile);
+  ASSERT_TRUE(stats);
+  // Exactly the hostile pushes: not one of the real worker's was taken for implausible.
+  EXPECT_EQ(stats->rejected_implausible(), 2100);
+  EXPECT_EQ(stats->rejected_outlier(), 0);
+  EXPECT_GE(stats->rejected_invalid(), 2100);
+
+  // The model is still solved at the next exact check after the flood, the run training on.
+  const int64_t checks_after_flood = stats->evaluations();
+  ASSERT_TRUE(WaitFor(
+      [&] {
+        hostile.Send(HostileClient::Heartbeat("hostile"));
+        stats = Stats(&hostile);
+        return stats && stats->evaluations() > checks_after_flood;
+      },
+      seconds(60)))
+      << learner->Stderr();
+  EXPECT_TRUE(stats->solved()) << "score " << stats->score() << ", solved at " << solved_score;
+  EXPECT_FALSE(stats->finished());
+  learner->Signal(SIGINT);
+  ASSERT_TRUE(learner->ExitsCleanly(seconds(60))) << learner->Stderr();
+  EXPECT_EQ(JsonField(learner->Stdout(), "solved"), "true") << learner->Stdout();
+  // Refusals are logged, at most 10 a second: not 2,100 lines.
+  const std::string log = learner->Stderr();
+  int refusal_lines = 0;
+  for (size_t at = log.find("refused: gradient not of a softmax policy"); at != std::string::npos;
+       at = log.find("refused: gradient not of a softmax policy", at + 1)) {
+    ++refusal_lines;
+  }
+  EXPECT_GE(refusal_lines, 1) << log;
+  EXPECT_LT(refusal_lines, 500) << "rate-limited";
+  EXPECT_TRUE(worker->ExitsCleanly(seconds(10))) << worker->Stderr();
+  EXPECT_EQ(testutil::JsonNumber(worker->Stdout(), "rejected_other"), 0)
+      << "every real gradient passed: " << worker->Stdout();
 }
 
 }  // namespace
