@@ -51,7 +51,11 @@ Json StatsJson(const LearnerStats& s) {
   json["workers_seen"] = s.workers_seen;
   json["rejected_stale"] = s.rejected_stale;
   json["rejected_invalid"] = s.rejected_invalid;
+  json["rejected_outlier"] = s.rejected_outlier;
+  json["rejected_implausible"] = s.rejected_implausible;
   json["malformed_frames"] = s.malformed_frames;
+  json["registrations_refused"] = s.registrations_refused;
+  json["refused_handshakes"] = s.refused_handshakes;
   json["evaluations"] = s.evaluations;
   json["score"] = s.score.score;
   json["optimal_score"] = s.score.optimal_score;

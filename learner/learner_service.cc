@@ -530,9 +530,11 @@ void LearnerService::Periodic() {
       ++it;
     }
   }
-  if (forgot) {
+  {
     std::lock_guard<std::mutex> lock(stats_mutex_);
-    workers_alive_ = static_cast<int>(workers_.size());
+    if (forgot) workers_alive_ = static_cast<int>(workers_.size());
+    // The transport counts on this thread; other threads read the copy.
+    refused_handshakes_ = transport_->denied_handshakes();
   }
   // A forgotten worker, or the deadline, may complete the step.
   if (options_.algorithm == Algorithm::kA2c) {
@@ -556,7 +558,8 @@ PeerCounters LearnerService::Peers() const {
           .a2c_left_out = a2c_left_out_,
           .rejected_outlier = outliers_,
           .rejected_implausible = implausible_,
-          .registrations_refused = registrations_refused_};
+          .registrations_refused = registrations_refused_,
+          .refused_handshakes = refused_handshakes_};
 }
 
 Status LearnerService::Finish(const std::string& reason) {
@@ -700,6 +703,7 @@ TrainingStats StatsFromWire(const wire::StatsReply& reply) {
   stats.rejected_outlier = reply.rejected_outlier();
   stats.rejected_implausible = reply.rejected_implausible();
   stats.registrations_refused = reply.registrations_refused();
+  stats.refused_handshakes = reply.refused_handshakes();
   return stats;
 }
 

@@ -226,6 +226,7 @@ class LearnerService {
   int64_t outliers_ = 0;     // admission_.outliers(), for other threads
   int64_t implausible_ = 0;  // admission_.implausible(), for other threads
   int64_t registrations_refused_ = 0;
+  int64_t refused_handshakes_ = 0;  // transport_->denied_handshakes(), for other threads
 };
 
 // The greedy policy of `weights` on the grid: one action symbol per cell (ActionSymbol)

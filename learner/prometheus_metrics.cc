@@ -58,9 +58,22 @@ std::string PrometheusMetrics(const LearnerStats& stats, const std::vector<Worke
   Family(&out, "taxirl_rejected_stale_total", "counter",
          "Gradients rejected as computed from weights too old.", count(stats.rejected_stale));
   Family(&out, "taxirl_rejected_invalid_total", "counter",
-         "Gradients rejected for their size or non-finite values.", count(stats.rejected_invalid));
+         "Gradient pushes rejected: wrong size, not finite, impossible counters, the rules below.",
+         count(stats.rejected_invalid));
+  Family(&out, "taxirl_rejected_outlier_total", "counter",
+         "Of the invalid: a gradient norm far above the recent accepted ones.",
+         count(stats.rejected_outlier));
+  Family(&out, "taxirl_rejected_implausible_total", "counter",
+         "Of the invalid: a policy head whose actions' gradients do not sum to zero.",
+         count(stats.rejected_implausible));
   Family(&out, "taxirl_malformed_frames_total", "counter",
          "Frames that did not parse or were not expected.", count(stats.malformed_frames));
+  Family(&out, "taxirl_registrations_refused_total", "counter",
+         "Registrations refused: id in use, too many workers, too many at once.",
+         count(stats.registrations_refused));
+  Family(&out, "taxirl_refused_handshakes_total", "counter",
+         "CURVE handshakes refused: the client key is not on the allowed list.",
+         count(stats.refused_handshakes));
   Family(&out, "taxirl_evaluations_total", "counter", "Exact scorings of the greedy policy.",
          count(stats.evaluations));
   Family(&out, "taxirl_exact_score", "gauge",

@@ -450,6 +450,7 @@ TrainingStats Trainer::stats() const {
   stats.rejected_outlier = peers_.rejected_outlier;
   stats.rejected_implausible = peers_.rejected_implausible;
   stats.registrations_refused = peers_.registrations_refused;
+  stats.refused_handshakes = peers_.refused_handshakes;
   stats.learning_rate = rate;
   stats.seconds = SecondsNow();
   if (started_) {

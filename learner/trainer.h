@@ -93,6 +93,7 @@ struct PeerCounters {
   int64_t rejected_outlier = 0;      // of rejected_undecodable: norm outliers
   int64_t rejected_implausible = 0;  // of rejected_undecodable: not a softmax policy's
   int64_t registrations_refused = 0;
+  int64_t refused_handshakes = 0;
 };
 
 class Trainer {

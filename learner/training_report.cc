@@ -56,7 +56,11 @@ nlohmann::ordered_json ReportJson(const TrainOptions& options, const RunDescript
                              ? nlohmann::ordered_json(nullptr)
                              : nlohmann::ordered_json(stats.checkpoint);
   report["rejected_invalid"] = stats.rejected_invalid;
+  report["rejected_outlier"] = stats.rejected_outlier;
+  report["rejected_implausible"] = stats.rejected_implausible;
   report["malformed_frames"] = stats.malformed_frames;
+  report["registrations_refused"] = stats.registrations_refused;
+  report["refused_handshakes"] = stats.refused_handshakes;
   report["version"] = stats.version;
   report["episodes"] = stats.episodes;
   report["evaluations"] = stats.evaluations;
@@ -100,7 +104,10 @@ void WriteReport(const TrainOptions& options, const RunDescription& run, const T
       << Fixed(stats.steps_per_second, 0) << " steps/s), " << stats.episodes << " episodes\n"
       << "  updates:        " << stats.updates << " (version " << stats.version << ")\n"
       << "  rejected:       " << stats.rejected_stale << " stale, " << stats.rejected_invalid
-      << " invalid; " << stats.malformed_frames << " malformed frames\n"
+      << " invalid (" << stats.rejected_outlier << " norm outliers, " << stats.rejected_implausible
+      << " not of a softmax policy); " << stats.malformed_frames << " malformed frames\n"
+      << "  refused:        " << stats.registrations_refused << " registrations, "
+      << stats.refused_handshakes << " handshakes\n"
       << "  gamma " << ShortNumber(options.gamma) << ", seed " << options.seed << "\n";
   if (!stats.checkpoint.empty()) {
     out << "  checkpoint:     " << stats.checkpoint
@@ -132,7 +139,11 @@ nlohmann::ordered_json MetricsCheckLine(const TrainingStats& stats) {
   line["gradient_norm"] = Maybe(stats.gradient_norm);
   line["rejected_stale"] = stats.rejected_stale;
   line["rejected_invalid"] = stats.rejected_invalid;
+  line["rejected_outlier"] = stats.rejected_outlier;
+  line["rejected_implausible"] = stats.rejected_implausible;
   line["malformed_frames"] = stats.malformed_frames;
+  line["registrations_refused"] = stats.registrations_refused;
+  line["refused_handshakes"] = stats.refused_handshakes;
   line["worker_steps_per_second"] = stats.worker_steps_per_second;
   return line;
 }

@@ -37,6 +37,7 @@ struct TrainingStats {
   int64_t pushes = 0;                 // gradient pushes received from registered workers
   int64_t a2c_left_out = 0;           // a2c: live workers left out of a step by its deadline
   int64_t registrations_refused = 0;  // id in use, too many workers, too many at once
+  int64_t refused_handshakes = 0;     // CURVE clients whose key is not on the allowed list
   // Env steps per second of each worker since the previous exact check, by worker id.
   std::map<std::string, double> worker_steps_per_second;
 

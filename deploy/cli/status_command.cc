@@ -80,17 +80,31 @@ int LearnerStatus(int argc, const char* const* argv) {
       report["finished"] = s.finished();
       report["steps_per_second"] = s.steps_per_second();
       report["rejected_stale"] = s.rejected_stale();
+      report["rejected_invalid"] = s.rejected_invalid();
+      report["rejected_outlier"] = s.rejected_outlier();
+      report["rejected_implausible"] = s.rejected_implausible();
       report["malformed_frames"] = s.malformed_frames();
+      report["registrations_refused"] = s.registrations_refused();
+      report["refused_handshakes"] = s.refused_handshakes();
       report["algorithm"] = s.algorithm();
       report["game"] = s.game();
       std::cout << report.dump() << std::endl;
     } else {
       std::printf(
           "learner at %s: %s on %s%s\n  version %llu, %d workers alive, %lld env steps, "
-          "score %.3f (gap %.3f)\n",
+          "score %.3f (gap %.3f)\n"
+          "  rejected %lld stale, %lld invalid (%lld norm outliers, %lld not of a softmax "
+          "policy); %lld malformed frames\n"
+          "  refused %lld registrations, %lld handshakes\n",
           endpoint.c_str(), s.algorithm().c_str(), s.game().c_str(),
           s.finished() ? " (finished)" : "", static_cast<unsigned long long>(s.version()),
-          s.workers_alive(), static_cast<long long>(s.env_steps()), s.score(), s.gap());
+          s.workers_alive(), static_cast<long long>(s.env_steps()), s.score(), s.gap(),
+          static_cast<long long>(s.rejected_stale()), static_cast<long long>(s.rejected_invalid()),
+          static_cast<long long>(s.rejected_outlier()),
+          static_cast<long long>(s.rejected_implausible()),
+          static_cast<long long>(s.malformed_frames()),
+          static_cast<long long>(s.registrations_refused()),
+          static_cast<long long>(s.refused_handshakes()));
     }
     return cli::kExitOk;
   }

@@ -180,6 +180,13 @@ TEST_F(DashboardTest, EndpointsServeTheRunAndMetricsPassPromtool) {
       << learner_->Stderr();
 
   EXPECT_EQ(Get(port, "/healthz"), "ok\n");
+  // What the learner turned away (issue 11), as /api/stats gives it to the page.
+  const nlohmann::json stats = GetJson(port, "/api/stats");
+  for (const char* key :
+       {"rejected_stale", "rejected_invalid", "rejected_outlier", "rejected_implausible",
+        "malformed_frames", "registrations_refused", "refused_handshakes"}) {
+    EXPECT_TRUE(stats.contains(key) && stats[key].is_number_integer()) << key << ": " << stats;
+  }
   const nlohmann::json run = GetJson(port, "/api/run");
   EXPECT_EQ(run["algorithm"], "a3c");
   EXPECT_EQ(run["game"], "classic");
@@ -271,6 +278,12 @@ TEST_F(DashboardTest, HeadlessChromiumShowsCurveWorkersAndGridAndTheCurveGrows) 
   EXPECT_EQ(CountOf(first.out, "<g class=\"cell\""), 25) << first.out;
   EXPECT_GE(CountOf(first.out, "class=\"wall\""), 6);  // the map's inner walls
   EXPECT_THAT(first.out, Not(HasSubstr("<div id=\"gap\">-</div>")));
+  EXPECT_THAT(first.out,
+              ::testing::ContainsRegex(
+                  "<div id=\"refusals\" class=\"muted\">rejected [0-9]+ stale, [0-9]+ invalid "
+                  "\\([0-9]+ norm outliers, [0-9]+ not of a softmax policy\\); [0-9]+ malformed "
+                  "frames; refused [0-9]+ registrations, [0-9]+ handshakes</div>"))
+      << first.out;
   EXPECT_THAT(first.out, HasSubstr("<div id=\"errors\"></div>")) << "the page reported errors";
   EXPECT_THAT(ConsoleLines(first.err), ::testing::IsEmpty());
 

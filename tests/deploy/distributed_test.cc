@@ -8,6 +8,7 @@
 //   a2c, classic, 2 workers: solved within 1,500,000 env steps (typically ~350,000);
 //   vpg, classic, 2 workers: gap < 0.5 within 2,000,000 env steps (typically solved ~700,000).
 #include <fcntl.h>
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/prctl.h>
@@ -242,6 +243,21 @@ TEST_F(DistributedTest, WithCurveOnAWorkerSolvesTheHealthCheckPassesAndStrangers
   ASSERT_TRUE(refused.has_value());
   EXPECT_TRUE(WIFEXITED(*refused) && WEXITSTATUS(*refused) == 1) << stranger->err();
   EXPECT_EQ(stranger->out(), "") << "a key not on the list got an answer";
+  // The health check counts the stranger's refused handshake, as JSON and as text.
+  ASSERT_TRUE(WaitFor(
+      [&] {
+        Process* again = status("status");
+        return again->ExitsCleanly(seconds(30)) &&
+               JsonNumber(again->out(), "refused_handshakes") >= 1;
+      },
+      seconds(30)));
+  Process* text = Start(
+      kTaxi, {"status", "--quiet", "--timeout-ms", "1500", "--connect", endpoint_, "--curve-key",
+              keys + "/status.key", "--curve-server-key", keys + "/learner.pub"});
+  ASSERT_TRUE(text->ExitsCleanly(seconds(30))) << text->err();
+  EXPECT_THAT(text->out(), ::testing::ContainsRegex("refused [0-9]+ registrations, [1-9][0-9]* "
+                                                    "handshakes"))
+      << text->out();
   Process* worker = StartWorker(
       1, {"--curve-key", keys + "/worker.key", "--curve-server-key", keys + "/learner.pub"});
   ASSERT_TRUE(learner->ExitsCleanly(seconds(120))) << learner->err();

@@ -9,12 +9,14 @@
 //
 // Every process is owned by a BackgroundProcess, killed and reaped also when the test fails;
 // waits are polls with a deadline.
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <unistd.h>
 
 #include <chrono>
 #include <filesystem>
+#include <fstream>
 #include <optional>
 #include <regex>
 #include <string>
@@ -40,6 +42,7 @@ using testutil::WaitFor;
 const std::string kBinaryDir = TAXIRL_BINARY_DIR;
 const std::string kLearner = kBinaryDir + "/learner/taxi-learner";
 const std::string kWorker = kBinaryDir + "/worker/taxi-worker";
+const std::string kTaxi = kBinaryDir + "/deploy/taxi";
 // The envelope's protocol version: the one constant taken from the project (its codec,
 // common/wire_codec.h); every message is built here, field by field.
 constexpr uint32_t kProtocol = kProtocolVersion;
@@ -335,6 +338,15 @@ TEST_F(HostilePeerProcessTest, AFloodOfAllOnesGradientsIsRefusedAndTheSolvedMode
   EXPECT_EQ(stats->rejected_implausible(), 2100);
   EXPECT_EQ(stats->rejected_outlier(), 0);
   EXPECT_GE(stats->rejected_invalid(), 2100);
+  // The health check shows it, as text and as JSON.
+  BackgroundProcess* status = Start({kTaxi, "status", "--quiet", "--connect", endpoint});
+  ASSERT_TRUE(status->ExitsCleanly(seconds(30))) << status->Stderr();
+  EXPECT_THAT(status->Stdout(), ::testing::HasSubstr("2100 not of a softmax policy"));
+  EXPECT_THAT(status->Stdout(), ::testing::HasSubstr("0 norm outliers"));
+  BackgroundProcess* json = Start({kTaxi, "status", "--quiet", "--json", "--connect", endpoint});
+  ASSERT_TRUE(json->ExitsCleanly(seconds(30))) << json->Stderr();
+  EXPECT_EQ(testutil::JsonNumber(json->Stdout(), "rejected_implausible"), 2100) << json->Stdout();
+  EXPECT_GE(testutil::JsonNumber(json->Stdout(), "rejected_invalid"), 2100);
 
   // The model is still solved at the next exact check after the flood, the run training on.
   const int64_t checks_after_flood = stats->evaluations();
@@ -351,6 +363,14 @@ TEST_F(HostilePeerProcessTest, AFloodOfAllOnesGradientsIsRefusedAndTheSolvedMode
   learner->Signal(SIGINT);
   ASSERT_TRUE(learner->ExitsCleanly(seconds(60))) << learner->Stderr();
   EXPECT_EQ(JsonField(learner->Stdout(), "solved"), "true") << learner->Stdout();
+  EXPECT_EQ(JsonField(learner->Stdout(), "rejected_implausible"), "2100") << learner->Stdout();
+  // And the metrics file's last check.
+  std::ifstream metrics(folder_ / "run" / "metrics.jsonl");
+  std::string line, last_check;
+  while (std::getline(metrics, line)) {
+    if (line.find("\"event\":\"check\"") != std::string::npos) last_check = line;
+  }
+  EXPECT_EQ(JsonField(last_check, "rejected_implausible"), "2100") << last_check;
   // Refusals are logged, at most 10 a second: not 2,100 lines.
   const std::string log = learner->Stderr();
   int refusal_lines = 0;

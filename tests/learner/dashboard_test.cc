@@ -68,8 +68,12 @@ LearnerStats SomeStats() {
   stats.episodes = 310;
   stats.updates = 119;
   stats.rejected_stale = 4;
-  stats.rejected_invalid = 1;
+  stats.rejected_invalid = 9;
+  stats.rejected_outlier = 3;
+  stats.rejected_implausible = 5;
   stats.malformed_frames = 2;
+  stats.registrations_refused = 7;
+  stats.refused_handshakes = 11;
   stats.evaluations = 6;
   stats.seconds = 3.5;
   stats.steps_per_second = 6857.1;
@@ -93,7 +97,9 @@ TEST(PrometheusMetrics, NamesEveryCounterAndGaugeWithItsValue) {
   const std::string text = PrometheusMetrics(SomeStats(), workers, now);
   for (const char* line :
        {"taxirl_updates_total 119\n", "taxirl_env_steps_total 24000\n", "taxirl_workers_alive 2\n",
-        "taxirl_rejected_stale_total 4\n", "taxirl_rejected_invalid_total 1\n",
+        "taxirl_rejected_stale_total 4\n", "taxirl_rejected_invalid_total 9\n",
+        "taxirl_rejected_outlier_total 3\n", "taxirl_rejected_implausible_total 5\n",
+        "taxirl_registrations_refused_total 7\n", "taxirl_refused_handshakes_total 11\n",
         "taxirl_malformed_frames_total 2\n", "taxirl_exact_gap 0.42999999999999999\n",
         "taxirl_exact_score 7.5\n", "taxirl_last_checkpoint_timestamp_seconds 1800000000\n",
         "# TYPE taxirl_updates_total counter\n", "# TYPE taxirl_exact_gap gauge\n",

@@ -117,7 +117,8 @@ TEST_F(TrainerTest, RunFolderHoldsConfigCheckpointMetricsAndReport) {
     for (const char* key :
          {"seconds", "env_steps", "episodes", "updates", "score", "gap", "stochastic_score",
           "policy_loss", "value_loss", "entropy", "learning_rate", "gradient_norm",
-          "rejected_stale", "rejected_invalid"}) {
+          "rejected_stale", "rejected_invalid", "rejected_outlier", "rejected_implausible",
+          "malformed_frames", "registrations_refused", "refused_handshakes"}) {
       EXPECT_TRUE(check[key].is_number()) << key << " in line " << k << ": " << check.dump();
     }
     EXPECT_TRUE(check["worker_steps_per_second"].contains("in-process"));
