@@ -11,6 +11,7 @@
 #include "common/config_file.h"
 #include "common/format.h"
 #include "common/help_formatter.h"
+#include "common/program_variables.h"
 #include "common/suggest.h"
 
 extern char** environ;
@@ -191,13 +192,10 @@ Status CheckConfigFile(const CLI::App& app, int argc, const char* const* argv) {
   return CheckConfigText(*text, "config file '" + *path + "'", known);
 }
 
-// Variables of the build and test scripts, not options of any program.
-constexpr std::string_view kNonOptionVariables[] = {
-    "TAXIRL_NATIVE", "TAXIRL_WERROR", "TAXIRL_CONTAINER_TEST", "TAXIRL_IMAGE", "TAXIRL_BASE_IMAGE"};
-
-// An unknown TAXIRL_* variable is a warning (a typo would otherwise change nothing,
-// silently); a list option's variable with an empty item is an error, as the same value is
-// on the command line and in a config file.
+// A TAXIRL_* variable no taxirl program reads is a warning (a typo would otherwise change
+// nothing, silently); another program's is not (a container's one environment serves the
+// learner and its health check: common/program_variables.h). A list option's variable with
+// an empty item is an error, as the same value is on the command line and in a config file.
 Status CheckEnvironment(const CLI::App& app) {
   std::map<std::string, const CLI::Option*> known;
   for (const CLI::Option* option : app.get_options()) {
@@ -212,10 +210,10 @@ Status CheckEnvironment(const CLI::App& app) {
         equals == std::string_view::npos ? std::string_view() : variable.substr(equals + 1);
     const auto option = known.find(name);
     if (option == known.end()) {
-      if (std::find(std::begin(kNonOptionVariables), std::end(kNonOptionVariables), name) ==
-          std::end(kNonOptionVariables)) {
+      if (!IsTaxirlVariable(name)) {
         std::cerr << app.get_name() << ": warning: " << PrintableExcerpt(name)
-                  << " is not an option of " << app.get_name() << " (ignored)\n";
+                  << " is not an option of " << app.get_name()
+                  << " nor of any taxirl program (ignored)\n";
       }
       continue;
     }

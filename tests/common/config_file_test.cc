@@ -85,6 +85,7 @@ class ParseTest : public ::testing::Test {
     std::filesystem::remove(path_);
     ::unsetenv("TAXIRL_GAMMMA");
     ::unsetenv("TAXIRL_HIDDEN");
+    ::unsetenv("TAXIRL_MAX_WORKERS");
   }
   std::optional<int> Parse(std::vector<std::string> args) {
     args.insert(args.begin(), "prog");
@@ -134,6 +135,17 @@ TEST_F(ParseTest, AnUnknownTaxirlVariableIsAWarningNamingIt) {
   EXPECT_FALSE(exit_code.has_value());
   EXPECT_THAT(err, HasSubstr("warning: TAXIRL_GAMMMA is not an option of prog"));
   EXPECT_EQ(gamma_, 0.99);
+}
+
+// A container's one environment serves several programs: another program's variable is
+// not this one's mistake (common/program_variables.h).
+TEST_F(ParseTest, AnotherProgramsTaxirlVariableIsNotAWarning) {
+  ::setenv("TAXIRL_MAX_WORKERS", "64", 1);
+  ::testing::internal::CaptureStderr();
+  const std::optional<int> exit_code = Parse({});
+  const std::string err = ::testing::internal::GetCapturedStderr();
+  EXPECT_FALSE(exit_code.has_value());
+  EXPECT_EQ(err, "");
 }
 
 TEST_F(ParseTest, AListVariableWithEmptyItemsIsAnErrorAsElsewhere) {
