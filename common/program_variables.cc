@@ -111,9 +111,17 @@ constexpr std::string_view kOptionNames[] = {
     "workers",
 };
 
-// Variables of the build and test scripts, not options of any program.
+// Variables of the build, test and deploy scripts, not options of any program: the build
+// (CMake, install-deps.sh), tests/run.sh, the container test, and the compose file's own
+// (deploy/.env.example: a host port, the workers' values where the learner has an option
+// of the same name).
 constexpr std::string_view kScriptVariables[] = {
-    "TAXIRL_NATIVE", "TAXIRL_WERROR", "TAXIRL_CONTAINER_TEST", "TAXIRL_IMAGE", "TAXIRL_BASE_IMAGE"};
+    "TAXIRL_NATIVE",         "TAXIRL_WERROR",
+    "TAXIRL_DEPS",           "TAXIRL_FULL_TEST",
+    "TAXIRL_SANITIZERS",     "TAXIRL_CONTAINER_TEST",
+    "TAXIRL_IMAGE",          "TAXIRL_BASE_IMAGE",
+    "TAXIRL_HTTP_HOST_PORT", "TAXIRL_WORKER_CURVE_KEY",
+    "TAXIRL_WORKER_JSON",    "TAXIRL_WORKER_LOG_LEVEL"};
 
 }  // namespace
 

@@ -8,6 +8,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <fstream>
 #include <set>
 #include <sstream>
 #include <string>
@@ -79,6 +80,21 @@ TEST(ProgramVariablesTest, TheListHoldsEveryProgramsOptionsAndNothingElse) {
   EXPECT_TRUE(IsTaxirlVariable("TAXIRL_NATIVE")) << "the build's own";
   EXPECT_FALSE(IsTaxirlVariable("TAXIRL_BOGUS"));
   EXPECT_FALSE(IsTaxirlVariable("MAX_STEPS"));
+}
+
+// What deploy/.env.example offers (the compose file's variables) is known: exported in a
+// shell, none of it makes a program warn.
+TEST(ProgramVariablesTest, EveryVariableOfTheComposeExampleIsKnown) {
+  std::ifstream example(std::string(TAXIRL_SOURCE_DIR) + "/deploy/.env.example");
+  ASSERT_TRUE(example.good());
+  int variables = 0;
+  for (std::string line; std::getline(example, line);) {
+    if (line.rfind("TAXIRL_", 0) != 0) continue;
+    ++variables;
+    const std::string name = line.substr(0, line.find('='));
+    EXPECT_TRUE(IsTaxirlVariable(name)) << name << " is missing from common/program_variables.cc";
+  }
+  EXPECT_GT(variables, 10);
 }
 
 // The health check in a container of the learner: silent about the learner's variables.
