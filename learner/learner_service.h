@@ -49,12 +49,12 @@
 #include <string>
 #include <vector>
 
+#include "common/log_limiter.h"
 #include "common/status.h"
 #include "common/train_options.h"
 #include "common/transport.h"
 #include "learner/a2c_step.h"
 #include "learner/learner_options.h"
-#include "learner/log_limiter.h"
 #include "learner/parameter_server.h"
 #include "learner/push_admission.h"
 #include "learner/token_bucket.h"

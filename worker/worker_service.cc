@@ -323,7 +323,11 @@ Result<WorkerStats> WorkerService::Run(const std::atomic<bool>* interrupted) {
         break;
       default:
         ++stats_.rejected_other;
-        spdlog::warn(fmt::runtime("worker {}: gradient refused: {}"), id_, ack.reason());
+        if (int64_t suppressed = 0; refused_log_.Allow(Clock::now(), &suppressed)) {
+          spdlog::warn(
+              fmt::runtime("worker {}: gradient refused: {}{}"), id_, ack.reason(),
+              suppressed > 0 ? fmt::format(" ({} more refusals not logged)", suppressed) : "");
+        }
     }
     if (!ack.weights_follow()) continue;
     // Right behind the Ack; a lost connection is found again at the next push's Ack.

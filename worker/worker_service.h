@@ -31,6 +31,7 @@
 #include "common/actor_critic_net.h"
 #include "common/frame_limits.h"
 #include "common/heartbeat.h"
+#include "common/log_limiter.h"
 #include "common/status.h"
 #include "common/train_options.h"
 #include "common/transport.h"
@@ -143,6 +144,7 @@ class WorkerService {
   std::chrono::milliseconds reconnect_delay_ = kInitialReconnectDelay;
   std::optional<std::chrono::steady_clock::time_point> unreachable_since_;
   WorkerStats stats_;
+  LogLimiter refused_log_;  // the learner's refusals: a run that cannot learn has one a push
 };
 
 }  // namespace taxirl

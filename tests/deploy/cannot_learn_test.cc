@@ -1,0 +1,98 @@
+// Issue 11 row 15: `--learning-rate 1e30` or `--step-reward 1e308` made every gradient
+// refused, wrote ~15,700 warnings, learned nothing and ended with exit 0. Now the run
+// stops as cannot-learn: exit 1, a message that names the likely cause, a log of tens of
+// lines, in-process and distributed (taxi train launching a learner and a worker).
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "tests/testing/json.h"
+#include "tests/testing/program.h"
+
+namespace taxirl {
+namespace {
+
+using ::testing::HasSubstr;
+using testutil::JsonField;
+using testutil::ProgramResult;
+using testutil::RunProgram;
+
+int Lines(const std::string& text) {
+  std::istringstream in(text);
+  int lines = 0;
+  for (std::string line; std::getline(in, line);) ++lines;
+  return lines;
+}
+
+class CannotLearnTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    std::string pattern = "/tmp/taxirl-cannot-learn-XXXXXX";
+    ASSERT_NE(mkdtemp(pattern.data()), nullptr);
+    folder_ = pattern;
+  }
+  void TearDown() override { std::filesystem::remove_all(folder_); }
+
+  ProgramResult Train(std::vector<std::string> args, const std::vector<std::string>& env = {}) {
+    std::vector<std::string> argv = {testutil::kTaxiBinary,
+                                     "train",
+                                     "--quiet",
+                                     "--json",
+                                     "--game",
+                                     "classic",
+                                     "--max-steps",
+                                     "3000000",
+                                     "--run-dir",
+                                     (folder_ / ("run" + std::to_string(runs_++))).string()};
+    argv.insert(argv.end(), args.begin(), args.end());
+    return RunProgram(argv, env, std::chrono::seconds(120));
+  }
+
+  std::filesystem::path folder_;
+  int runs_ = 0;
+};
+
+TEST_F(CannotLearnTest, InProcessAHugeLearningRateOrRewardStopsWithExit1AndTheCause) {
+  ProgramResult r = Train({"--in-process", "--learning-rate", "1e30"});
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_EQ(JsonField(r.out, "stop_reason"), "cannot-learn") << r.out;
+  EXPECT_THAT(r.err, HasSubstr("cannot learn"));
+  EXPECT_THAT(r.err, HasSubstr("--learning-rate, now 1e+30"));
+  EXPECT_LT(Lines(r.err), 20) << r.err;
+
+  r = Train({"--in-process", "--step-reward", "1e308"});
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_EQ(JsonField(r.out, "stop_reason"), "cannot-learn") << r.out;
+  EXPECT_THAT(r.err, HasSubstr("rewards too large (--step-reward"));
+  EXPECT_LT(Lines(r.err), 20) << r.err;
+}
+
+// Distributed, the worker's every push is refused by the learner: the learner stops after
+// --cannot-learn-seconds (a learner option, from the environment the launched learner
+// inherits) without an applied gradient, and neither side logs a line per refused push (the
+// worker wrote 100,000 in 30 s).
+TEST_F(CannotLearnTest, DistributedAHugeLearningRateOrRewardStopsWithExit1AndAShortLog) {
+  for (const std::vector<std::string>& bad : {std::vector<std::string>{"--learning-rate", "1e30"},
+                                              std::vector<std::string>{"--step-reward", "1e308"}}) {
+    SCOPED_TRACE(bad[0]);
+    std::vector<std::string> args = {"--workers", "1"};
+    args.insert(args.end(), bad.begin(), bad.end());
+    const ProgramResult r = Train(args, {"TAXIRL_CANNOT_LEARN_SECONDS=3"});
+    EXPECT_EQ(r.exit_code, 1) << r.err.substr(0, 4000);
+    EXPECT_EQ(JsonField(r.out, "stop_reason"), "cannot-learn") << r.out;
+    EXPECT_THAT(r.err, HasSubstr("cannot learn"));
+    EXPECT_THAT(r.err, HasSubstr("Likely causes"));
+    // 10 lines a second on each side at most, over the 3 s and the start and stop.
+    EXPECT_LT(Lines(r.err), 200) << r.err.substr(0, 4000);
+    EXPECT_THAT(r.err, HasSubstr("more refusals not logged")) << r.err.substr(0, 4000);
+    EXPECT_THAT(r.err, ::testing::Not(HasSubstr("TAXIRL_CANNOT_LEARN_SECONDS"))) << "no warning";
+  }
+}
+
+}  // namespace
+}  // namespace taxirl
