@@ -310,7 +310,7 @@ void LearnerService::HandleGradient(const PeerId& peer, const wire::GradientPush
   double norm = 0.0;
   const std::span<const float> gradient(update_.gradient.data(), update_.gradient.size());
   if (status.ok()) status = admission_.CheckGradient(gradient, &norm);
-  if (status.ok()) status = admission_.CheckPolicyHead(gradient);
+  if (status.ok()) status = admission_.CheckPolicyHead(gradient, norm);
   if (!status.ok()) {
     {
       std::lock_guard<std::mutex> lock(stats_mutex_);

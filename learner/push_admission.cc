@@ -109,7 +109,7 @@ Status PushAdmission::CheckGradient(std::span<const float> gradient, double* nor
   return Status::Ok();
 }
 
-Status PushAdmission::CheckPolicyHead(std::span<const float> gradient) {
+Status PushAdmission::CheckPolicyHead(std::span<const float> gradient, double norm) {
   if (static_cast<int64_t>(gradient.size()) != shape_.num_parameters()) {
     return Status::InvalidArgument("gradient: required " + std::to_string(shape_.num_parameters()) +
                                    " values, got " + std::to_string(gradient.size()));
@@ -131,7 +131,7 @@ Status PushAdmission::CheckPolicyHead(std::span<const float> gradient) {
       *size += std::abs(value);
     }
   };
-  const double floor = rule_.head_sum_floor * StableNorm(gradient);
+  const double floor = rule_.head_sum_floor * norm;
   for (int64_t row = 0; row <= inputs; ++row) {
     double sum, size;
     sums(row, &sum, &size);

@@ -101,8 +101,9 @@ class PushAdmission {
 
   // OK, or InvalidArgument naming the head row whose actions' gradients do not sum to
   // zero within the rule's tolerance (above). `gradient` must be finite and of the shape's
-  // size (CheckGradient and DecodeGradient say so first). Counts the implausible ones.
-  Status CheckPolicyHead(std::span<const float> gradient);
+  // size (CheckGradient and DecodeGradient say so first); `norm` its L2 norm, as
+  // CheckGradient gave it (computed once per push). Counts the implausible ones.
+  Status CheckPolicyHead(std::span<const float> gradient, double norm);
 
   // Feeds the norm of a gradient that was applied into the window.
   void Accepted(double norm);

@@ -225,8 +225,8 @@ TEST(PolicyHeadTest, RealGradientsOfEveryRulePassThroughBothEncodings) {
         EncodeGradient(shape, push.gradient, encoding, &wire_push);
         Eigen::VectorXf received;
         ASSERT_TRUE(DecodeGradient(shape, wire_push, &received).ok());
-        const Status status =
-            admission.CheckPolicyHead(std::span<const float>(received.data(), received.size()));
+        const std::span<const float> values(received.data(), received.size());
+        const Status status = admission.CheckPolicyHead(values, StableNorm(values));
         ASSERT_TRUE(status.ok()) << "push " << i << ": " << status.message();
         const HeadResidual residual = MeasureHead(shape, received, rule);
         worst_share = std::max(worst_share, residual.share_of_tolerance);
@@ -244,8 +244,8 @@ TEST(PolicyHeadTest, RealGradientsOfEveryRulePassThroughBothEncodings) {
         weights[shape.bias_offset(last) + k] *= confidence;
       }
       const RolloutGradient push = WorkerPush(learning_rule.get(), c.rollouts);
-      const Status status = admission.CheckPolicyHead(
-          std::span<const float>(push.gradient.data(), push.gradient.size()));
+      const std::span<const float> values(push.gradient.data(), push.gradient.size());
+      const Status status = admission.CheckPolicyHead(values, StableNorm(values));
       EXPECT_TRUE(status.ok()) << "x" << confidence << ": " << status.message();
       const HeadResidual residual = MeasureHead(shape, push.gradient, rule);
       worst_share = std::max(worst_share, residual.share_of_tolerance);
@@ -274,7 +274,8 @@ TEST(PolicyHeadTest, AllOnesAndPerturbedHeadsAreRefusedAndCounted) {
   *rule->weights_buffer() = net.parameters();
   const RolloutGradient real = WorkerPush(rule.get(), 16);
   auto check = [&](const Eigen::VectorXf& gradient) {
-    return admission.CheckPolicyHead(std::span<const float>(gradient.data(), gradient.size()));
+    const std::span<const float> values(gradient.data(), gradient.size());
+    return admission.CheckPolicyHead(values, StableNorm(values));
   };
   ASSERT_TRUE(check(real.gradient).ok()) << check(real.gradient).message();
   EXPECT_EQ(admission.implausible(), 0);
