@@ -3,6 +3,7 @@
 // invalid-action mask, or a tabular policy from `taxi solve --out`. It is scored on the game
 // it was trained on, or in another rain with --rainy. A sampled mean return can be shown
 // beside the exact scores, never instead.
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -150,6 +151,22 @@ void WriteText(const EvalFlags& flags, const ScoredPolicy& scored, const PolicyS
   }
 }
 
+// Issue 11 row 15: a diverged network (its outputs overflow: NaN probabilities) or rewards
+// near the largest double (an infinite optimum) gave "score -nan" and exit 0. The scores
+// are still printed; this says why they mean nothing. Empty when every score is finite.
+std::string NonFiniteScores(const PolicyScores& scores) {
+  auto finite = [](const PolicyScore& score) {
+    return std::isfinite(score.score) && std::isfinite(score.gap);
+  };
+  if (finite(scores.greedy) && (!scores.stochastic || finite(*scores.stochastic))) return "";
+  std::string what =
+      "the exact scores are not finite numbers (greedy score " + ShortNumber(scores.greedy.score);
+  if (scores.stochastic) what += ", stochastic score " + ShortNumber(scores.stochastic->score);
+  return what + ", optimal " + ShortNumber(scores.greedy.optimal_score) +
+         "): the network's weights diverged (its outputs overflow) or the game's rewards are "
+         "too large for its returns to be summed";
+}
+
 }  // namespace
 
 int Eval(int argc, const char* const* argv) {
@@ -189,6 +206,10 @@ int Eval(int argc, const char* const* argv) {
     WriteText(flags, *scored, scores);
   }
   std::cout.flush();
+  if (const std::string error = NonFiniteScores(scores); !error.empty()) {
+    std::cerr << argv[0] << ": error: " << error << "\n";
+    return cli::kExitFailure;
+  }
   return std::cout ? cli::kExitOk : cli::kExitFailure;
 }
 

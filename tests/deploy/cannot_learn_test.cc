@@ -70,6 +70,18 @@ TEST_F(CannotLearnTest, InProcessAHugeLearningRateOrRewardStopsWithExit1AndTheCa
   EXPECT_EQ(JsonField(r.out, "stop_reason"), "cannot-learn") << r.out;
   EXPECT_THAT(r.err, HasSubstr("rewards too large (--step-reward"));
   EXPECT_LT(Lines(r.err), 20) << r.err;
+
+  // taxi eval of what the runs left (weights that overflow; rewards whose optimum is
+  // infinite): not "score -nan" and exit 0 any more, but the scores and an error.
+  for (int run = 0; run < 2; ++run) {
+    const std::string checkpoint =
+        (folder_ / ("run" + std::to_string(run)) / "checkpoint").string();
+    SCOPED_TRACE(checkpoint);
+    const ProgramResult eval =
+        RunProgram({testutil::kTaxiBinary, "eval", "--quiet", "--checkpoint", checkpoint});
+    EXPECT_EQ(eval.exit_code, 1) << eval.out << eval.err;
+    EXPECT_THAT(eval.err, HasSubstr("error: the exact scores are not finite numbers"));
+  }
 }
 
 // Distributed, the worker's every push is refused by the learner: the learner stops after
