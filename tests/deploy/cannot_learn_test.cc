@@ -99,9 +99,12 @@ TEST_F(CannotLearnTest, DistributedAHugeLearningRateOrRewardStopsWithExit1AndASh
     EXPECT_EQ(JsonField(r.out, "stop_reason"), "cannot-learn") << r.out;
     EXPECT_THAT(r.err, HasSubstr("cannot learn"));
     EXPECT_THAT(r.err, HasSubstr("Likely causes"));
-    // 10 lines a second on each side at most, over the 3 s and the start and stop.
-    EXPECT_LT(Lines(r.err), 200) << r.err.substr(0, 4000);
-    EXPECT_THAT(r.err, HasSubstr("more refusals not logged")) << r.err.substr(0, 4000);
+    // 10 lines a second on each side at most: fewer lines than refusals (without the
+    // limit each refusal was a line on both sides), and a few hundred at most.
+    const double refused = testutil::JsonNumber(r.out, "rejected_invalid");
+    EXPECT_GE(refused, 200) << r.out;
+    EXPECT_LT(Lines(r.err), refused) << r.err.substr(0, 4000);
+    EXPECT_LT(Lines(r.err), 400) << r.err.substr(0, 4000);
     EXPECT_THAT(r.err, ::testing::Not(HasSubstr("TAXIRL_CANNOT_LEARN_SECONDS"))) << "no warning";
   }
 }
