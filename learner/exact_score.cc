@@ -103,7 +103,15 @@ ExactScorer::ExactScorer(const GameConfig& config, double gamma)
   constexpr int kMaxSweeps = 1'000'000;
   for (int sweeps = 0; sweeps < kMaxSweeps;) {
     double scale = 1.0;
-    for (double v : values) scale = std::max(scale, std::abs(v));
+    bool finite = true;
+    for (double v : values) {
+      scale = std::max(scale, std::abs(v));
+      finite = finite && std::isfinite(v);
+    }
+    // Rewards near the largest double (issue 11 row 15: --step-reward 1e308) overflow the
+    // values, which then never converge: 1,000,000 sweeps, seconds in which the learner
+    // answered nobody. The scores are not finite either way, and say so.
+    if (!finite) break;
     if (change < kQTolerance * scale) break;
     sweeps += SweepUntilConverged(bellman_, gamma_, kQTolerance * scale, 1000, &values, &scratch,
                                   &change);

@@ -212,6 +212,16 @@ TEST(ExactScorerTest, TimeLimitBoundsTheScoreOfALoopingPolicy) {
   EXPECT_GE(score.score, -500.0);
 }
 
+// Issue 11 row 15: with a step reward of 1e308 the values overflow; value iteration ran
+// to its cap of 1,000,000 sweeps (1.8 s on classic) before saying so.
+TEST(ExactScorerTest, RewardsThatOverflowGiveANonFiniteOptimumAtOnce) {
+  GameConfig config;
+  config.game = Game::kClassic;
+  config.rewards.step = 1e308;
+  const ExactScorer scorer(config);
+  EXPECT_FALSE(std::isfinite(scorer.optimal_score()));
+}
+
 TEST(ExactScorerTest, OptimalQSatisfiesTheBellmanEquation) {
   GameConfig config = Three();
   config.move_success_probability = 0.8;
