@@ -8,20 +8,12 @@
 #include <string_view>
 
 #include "common/config_file.h"
+#include "common/program_variables.h"
 
 extern char** environ;
 
 namespace taxirl::cli {
 namespace {
-
-// Variables of the build and test scripts, not options of any program.
-constexpr std::string_view kNonOptionVariables[] = {
-    "TAXIRL_NATIVE", "TAXIRL_WERROR", "TAXIRL_CONTAINER_TEST", "TAXIRL_IMAGE", "TAXIRL_BASE_IMAGE"};
-
-bool IsNonOptionVariable(const std::string& name) {
-  return std::find(std::begin(kNonOptionVariables), std::end(kNonOptionVariables), name) !=
-         std::end(kNonOptionVariables);
-}
 
 // The value of list option `option`, read from variable `name`, has no empty item.
 Status CheckListItems(const CLI::Option& option, const std::string& name, std::string_view value) {
@@ -78,9 +70,10 @@ Status CheckEnvironment(const CLI::App& app) {
         equals == std::string_view::npos ? std::string_view() : variable.substr(equals + 1);
     const auto option = known.find(name);
     if (option == known.end()) {
-      if (!IsNonOptionVariable(name)) {
+      if (!IsTaxirlVariable(name)) {
         std::cerr << app.get_name() << ": warning: " << PrintableExcerpt(name)
-                  << " is not an option of " << app.get_name() << " (ignored)\n";
+                  << " is not an option of " << app.get_name()
+                  << " nor of any taxirl program (ignored)\n";
       }
       continue;
     }

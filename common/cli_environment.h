@@ -17,10 +17,12 @@ std::string EnvironmentName(const std::string& long_option);
 // Binds every long option of `app` (not --help, not --config) to its variable.
 void BindEnvironment(CLI::App* app);
 
-// Checks the environment against `app`'s bound options before CLI11 reads it: an unknown
-// TAXIRL_* variable is a warning on stderr (a typo would otherwise change nothing,
-// silently); a list option's variable with an empty item (TAXIRL_HIDDEN=,,) is an error,
-// as the same value is on the command line and in a config file.
+// Checks the environment against `app`'s bound options before CLI11 reads it: a TAXIRL_*
+// variable no taxirl program reads is a warning on stderr (a typo would otherwise change
+// nothing, silently); another program's is not (a container's one environment serves the
+// learner and its health check: common/program_variables.h). A list option's variable with
+// an empty item (TAXIRL_HIDDEN=,,) is an error, as the same value is on the command line
+// and in a config file.
 [[nodiscard]] Status CheckEnvironment(const CLI::App& app);
 
 // " (from TAXIRL_GAME=bogus)" when the option `error` names took its value from the
