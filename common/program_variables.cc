@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <string>
 
-#include "common/cli.h"
+#include "common/cli_environment.h"
 
 namespace taxirl {
 namespace {

@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "common/cli.h"
+#include "common/cli_environment.h"
 #include "tests/testing/program.h"
 
 namespace taxirl {
