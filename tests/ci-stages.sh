@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# The CI-only stages of issue 11 (tests/run.sh calls this when CI=true): the whole suite
+# The sanitizer and fuzzing stages of issue 11 (tests/run.sh: tsan and fuzz when CI=true, all
+# three with TAXIRL_SANITIZERS=1): the whole suite
 # under ASan+UBSan, the service tests under TSan (CMakePresets.json), and each libFuzzer
 # target of tests/fuzz for FUZZ_SECONDS (default 45) on its seed corpus. Prints each
 # stage's time, and per fuzz target its executions, executions per second and coverage.

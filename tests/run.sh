@@ -5,7 +5,11 @@
 #   - the portable build (-DTAXIRL_NATIVE=OFF, what the Docker image ships) and the whole
 #     suite again on it, so the native and the portable instruction sets are both tested;
 #   - the real container test (deploy/container-test.sh: Docker image, docker-compose with
-#     scaling), which skips itself with a message where dockerd cannot start.
+#     scaling), which skips itself with a message where dockerd cannot start;
+#   - the service tests under ThreadSanitizer and each libFuzzer target for 45 s
+#     (tests/ci-stages.sh: STAGES="tsan fuzz").
+# TAXIRL_SANITIZERS=1 adds the whole suite under ASan+UBSan, a second full build too slow for
+# the CI budget on two cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -41,10 +45,11 @@ if [ "$full" = 1 ]; then
   stage "container test"
   bash deploy/container-test.sh
 fi
-# The sanitizer and fuzzing stages (issue 11) have not yet passed once on this tree: they run
-# on request until they do.
 if [ "${TAXIRL_SANITIZERS:-0}" = 1 ]; then
-  stage "sanitizers and fuzzing"
+  stage "sanitizers (ASan+UBSan, TSan) and fuzzing"
   bash tests/ci-stages.sh
+elif [ "$full" = 1 ]; then
+  stage "TSan service tests and fuzzing"
+  STAGES="tsan fuzz" bash tests/ci-stages.sh
 fi
 stage "done"
