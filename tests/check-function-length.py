@@ -28,11 +28,7 @@ DEFAULT_LIMIT = 80
 # Functions over the limit that are known and waiting: (file, name) -> the reason, named
 # in the output each time, so the list cannot grow unseen. Remove an entry when its
 # function is split.
-KNOWN_LONG = {
-    ("deploy/cli/status_command.cc", "LearnerStatus"):
-        "the refusal counters took it over while another engineer was changing its file "
-        "(issue 9)",
-}
+KNOWN_LONG = {}
 
 RAW_STRING = re.compile(r'R"([^()\\ ]{0,16})\(')
 KEYWORD_SCOPE = re.compile(r"\b(namespace|class|struct|union|enum|extern)\b")

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "common/cli.h"
 #include "common/curve_setup.h"
@@ -16,6 +17,74 @@
 #include "deploy/cli/commands.h"
 
 namespace taxirl::commands {
+
+namespace {
+
+void PrintJson(const wire::StatsReply& s) {
+  // Before the first exact check score and gap are NaN, which nlohmann writes as null.
+  nlohmann::ordered_json report;
+  report["version"] = s.version();
+  report["workers_alive"] = s.workers_alive();
+  report["env_steps"] = s.env_steps();
+  report["updates"] = s.updates();
+  report["score"] = s.score();
+  report["gap"] = s.gap();
+  report["solved"] = s.solved();
+  report["finished"] = s.finished();
+  report["steps_per_second"] = s.steps_per_second();
+  report["rejected_stale"] = s.rejected_stale();
+  report["rejected_invalid"] = s.rejected_invalid();
+  report["rejected_outlier"] = s.rejected_outlier();
+  report["rejected_implausible"] = s.rejected_implausible();
+  report["malformed_frames"] = s.malformed_frames();
+  report["registrations_refused"] = s.registrations_refused();
+  report["refused_handshakes"] = s.refused_handshakes();
+  report["algorithm"] = s.algorithm();
+  report["game"] = s.game();
+  std::cout << report.dump() << std::endl;
+}
+
+void PrintText(const std::string& endpoint, const wire::StatsReply& s) {
+  std::printf(
+      "learner at %s: %s on %s%s\n  version %llu, %d workers alive, %lld env steps, "
+      "score %.3f (gap %.3f)\n"
+      "  rejected %lld stale, %lld invalid (%lld norm outliers, %lld not of a softmax "
+      "policy); %lld malformed frames\n"
+      "  refused %lld registrations, %lld handshakes\n",
+      endpoint.c_str(), s.algorithm().c_str(), s.game().c_str(), s.finished() ? " (finished)" : "",
+      static_cast<unsigned long long>(s.version()), s.workers_alive(),
+      static_cast<long long>(s.env_steps()), s.score(), s.gap(),
+      static_cast<long long>(s.rejected_stale()), static_cast<long long>(s.rejected_invalid()),
+      static_cast<long long>(s.rejected_outlier()),
+      static_cast<long long>(s.rejected_implausible()),
+      static_cast<long long>(s.malformed_frames()),
+      static_cast<long long>(s.registrations_refused()),
+      static_cast<long long>(s.refused_handshakes()));
+}
+
+// Sends a StatsRequest and waits for the StatsReply until `deadline`: the reply, nothing
+// (no answer in time), or the error that ended the wait.
+Result<std::optional<wire::StatsReply>> AskForStats(
+    ClientTransport* client, std::chrono::steady_clock::time_point deadline) {
+  wire::Envelope envelope;
+  envelope.mutable_stats_request();
+  if (Status sent = client->Send(EncodeEnvelope(&envelope)); !sent.ok()) return sent;
+  while (std::chrono::steady_clock::now() < deadline) {
+    auto frame = client->Receive(std::chrono::duration_cast<std::chrono::milliseconds>(
+        deadline - std::chrono::steady_clock::now()));
+    if (!frame.ok()) return frame.status();
+    if (!frame->has_value()) break;
+    if (!DecodeEnvelope(**frame, &envelope).ok()) continue;
+    if (envelope.has_error()) {
+      return Status::FailedPrecondition("the learner said: " + envelope.error().message());
+    }
+    if (envelope.has_stats_reply()) return std::optional(envelope.stats_reply());
+    // A heartbeat or the like: wait on.
+  }
+  return std::optional<wire::StatsReply>();
+}
+
+}  // namespace
 
 int LearnerStatus(int argc, const char* const* argv) {
   CLI::App app("Ask a running taxi-learner for its stats; exit 0 when it answers.", argv[0]);
@@ -45,71 +114,22 @@ int LearnerStatus(int argc, const char* const* argv) {
     std::cerr << argv[0] << ": " << client.status().message() << "\n";
     return cli::kExitFailure;
   }
-  wire::Envelope envelope;
-  envelope.mutable_stats_request();
-  if (Status sent = (*client)->Send(EncodeEnvelope(&envelope)); !sent.ok()) {
-    std::cerr << argv[0] << ": " << sent.message() << "\n";
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
+  auto stats = AskForStats(client->get(), deadline);
+  if (!stats.ok()) {
+    std::cerr << argv[0] << ": " << stats.status().message() << "\n";
     return cli::kExitFailure;
   }
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
-  while (std::chrono::steady_clock::now() < deadline) {
-    auto frame = (*client)->Receive(std::chrono::duration_cast<std::chrono::milliseconds>(
-        deadline - std::chrono::steady_clock::now()));
-    if (!frame.ok()) {
-      std::cerr << argv[0] << ": " << frame.status().message() << "\n";
-      return cli::kExitFailure;
-    }
-    if (!frame->has_value()) break;
-    if (!DecodeEnvelope(**frame, &envelope).ok()) continue;
-    if (envelope.has_error()) {
-      std::cerr << argv[0] << ": the learner said: " << envelope.error().message() << "\n";
-      return cli::kExitFailure;
-    }
-    if (!envelope.has_stats_reply()) continue;  // a heartbeat or the like
-    const wire::StatsReply& s = envelope.stats_reply();
-    if (json) {
-      // Before the first exact check score and gap are NaN, which nlohmann writes as null.
-      nlohmann::ordered_json report;
-      report["version"] = s.version();
-      report["workers_alive"] = s.workers_alive();
-      report["env_steps"] = s.env_steps();
-      report["updates"] = s.updates();
-      report["score"] = s.score();
-      report["gap"] = s.gap();
-      report["solved"] = s.solved();
-      report["finished"] = s.finished();
-      report["steps_per_second"] = s.steps_per_second();
-      report["rejected_stale"] = s.rejected_stale();
-      report["rejected_invalid"] = s.rejected_invalid();
-      report["rejected_outlier"] = s.rejected_outlier();
-      report["rejected_implausible"] = s.rejected_implausible();
-      report["malformed_frames"] = s.malformed_frames();
-      report["registrations_refused"] = s.registrations_refused();
-      report["refused_handshakes"] = s.refused_handshakes();
-      report["algorithm"] = s.algorithm();
-      report["game"] = s.game();
-      std::cout << report.dump() << std::endl;
-    } else {
-      std::printf(
-          "learner at %s: %s on %s%s\n  version %llu, %d workers alive, %lld env steps, "
-          "score %.3f (gap %.3f)\n"
-          "  rejected %lld stale, %lld invalid (%lld norm outliers, %lld not of a softmax "
-          "policy); %lld malformed frames\n"
-          "  refused %lld registrations, %lld handshakes\n",
-          endpoint.c_str(), s.algorithm().c_str(), s.game().c_str(),
-          s.finished() ? " (finished)" : "", static_cast<unsigned long long>(s.version()),
-          s.workers_alive(), static_cast<long long>(s.env_steps()), s.score(), s.gap(),
-          static_cast<long long>(s.rejected_stale()), static_cast<long long>(s.rejected_invalid()),
-          static_cast<long long>(s.rejected_outlier()),
-          static_cast<long long>(s.rejected_implausible()),
-          static_cast<long long>(s.malformed_frames()),
-          static_cast<long long>(s.registrations_refused()),
-          static_cast<long long>(s.refused_handshakes()));
-    }
-    return cli::kExitOk;
+  if (!stats->has_value()) {
+    std::cerr << argv[0] << ": no answer from " << endpoint << " within " << timeout_ms << " ms\n";
+    return cli::kExitFailure;
   }
-  std::cerr << argv[0] << ": no answer from " << endpoint << " within " << timeout_ms << " ms\n";
-  return cli::kExitFailure;
+  if (json) {
+    PrintJson(**stats);
+  } else {
+    PrintText(endpoint, **stats);
+  }
+  return cli::kExitOk;
 }
 
 }  // namespace taxirl::commands
