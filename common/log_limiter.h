@@ -9,7 +9,6 @@
 
 #include <chrono>
 #include <cstdint>
-#include <optional>
 
 namespace taxirl {
 
@@ -24,7 +23,8 @@ class LogLimiter {
   // left out since the last one logged (and that count starts again); otherwise the line
   // is counted as left out.
   bool Allow(Clock::time_point now, int64_t* suppressed) {
-    if (!period_start_ || now - *period_start_ >= period_) {
+    if (!started_ || now - period_start_ >= period_) {
+      started_ = true;
       period_start_ = now;
       logged_in_period_ = 0;
     }
@@ -41,7 +41,10 @@ class LogLimiter {
  private:
   Clock::duration period_;
   int burst_;
-  std::optional<Clock::time_point> period_start_;
+  // A flag, not std::optional: GCC 12 takes an optional time_point read after the check for
+  // "maybe uninitialized" in the portable build (-Werror).
+  bool started_ = false;
+  Clock::time_point period_start_{};
   int logged_in_period_ = 0;
   int64_t suppressed_ = 0;
 };
