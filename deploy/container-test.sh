@@ -206,8 +206,10 @@ step compose-down 120 "${compose[@]}" down -v -t 10
 use_env TAXIRL_GAME=chess
 step compose-up-bad 120 "${compose[@]}" up -d --no-build learner
 learner=$(timeout 60 "${compose[@]}" ps -q learner)
-wait_for "the learner with a bad option to stop" 60 sh -c \
-  "[ \"\$(docker inspect -f '{{.State.Status}} {{.RestartCount}}' $learner)\" != 'running 0' ]"
+# restart: on-failure:5 retries it; once it has stopped for good its exit status is the
+# program's (while it is running again after a retry, docker reports 0).
+wait_for "the learner with a bad option to stop retrying" 90 sh -c \
+  "[ \"\$(docker inspect -f '{{.State.Status}}' $learner)\" = exited ]"
 exit_code=$(docker inspect -f '{{.State.ExitCode}}' "$learner")
 learner_logs > "$work/bad.log"
 [ "$exit_code" = 2 ] || fail "TAXIRL_GAME=chess: exit status $exit_code, wanted 2"
