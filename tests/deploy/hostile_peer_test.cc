@@ -17,6 +17,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <optional>
 #include <regex>
 #include <string>
@@ -176,6 +177,19 @@ class HostilePeerProcessTest : public ::testing::Test {
     return std::nullopt;
   }
 
+  // Polls the stats until `done` holds for them or `limit` passes, heartbeating as "hostile"
+  // so that the client stays registered meanwhile; *stats is the last answer.
+  bool StatsUntil(HostileClient* client, const std::function<bool(const wire::StatsReply&)>& done,
+                  seconds limit, std::optional<wire::StatsReply>* stats) {
+    return WaitFor(
+        [&] {
+          client->Send(HostileClient::Heartbeat("hostile"));
+          *stats = Stats(client);
+          return *stats && done(**stats);
+        },
+        limit);
+  }
+
   std::filesystem::path folder_;
   std::vector<std::unique_ptr<BackgroundProcess>> processes_;
 };
@@ -197,13 +211,9 @@ TEST_F(HostilePeerProcessTest,
 
   // The real worker has trained a little: the learner knows what its gradients look like.
   std::optional<wire::StatsReply> stats;
-  ASSERT_TRUE(WaitFor(
-      [&] {
-        hostile.Send(HostileClient::Heartbeat("hostile"));  // stays registered meanwhile
-        stats = Stats(&hostile);
-        return stats && stats->updates() >= kRealUpdatesFirst;
-      },
-      seconds(60)));
+  ASSERT_TRUE(StatsUntil(
+      &hostile, [&](const wire::StatsReply& s) { return s.updates() >= kRealUpdatesFirst; },
+      seconds(60), &stats));
 
   // Row 10: the real worker's id, from this connection, every 2 ms.
   int busy = 0;
@@ -260,13 +270,8 @@ TEST_F(HostilePeerProcessTest,
   // The real worker trains to solved next to all that. The run has no step limit and does
   // not stop when solved, so that every attack above came while it trained; once the exact
   // check says solved it is interrupted, and reports.
-  ASSERT_TRUE(WaitFor(
-      [&] {
-        hostile.Send(HostileClient::Heartbeat("hostile"));
-        stats = Stats(&hostile);
-        return stats && stats->solved();
-      },
-      seconds(180)))
+  ASSERT_TRUE(StatsUntil(
+      &hostile, [&](const wire::StatsReply& s) { return s.solved(); }, seconds(180), &stats))
       << learner->Stderr();
   learner->Signal(SIGINT);
   ASSERT_TRUE(learner->ExitsCleanly(seconds(60))) << learner->Stderr();
@@ -320,13 +325,8 @@ TEST_F(HostilePeerProcessTest, AFloodOfAllOnesGradientsIsRefusedAndTheSolvedMode
   BackgroundProcess* worker = Start({kWorker, "--connect", endpoint, "--seed", "1", "--id",
                                      "worker-1", "--quiet", "--json", "--give-up-after", "30"});
   std::optional<wire::StatsReply> stats;
-  ASSERT_TRUE(WaitFor(
-      [&] {
-        hostile.Send(HostileClient::Heartbeat("hostile"));
-        stats = Stats(&hostile);
-        return stats && stats->solved();
-      },
-      seconds(180)))
+  ASSERT_TRUE(StatsUntil(
+      &hostile, [&](const wire::StatsReply& s) { return s.solved(); }, seconds(180), &stats))
       << learner->Stderr();
   const double solved_score = stats->score();
 
@@ -350,13 +350,9 @@ TEST_F(HostilePeerProcessTest, AFloodOfAllOnesGradientsIsRefusedAndTheSolvedMode
 
   // The model is still solved at the next exact check after the flood, the run training on.
   const int64_t checks_after_flood = stats->evaluations();
-  ASSERT_TRUE(WaitFor(
-      [&] {
-        hostile.Send(HostileClient::Heartbeat("hostile"));
-        stats = Stats(&hostile);
-        return stats && stats->evaluations() > checks_after_flood;
-      },
-      seconds(60)))
+  ASSERT_TRUE(StatsUntil(
+      &hostile, [&](const wire::StatsReply& s) { return s.evaluations() > checks_after_flood; },
+      seconds(60), &stats))
       << learner->Stderr();
   EXPECT_TRUE(stats->solved()) << "score " << stats->score() << ", solved at " << solved_score;
   EXPECT_FALSE(stats->finished());
