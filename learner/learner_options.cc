@@ -33,6 +33,10 @@ Status LearnerOptions::Validate() const {
     return Status::InvalidArgument("cannot-learn-seconds: required in (0, 1e6], got " +
                                    std::to_string(cannot_learn_seconds));
   }
+  if (!(max_check_share >= 0 && max_check_share <= 1)) {
+    return Status::InvalidArgument("max-check-share: required in [0, 1], got " +
+                                   std::to_string(max_check_share));
+  }
   if (curve_key.empty() != curve_allowed.empty()) {
     return Status::InvalidArgument(
         "curve-key and curve-allowed: required both (CURVE on) or neither, got only one");

@@ -52,6 +52,11 @@ struct LearnerOptions {
   // row were refused). Long enough that one hostile peer cannot cause it while real
   // workers' gradients get through; > 0.
   double cannot_learn_seconds = 30.0;
+  // The exact checks may take at most this share of the learner's time (beyond a first
+  // 20 ms): when pushes come faster than checks can follow, more updates pass between
+  // checks. 0: a check every eval_interval updates however long it takes (tests that
+  // count checks); at most 1.
+  double max_check_share = 0.1;
 
   Status Validate() const;
 };

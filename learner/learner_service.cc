@@ -60,10 +60,6 @@ std::string ClaimedWorkerId(const wire::Envelope& envelope) {
   }
 }
 
-// The exact checks may take at most this share of the learner's time: when pushes come
-// faster than checks can follow, more updates pass between checks.
-constexpr double kMaxCheckShare = 0.1;
-
 }  // namespace
 
 LearnerService::LearnerService(const TrainOptions& options, const LearnerOptions& learner,
@@ -100,7 +96,7 @@ Result<std::unique_ptr<LearnerService>> LearnerService::Create(
       .checkpoint_interval_seconds = learner.checkpoint_interval_seconds,
       .progress_seconds = learner.progress_seconds,
       .updates_per_check = std::max(1, options.eval_interval / rollouts),
-      .max_check_share = kMaxCheckShare,
+      .max_check_share = learner.max_check_share,
       .description = {.program = "taxi-learner",
                       .mode = "distributed",
                       .launched_workers = learner.launched_workers},

@@ -480,6 +480,9 @@ TEST_F(LearnerServiceTest, CheckpointOnFinishAndResumeRestoreTheRun) {
   learner.drain = milliseconds(0);
   learner.run_dir = (folder / "run").string();
   learner.resume = true;  // no file yet: a fresh start
+  // A check after every update, however slow (a sanitizer build makes checks slow enough
+  // for the time budget to skip one).
+  learner.max_check_share = 0;
   Start(options, learner);
   auto client = network_.Connect();
   Register(client.get(), "w1");
