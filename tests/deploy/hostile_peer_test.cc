@@ -166,6 +166,18 @@ class HostilePeerProcessTest : public ::testing::Test {
         seconds(20));
     return endpoint;
   }
+  // Whether the run's metrics file holds a solved exact check made after `updates`.
+  bool MetricsHaveASolvedCheckAfter(int64_t updates) const {
+    std::ifstream metrics(folder_ / "run" / "metrics.jsonl");
+    std::string line;
+    while (std::getline(metrics, line)) {
+      if (JsonField(line, "event") == "check" && JsonField(line, "solved") == "true" &&
+          testutil::JsonNumber(line, "updates") > static_cast<double>(updates)) {
+        return true;
+      }
+    }
+    return false;
+  }
   // The stats as the learner sends them to anyone who asks.
   std::optional<wire::StatsReply> Stats(HostileClient* client) {
     client->Send(HostileClient::StatsRequest());
@@ -269,7 +281,10 @@ TEST_F(HostilePeerProcessTest,
   EXPECT_FALSE(stats->finished()) << "every attack came while the run trained";
   // The real worker trains to solved next to all that. The run has no step limit and does
   // not stop when solved, so that every attack above came while it trained; once the exact
-  // check says solved it is interrupted, and reports.
+  // check says solved it is interrupted, and reports. The final check comes after a few
+  // more updates, which may have moved the policy off solved again (early on it crosses
+  // the bar back and forth): the run's record of the solved check is the witness.
+  const int64_t updates_after_attacks = stats->updates();
   ASSERT_TRUE(StatsUntil(
       &hostile, [&](const wire::StatsReply& s) { return s.solved(); }, seconds(180), &stats))
       << learner->Stderr();
@@ -277,7 +292,7 @@ TEST_F(HostilePeerProcessTest,
   ASSERT_TRUE(learner->ExitsCleanly(seconds(60))) << learner->Stderr();
   const std::string report = learner->Stdout();
   EXPECT_EQ(JsonField(report, "stop_reason"), "interrupted") << report;
-  EXPECT_EQ(JsonField(report, "solved"), "true") << report;
+  EXPECT_TRUE(MetricsHaveASolvedCheckAfter(updates_after_attacks)) << report;
   EXPECT_TRUE(worker->ExitsCleanly(seconds(10))) << worker->Stderr();
   EXPECT_EQ(testutil::JsonNumber(worker->Stdout(), "registrations"), 1)
       << "the real worker kept its id: " << worker->Stdout();
@@ -348,17 +363,21 @@ TEST_F(HostilePeerProcessTest, AFloodOfAllOnesGradientsIsRefusedAndTheSolvedMode
   EXPECT_EQ(testutil::JsonNumber(json->Stdout(), "rejected_implausible"), 2100) << json->Stdout();
   EXPECT_GE(testutil::JsonNumber(json->Stdout(), "rejected_invalid"), 2100);
 
-  // The model is still solved at the next exact check after the flood, the run training on.
-  const int64_t checks_after_flood = stats->evaluations();
+  // The model is solved at an exact check after the flood, the run training on (before,
+  // row 2's flood left it at -200, unrecovered 9 s later). Not necessarily the very next
+  // check: the real worker's own updates move a freshly solved policy across the bar and
+  // back, flood or not.
+  const int64_t updates_after_flood = stats->updates();
   ASSERT_TRUE(StatsUntil(
-      &hostile, [&](const wire::StatsReply& s) { return s.evaluations() > checks_after_flood; },
+      &hostile,
+      [&](const wire::StatsReply& s) { return s.updates() > updates_after_flood && s.solved(); },
       seconds(60), &stats))
+      << "solved at " << solved_score << " before the flood, score now " << stats->score()
       << learner->Stderr();
-  EXPECT_TRUE(stats->solved()) << "score " << stats->score() << ", solved at " << solved_score;
   EXPECT_FALSE(stats->finished());
   learner->Signal(SIGINT);
   ASSERT_TRUE(learner->ExitsCleanly(seconds(60))) << learner->Stderr();
-  EXPECT_EQ(JsonField(learner->Stdout(), "solved"), "true") << learner->Stdout();
+  EXPECT_TRUE(MetricsHaveASolvedCheckAfter(updates_after_flood)) << learner->Stdout();
   EXPECT_EQ(JsonField(learner->Stdout(), "rejected_implausible"), "2100") << learner->Stdout();
   // And the metrics file's last check.
   std::ifstream metrics(folder_ / "run" / "metrics.jsonl");

@@ -817,6 +817,9 @@ TEST(Dockerfile, RuntimeStageInstallsEveryLibraryTheProgramsLink) {
       ASSERT_EQ(owner.exit_code, 0) << "no Debian package owns " << path;
       const std::string package = owner.out.substr(0, owner.out.find_first_of(":,"));
       if (in_base.count(package)) continue;
+      // A sanitizer build (the asan-ubsan and tsan presets) links the sanitizer's runtime;
+      // the image is built from a release build, which does not.
+      if (std::regex_match(package, std::regex("lib(a|ub|t|l)san[0-9]+"))) continue;
       EXPECT_TRUE(installed.count(package))
           << library << " comes from " << package << ", which the runtime stage does not install";
     }
