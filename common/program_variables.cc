@@ -118,10 +118,10 @@ constexpr std::string_view kOptionNames[] = {
 // (deploy/.env.example: a host port, the workers' values where the learner has an option
 // of the same name).
 constexpr std::string_view kScriptVariables[] = {
-    "TAXIRL_NATIVE",          "TAXIRL_WERROR",           "TAXIRL_DEPS",       "TAXIRL_FULL_TEST",
-    "TAXIRL_SANITIZERS",      "TAXIRL_CONTAINER_TEST",   "TAXIRL_IMAGE",      "TAXIRL_BASE_IMAGE",
-    "TAXIRL_HTTP_HOST_PORT",  "TAXIRL_WORKER_CURVE_KEY", "TAXIRL_WORKER_CPU", "TAXIRL_WORKER_JSON",
-    "TAXIRL_WORKER_LOG_LEVEL"};
+    "TAXIRL_NATIVE",     "TAXIRL_WERROR",         "TAXIRL_DEPS",
+    "TAXIRL_FULL_TEST",  "TAXIRL_CONTAINER_TEST", "TAXIRL_IMAGE",
+    "TAXIRL_BASE_IMAGE", "TAXIRL_HTTP_HOST_PORT", "TAXIRL_WORKER_CURVE_KEY",
+    "TAXIRL_WORKER_CPU", "TAXIRL_WORKER_JSON",    "TAXIRL_WORKER_LOG_LEVEL"};
 
 }  // namespace
 

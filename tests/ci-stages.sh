@@ -1,10 +1,9 @@
 #!/usr/bin/env bash
-# The sanitizer and fuzzing stages of issue 11 (tests/run.sh runs tsan and fuzz when CI=true,
-# all three with TAXIRL_SANITIZERS=1): the whole suite under ASan+UBSan, the service tests
-# under TSan (CMakePresets.json), and each libFuzzer
-# target of tests/fuzz for FUZZ_SECONDS (default 45) on its seed corpus. Prints each
-# stage's time, and per fuzz target its executions, executions per second and coverage.
-# STAGES="asan tsan fuzz" (default: all) picks stages.
+# The sanitizer and fuzzing stages of issue 11, which tests/run.sh runs when CI=true: the
+# whole suite under ASan+UBSan, the service tests under TSan (CMakePresets.json), and each
+# libFuzzer target of tests/fuzz for FUZZ_SECONDS (default 45) on its seed corpus. Prints
+# each stage's time, and per fuzz target its executions, executions per second and
+# coverage. STAGES="asan tsan fuzz" (default: all) picks stages.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 

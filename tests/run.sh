@@ -6,10 +6,8 @@
 #     suite again on it, so the native and the portable instruction sets are both tested;
 #   - the real container test (deploy/container-test.sh: Docker image, docker-compose with
 #     scaling), which skips itself with a message where dockerd cannot start;
-#   - the service tests under ThreadSanitizer and each libFuzzer target for 45 s
-#     (tests/ci-stages.sh: STAGES="tsan fuzz").
-# TAXIRL_SANITIZERS=1 adds the whole suite under ASan+UBSan, a second full build too slow for
-# the CI budget on two cores.
+#   - the service tests under ThreadSanitizer, each libFuzzer target for 45 s and the whole
+#     suite under AddressSanitizer + UndefinedBehaviorSanitizer (tests/ci-stages.sh).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -46,11 +44,8 @@ if [ "$full" = 1 ]; then
   stage "container test"
   bash deploy/container-test.sh
 fi
-if [ "${TAXIRL_SANITIZERS:-0}" = 1 ]; then
-  stage "sanitizers (ASan+UBSan, TSan) and fuzzing"
-  bash tests/ci-stages.sh
-elif [ "$full" = 1 ]; then
-  stage "TSan service tests and fuzzing"
-  STAGES="tsan fuzz" bash tests/ci-stages.sh
+if [ "$full" = 1 ]; then
+  stage "TSan service tests, fuzzing, the whole suite under ASan+UBSan"
+  STAGES="tsan fuzz asan" bash tests/ci-stages.sh
 fi
 stage "done"
