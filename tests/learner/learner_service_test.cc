@@ -6,6 +6,7 @@
 
 #include "learner/learner_service.h"
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -13,6 +14,8 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
+#include <sstream>
 #include <utility>
 #include <vector>
 
@@ -25,6 +28,8 @@ namespace taxirl {
 namespace {
 
 using std::chrono::milliseconds;
+using ::testing::HasSubstr;
+using ::testing::Not;
 constexpr milliseconds kDeadline{3000};
 
 TrainOptions SmallClassic() {
@@ -711,6 +716,24 @@ TEST_F(LearnerServiceTest, ReportHasTheSpecKeys) {
     EXPECT_TRUE(report.contains(key)) << key;
   }
   EXPECT_TRUE(report["score"].is_null()) << "no exact check has run yet";
+}
+
+TEST(TrainingReportTest, OverflowedScoresAreWrittenShortAndNeverAsNan) {
+  // A step reward of 1e308 (issue 11 row 15): the score overflows, the gap is inf - inf.
+  TrainingStats stats;
+  stats.evaluations = 1;
+  stats.score.score = std::numeric_limits<double>::infinity();
+  stats.score.optimal_score = std::numeric_limits<double>::infinity();
+  stats.score.gap = std::numeric_limits<double>::quiet_NaN();
+  stats.steps_per_second = 1e308;
+  const std::string line = ProgressLine(stats);
+  EXPECT_THAT(line, HasSubstr("score inf | gap undefined")) << line;
+  EXPECT_THAT(line, HasSubstr("1e+308 steps/s")) << line;
+  EXPECT_THAT(line, Not(HasSubstr("nan"))) << line;
+  std::ostringstream text;
+  WriteReport(TrainOptions{}, RunDescription{}, stats, ReportFormat::kText, text);
+  EXPECT_THAT(text.str(), Not(HasSubstr("nan"))) << text.str();
+  EXPECT_LT(text.str().size(), 2000u) << text.str();
 }
 
 // --- Hostile peers (issue 11): each attack next to a real worker, through the fake network.
