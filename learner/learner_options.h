@@ -41,7 +41,8 @@ struct LearnerOptions {
   double progress_seconds = 1.0;
   // a2c: how long a synchronous step waits for the live workers' gradients after the
   // first one came; a worker that has not pushed by then is left out of that step (and
-  // counted), so one silent or slow peer cannot freeze the updates.
+  // counted) and is not waited for again until it pushes, so one silent or slow peer can
+  // neither freeze nor slow the updates.
   std::chrono::milliseconds a2c_step_deadline{1000};
   // The most workers registered at once; a registration beyond it is refused (a peer
   // cannot grow the worker table without bound: issue 11 row 8). 1 to kMaxWorkersLimit.

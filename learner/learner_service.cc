@@ -380,6 +380,9 @@ void LearnerService::HandleA2cGradient(const wire::GradientPush& push, double gr
     return;
   }
   a2c_step_.Add(push.worker_id(), update_, static_cast<int64_t>(push.version()), Clock::now());
+  if (auto worker = workers_.find(push.worker_id()); worker != workers_.end()) {
+    worker->second.a2c_excused = false;
+  }
   a2c_answers_[push.worker_id()] = std::move(answer);
   MaybeStepA2c();
 }
@@ -387,10 +390,13 @@ void LearnerService::HandleA2cGradient(const wire::GradientPush& push, double gr
 void LearnerService::MaybeStepA2c() {
   if (a2c_step_.empty()) return;
   int missing = 0;
-  for (const auto& [id, worker] : workers_) missing += a2c_step_.Has(id) ? 0 : 1;
-  // The step waits for every live worker, up to its deadline.
+  for (const auto& [id, worker] : workers_) {
+    missing += (a2c_step_.Has(id) || worker.a2c_excused) ? 0 : 1;
+  }
+  // The step waits for every live worker that has not been excused, up to its deadline.
   if (missing > 0 && !a2c_step_.DeadlinePassed(Clock::now())) return;
   if (missing > 0) {
+    for (auto& [id, worker] : workers_) worker.a2c_excused |= !a2c_step_.Has(id);
     std::lock_guard<std::mutex> lock(stats_mutex_);
     a2c_left_out_ += missing;
   }

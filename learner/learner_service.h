@@ -10,7 +10,8 @@
 //   - GradientPush -> Ack, followed in the same message by a WeightsReply when the
 //     worker's copy (the push's held_version) is more than max_weights_lag versions old. a3c and
 //     vpg apply each accepted gradient at once; a2c collects one gradient from every live worker
-//     (or those that came before the step's deadline), then applies their mean and answers them all
+//     (or those that came before the step's deadline; one left out is not waited for again
+//     until it pushes), then applies their mean and answers them all
 //     (learner/a2c_step.h). Before any of a push is used, its counters and its gradient
 //     pass PushAdmission (learner/push_admission.h: counters the rollouts can hold, a finite
 //     norm not far above the recent ones, a policy head whose actions' gradients sum to
@@ -137,6 +138,10 @@ class LearnerService {
     int64_t env_steps_published = 0;  // env_steps at the last PublishWorkers
     // With CURVE, the client key that registered this id: the only one that may use it.
     std::string key = {};
+    // a2c: left out of a step by its deadline; not waited for again until it pushes (a
+    // peer that registers and only heartbeats costs the run one deadline, not one each
+    // step: issue 11 row 9).
+    bool a2c_excused = false;
   };
   // A push handled in this batch, answered once the batch is done.
   struct Answer {

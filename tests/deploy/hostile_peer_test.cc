@@ -33,6 +33,8 @@
 namespace taxirl {
 namespace {
 
+using ::testing::HasSubstr;
+using ::testing::Not;
 using Clock = std::chrono::steady_clock;
 using std::chrono::milliseconds;
 using std::chrono::seconds;
@@ -147,10 +149,26 @@ class HostilePeerProcessTest : public ::testing::Test {
   }
   // Starts a learner of the classic game that neither stops at a step limit nor when
   // solved (every attack then comes while it trains); its endpoint, "" on failure.
-  std::string StartLearner(BackgroundProcess** learner) {
-    *learner = Start({kLearner, "--bind", "tcp://127.0.0.1:*", "--quiet", "--json",
-                      "--progress-interval", "0", "--game", "classic", "--seed", "1", "--max-steps",
-                      "0", "--stop-when-solved", "no", "--run-dir", (folder_ / "run").string()});
+  std::string StartLearner(BackgroundProcess** learner, const std::vector<std::string>& more = {}) {
+    std::vector<std::string> argv = {kLearner,
+                                     "--bind",
+                                     "tcp://127.0.0.1:*",
+                                     "--quiet",
+                                     "--json",
+                                     "--progress-interval",
+                                     "0",
+                                     "--game",
+                                     "classic",
+                                     "--seed",
+                                     "1",
+                                     "--max-steps",
+                                     "0",
+                                     "--stop-when-solved",
+                                     "no",
+                                     "--run-dir",
+                                     (folder_ / "run").string()};
+    argv.insert(argv.end(), more.begin(), more.end());
+    *learner = Start(argv);
     std::string endpoint;
     WaitFor(
         [&] {
@@ -356,8 +374,8 @@ TEST_F(HostilePeerProcessTest, AFloodOfAllOnesGradientsIsRefusedAndTheSolvedMode
   // The health check shows it, as text and as JSON.
   BackgroundProcess* status = Start({kTaxi, "status", "--quiet", "--connect", endpoint});
   ASSERT_TRUE(status->ExitsCleanly(seconds(30))) << status->Stderr();
-  EXPECT_THAT(status->Stdout(), ::testing::HasSubstr("2100 not of a softmax policy"));
-  EXPECT_THAT(status->Stdout(), ::testing::HasSubstr("0 norm outliers"));
+  EXPECT_THAT(status->Stdout(), HasSubstr("2100 not of a softmax policy"));
+  EXPECT_THAT(status->Stdout(), HasSubstr("0 norm outliers"));
   BackgroundProcess* json = Start({kTaxi, "status", "--quiet", "--json", "--connect", endpoint});
   ASSERT_TRUE(json->ExitsCleanly(seconds(30))) << json->Stderr();
   EXPECT_EQ(testutil::JsonNumber(json->Stdout(), "rejected_implausible"), 2100) << json->Stdout();
@@ -398,6 +416,123 @@ TEST_F(HostilePeerProcessTest, AFloodOfAllOnesGradientsIsRefusedAndTheSolvedMode
   EXPECT_TRUE(worker->ExitsCleanly(seconds(10))) << worker->Stderr();
   EXPECT_EQ(testutil::JsonNumber(worker->Stdout(), "rejected_other"), 0)
       << "every real gradient passed: " << worker->Stdout();
+}
+
+// Row 4: two stale pushes claiming an episode return of 1e308 had their counters added
+// before the stale check, and every later checkpoint failed ("counters ... inf"). Row 8:
+// 20,000 registrations of new ids grew the worker table without bound and slowed the real
+// worker 6.3x. Both fail now, next to a real worker that trains to solved.
+TEST_F(HostilePeerProcessTest, StaleHugeReturnsAndARegistrationFloodFailAndTheRealWorkerSolves) {
+  BackgroundProcess* learner = nullptr;
+  const std::string endpoint = StartLearner(&learner);
+  ASSERT_FALSE(endpoint.empty()) << learner->Stderr();
+  BackgroundProcess* worker = Start({kWorker, "--connect", endpoint, "--seed", "1", "--id",
+                                     "worker-1", "--quiet", "--json", "--give-up-after", "30"});
+  HostileClient hostile(endpoint);
+  hostile.Send(HostileClient::Register("hostile"));
+  std::optional<wire::Envelope> reply = hostile.Next();
+  ASSERT_TRUE(reply && reply->has_register_reply());
+  const int64_t num_parameters = reply->register_reply().shape().num_parameters();
+
+  // Row 4, once the learner is well past max_staleness (16) versions; then the same claim
+  // from the current version.
+  std::optional<wire::StatsReply> stats;
+  ASSERT_TRUE(StatsUntil(
+      &hostile, [&](const wire::StatsReply& s) { return s.version() > 40; }, seconds(60), &stats))
+      << learner->Stderr();
+  for (uint64_t version : {uint64_t{0}, uint64_t{1}, stats->version()}) {
+    wire::Envelope push = HostileClient::Push("hostile", version, num_parameters, 0.0f, 20);
+    push.mutable_gradient_push()->mutable_counters()->set_episodes(1);
+    push.mutable_gradient_push()->mutable_counters()->set_sum_of_returns(1e308);
+    hostile.Send(push);
+    std::optional<wire::Ack> ack = hostile.NextAck();
+    ASSERT_TRUE(ack) << "no answer to the push from version " << version;
+    EXPECT_EQ(ack->verdict(), wire::Ack::VERDICT_INVALID) << ack->reason();
+    EXPECT_NE(ack->reason().find("sum of returns"), std::string::npos) << ack->reason();
+  }
+
+  // Row 8: 2,000 registrations of new ids, all sent before any answer is read.
+  constexpr int kFakes = 2000;
+  for (int i = 0; i < kFakes; ++i) {
+    hostile.Send(HostileClient::Register("fake-" + std::to_string(i)));
+  }
+  int accepted = 0, refused = 0;
+  for (int i = 0; i < kFakes; ++i) {
+    reply = hostile.Next();
+    ASSERT_TRUE(reply) << "no answer to registration " << i;
+    if (reply->has_register_reply()) {
+      ++accepted;
+    } else if (reply->has_error() && reply->error().code() == wire::Error::ERROR_BUSY) {
+      ++refused;
+    } else {
+      ADD_FAILURE() << "registration " << i << " answered with " << reply->DebugString();
+    }
+  }
+  // --max-workers 64 by default, the real worker and "hostile" among them.
+  EXPECT_LE(accepted, 62);
+  EXPECT_EQ(accepted + refused, kFakes);
+  stats = Stats(&hostile);
+  ASSERT_TRUE(stats);
+  EXPECT_LE(stats->workers_alive(), 64);
+  EXPECT_GE(stats->registrations_refused(), kFakes - 62);
+
+  const int64_t updates_after_attacks = stats->updates();
+  ASSERT_TRUE(StatsUntil(
+      &hostile, [&](const wire::StatsReply& s) { return s.solved(); }, seconds(180), &stats))
+      << learner->Stderr();
+  learner->Signal(SIGINT);
+  ASSERT_TRUE(learner->ExitsCleanly(seconds(60))) << learner->Stderr();
+  const std::string report = learner->Stdout();
+  EXPECT_TRUE(MetricsHaveASolvedCheckAfter(updates_after_attacks)) << report;
+  // Every checkpoint was written, and the last one loads.
+  const std::string log = learner->Stderr();
+  EXPECT_THAT(log, Not(HasSubstr("checkpoint:"))) << log;
+  const std::string checkpoint = JsonField(report, "checkpoint");
+  ASSERT_FALSE(checkpoint.empty()) << report;
+  BackgroundProcess* eval = Start({kTaxi, "eval", "--quiet", "--checkpoint", checkpoint});
+  EXPECT_TRUE(eval->ExitsCleanly(seconds(60))) << eval->Stderr();
+  // Refusals are logged rate-limited: not 1,938 lines.
+  int refusal_lines = 0;
+  for (size_t at = log.find("registration refused"); at != std::string::npos;
+       at = log.find("registration refused", at + 1)) {
+    ++refusal_lines;
+  }
+  EXPECT_GE(refusal_lines, 1) << log;
+  EXPECT_LT(refusal_lines, 500) << "rate-limited";
+  EXPECT_TRUE(worker->ExitsCleanly(seconds(10))) << worker->Stderr();
+}
+
+// Row 9: an a2c run joined by a peer that registers and only heartbeats waited for it at
+// every synchronous step: the updates froze, then, with the step's deadline, crawled at one
+// a deadline. The peer is now left out once, and not waited for again until it pushes.
+TEST_F(HostilePeerProcessTest, AnA2cPeerThatOnlyHeartbeatsIsWaitedForOnceNotAtEveryStep) {
+  BackgroundProcess* learner = nullptr;
+  // At one update per deadline, the 200 updates below would take 400 s.
+  const std::string endpoint =
+      StartLearner(&learner, {"--algo", "a2c", "--a2c-deadline-ms", "2000"});
+  ASSERT_FALSE(endpoint.empty()) << learner->Stderr();
+  HostileClient lurker(endpoint);
+  lurker.Send(HostileClient::Register("lurker"));
+  std::optional<wire::Envelope> reply = lurker.Next();
+  ASSERT_TRUE(reply && reply->has_register_reply());
+  BackgroundProcess* worker = Start({kWorker, "--connect", endpoint, "--seed", "1", "--id",
+                                     "worker-1", "--quiet", "--json", "--give-up-after", "30"});
+  // The lurker stays alive (liveness: 4 heartbeats of 250 ms) and never pushes.
+  std::optional<wire::StatsReply> stats;
+  const auto deadline = Clock::now() + seconds(60);
+  while (Clock::now() < deadline) {
+    lurker.Send(HostileClient::Heartbeat("lurker"));
+    stats = Stats(&lurker);
+    ASSERT_TRUE(stats);
+    if (stats->updates() >= 200) break;
+    std::this_thread::sleep_for(milliseconds(100));  // the lurker's heartbeat pace
+  }
+  EXPECT_GE(stats->updates(), 200) << learner->Stderr();
+  EXPECT_EQ(stats->workers_alive(), 2) << "the lurker was alive all along";
+  learner->Signal(SIGINT);
+  ASSERT_TRUE(learner->ExitsCleanly(seconds(60))) << learner->Stderr();
+  EXPECT_THAT(learner->Stderr(), HasSubstr("1 workers left out of a2c steps"));
+  EXPECT_TRUE(worker->ExitsCleanly(seconds(10))) << worker->Stderr();
 }
 
 }  // namespace

@@ -705,6 +705,38 @@ TEST_F(LearnerServiceTest, A2cStepLeavesOutALiveWorkerThatMissesTheDeadline) {
             kSamePathTolerance);
 }
 
+TEST_F(LearnerServiceTest, A2cWorkerLeftOutIsNotWaitedForAgainUntilItPushes) {
+  TrainOptions options = SmallClassic();
+  options.algorithm = Algorithm::kA2c;
+  LearnerOptions learner;
+  // Long enough that no step below can reach it within one Serve() call.
+  learner.a2c_step_deadline = milliseconds(500);
+  learner.heartbeat_liveness = 1000;  // b stays alive for the whole test
+  Start(options, learner);
+  auto a = network_.Connect();
+  auto b = network_.Connect();
+  Register(a.get(), "a");
+  Register(b.get(), "b");
+  // Step 1 waits the deadline for b, then leaves it out.
+  Send(a.get(), Push("a", 0, GradientNumber(0)));
+  auto ack = Next(a.get());
+  ASSERT_TRUE(ack && ack->has_ack());
+  EXPECT_EQ(service_->stats().version, 1);
+  // Step 2 does not wait for b again: the one Serve() that takes a's push applies it.
+  Send(a.get(), Push("a", 1, GradientNumber(1)));
+  ASSERT_TRUE(service_->Serve(milliseconds(0)).ok());
+  EXPECT_EQ(service_->stats().version, 2);
+  ASSERT_TRUE(Next(a.get()).has_value());
+  // b pushes: it is waited for again, and the step now waits for a.
+  Send(b.get(), Push("b", 2, GradientNumber(2)));
+  ASSERT_TRUE(service_->Serve(milliseconds(0)).ok());
+  EXPECT_EQ(service_->stats().version, 2);
+  Send(a.get(), Push("a", 2, GradientNumber(0)));
+  ASSERT_TRUE(service_->Serve(milliseconds(0)).ok());
+  EXPECT_EQ(service_->stats().version, 3);
+  EXPECT_EQ(service_->stats().a2c_left_out, 1);
+}
+
 TEST_F(LearnerServiceTest, ReportHasTheSpecKeys) {
   Start(SmallClassic());
   std::ostringstream out;
