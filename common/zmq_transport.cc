@@ -132,13 +132,7 @@ class ZmqServer final : public ServerTransport {
         }
         const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
             deadline - std::chrono::steady_clock::now());
-        try {
-          zmq::poll(items, count, std::max(left, std::chrono::milliseconds(0)));
-        } catch (const zmq::error_t& error) {
-          // A signal (SIGINT, SIGTERM) interrupts the wait: the caller checks its flags.
-          if (error.num() == EINTR) return std::optional<ServerMessage>();
-          throw;
-        }
+        zmq::poll(items, count, std::max(left, std::chrono::milliseconds(0)));
         if (monitor_item >= 0 && (items[monitor_item].revents & ZMQ_POLLIN)) {
           TakeConnectionEvents();
         }
@@ -149,6 +143,9 @@ class ZmqServer final : public ServerTransport {
         if (std::chrono::steady_clock::now() >= deadline) return std::optional<ServerMessage>();
       }
     } catch (const zmq::error_t& error) {
+      // A signal (SIGINT, SIGTERM) interrupts the wait or a receive (libzmq reads its
+      // command mailbox inside recv too): no message this time; the caller checks its flags.
+      if (error.num() == EINTR) return std::optional<ServerMessage>();
       return ZmqFailure("receive on " + endpoint_, error);
     }
   }
@@ -373,18 +370,15 @@ class ZmqClient final : public ClientTransport {
       if (!dealer_.recv(payload, zmq::recv_flags::dontwait)) {
         if (timeout.count() <= 0) return std::optional<FrameBytes>();
         zmq::pollitem_t items[1] = {{dealer_.handle(), 0, ZMQ_POLLIN, 0}};
-        try {
-          zmq::poll(items, 1, timeout);
-        } catch (const zmq::error_t& error) {
-          if (error.num() == EINTR) return std::optional<FrameBytes>();
-          throw;
-        }
+        zmq::poll(items, 1, timeout);
         if (!(items[0].revents & ZMQ_POLLIN)) return std::optional<FrameBytes>();
         if (!dealer_.recv(payload, zmq::recv_flags::dontwait)) return std::optional<FrameBytes>();
       }
       // The next frame of a message of several comes with the next call, at once.
       return std::optional<FrameBytes>(TakeMessage(&payload));
     } catch (const zmq::error_t& error) {
+      // Interrupted by a signal, in the poll or the receive: no frame this time.
+      if (error.num() == EINTR) return std::optional<FrameBytes>();
       return ZmqFailure("receive from " + endpoint_, error);
     }
   }

@@ -4,14 +4,18 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <pthread.h>
+#include <signal.h>
 #include <sys/stat.h>
 
+#include <atomic>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <memory>
 #include <string>
+#include <thread>
 #include <vector>
 #include <zmq.hpp>
 
@@ -263,6 +267,71 @@ TEST(ZmqTransport, FrameOverTheLimitIsDroppedAndOneWithinItArrives) {
   EXPECT_EQ(got->payload.size(), 100000u);
   EXPECT_EQ(got->payload[0], 'y');
   EXPECT_FALSE(ReceiveOne(server->get(), milliseconds(300))) << "the oversized frame arrived";
+}
+
+// A signal (the programs' SIGINT and SIGTERM handlers) may interrupt libzmq inside a
+// receive as well as inside the poll: either way Receive says "nothing this time", never
+// an error. The learner stopped with "Interrupted system call" when SIGINT came during a
+// burst of pushes.
+TEST(ZmqTransport, SignalsDuringReceivesAreNotErrors) {
+  struct sigaction action {};
+  action.sa_handler = [](int) {};
+  struct sigaction previous {};
+  // No SA_RESTART: every interrupted call sees EINTR, as under the programs' handlers.
+  ASSERT_EQ(sigaction(SIGUSR1, &action, &previous), 0);
+  ZmqServerOptions options;
+  options.max_connections = 16;  // the monitor's receive path too
+  auto server = BindZmqServer("tcp://127.0.0.1:*", options);
+  ASSERT_TRUE(server.ok()) << server.status().message();
+  auto client = ConnectZmqClient((*server)->endpoint());
+  ASSERT_TRUE(client.ok()) << client.status().message();
+  const pthread_t receiver = pthread_self();
+  std::atomic<bool> done{false};
+  std::thread signaller([&] {
+    while (!done) {
+      pthread_kill(receiver, SIGUSR1);
+      std::this_thread::yield();
+    }
+  });
+  constexpr int kFrames = 500;  // within the send queues (1000): none is dropped
+  // The server receives, interrupted, while another thread sends.
+  std::thread sender([&] {
+    for (int i = 0; i < kFrames; ++i) EXPECT_TRUE((*client)->Send("push").ok());
+  });
+  int received = 0, errors = 0;
+  PeerId peer;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  while (received < kFrames && std::chrono::steady_clock::now() < deadline) {
+    auto message = (*server)->Receive(milliseconds(10));
+    if (!message.ok()) {
+      ++errors;
+    } else if (message->has_value()) {
+      peer = (**message).peer;
+      ++received;
+    }
+  }
+  sender.join();
+  EXPECT_EQ(errors, 0);
+  EXPECT_EQ(received, kFrames);
+  // The client receives, interrupted, while another thread answers.
+  std::thread answerer([&] {
+    for (int i = 0; i < kFrames; ++i) EXPECT_TRUE((*server)->Send(peer, "ack").ok());
+  });
+  received = errors = 0;
+  while (received < kFrames && std::chrono::steady_clock::now() < deadline) {
+    auto frame = (*client)->Receive(milliseconds(10));
+    if (!frame.ok()) {
+      ++errors;
+    } else if (frame->has_value()) {
+      ++received;
+    }
+  }
+  answerer.join();
+  done = true;
+  signaller.join();
+  sigaction(SIGUSR1, &previous, nullptr);
+  EXPECT_EQ(errors, 0);
+  EXPECT_EQ(received, kFrames);
 }
 
 // Issue 11 row 7: connections beyond the cap are closed as they come, the ones open stay.

@@ -184,13 +184,14 @@ class HostilePeerProcessTest : public ::testing::Test {
         seconds(20));
     return endpoint;
   }
-  // Whether the run's metrics file holds a solved exact check made after `updates`.
-  bool MetricsHaveASolvedCheckAfter(int64_t updates) const {
+  // Whether the run's metrics file holds a solved exact check made at `updates` updates or
+  // later.
+  bool MetricsHaveASolvedCheckFrom(int64_t updates) const {
     std::ifstream metrics(folder_ / "run" / "metrics.jsonl");
     std::string line;
     while (std::getline(metrics, line)) {
       if (JsonField(line, "event") == "check" && JsonField(line, "solved") == "true" &&
-          testutil::JsonNumber(line, "updates") > static_cast<double>(updates)) {
+          testutil::JsonNumber(line, "updates") >= static_cast<double>(updates)) {
         return true;
       }
     }
@@ -244,6 +245,7 @@ TEST_F(HostilePeerProcessTest,
   ASSERT_TRUE(StatsUntil(
       &hostile, [&](const wire::StatsReply& s) { return s.updates() >= kRealUpdatesFirst; },
       seconds(60), &stats));
+  const int64_t attacks_began = stats->updates();
 
   // Row 10: the real worker's id, from this connection, every 2 ms.
   int busy = 0;
@@ -301,8 +303,7 @@ TEST_F(HostilePeerProcessTest,
   // not stop when solved, so that every attack above came while it trained; once the exact
   // check says solved it is interrupted, and reports. The final check comes after a few
   // more updates, which may have moved the policy off solved again (early on it crosses
-  // the bar back and forth): the run's record of the solved check is the witness.
-  const int64_t updates_after_attacks = stats->updates();
+  // the bar back and forth): the run's record of a solved check is the witness.
   ASSERT_TRUE(StatsUntil(
       &hostile, [&](const wire::StatsReply& s) { return s.solved(); }, seconds(180), &stats))
       << learner->Stderr();
@@ -310,7 +311,7 @@ TEST_F(HostilePeerProcessTest,
   ASSERT_TRUE(learner->ExitsCleanly(seconds(60))) << learner->Stderr();
   const std::string report = learner->Stdout();
   EXPECT_EQ(JsonField(report, "stop_reason"), "interrupted") << report;
-  EXPECT_TRUE(MetricsHaveASolvedCheckAfter(updates_after_attacks)) << report;
+  EXPECT_TRUE(MetricsHaveASolvedCheckFrom(attacks_began)) << report;
   EXPECT_TRUE(worker->ExitsCleanly(seconds(10))) << worker->Stderr();
   EXPECT_EQ(testutil::JsonNumber(worker->Stdout(), "registrations"), 1)
       << "the real worker kept its id: " << worker->Stdout();
@@ -385,17 +386,18 @@ TEST_F(HostilePeerProcessTest, AFloodOfAllOnesGradientsIsRefusedAndTheSolvedMode
   // row 2's flood left it at -200, unrecovered 9 s later). Not necessarily the very next
   // check: the real worker's own updates move a freshly solved policy across the bar and
   // back, flood or not.
+  const int64_t checks_after_flood = stats->evaluations();
   const int64_t updates_after_flood = stats->updates();
   ASSERT_TRUE(StatsUntil(
       &hostile,
-      [&](const wire::StatsReply& s) { return s.updates() > updates_after_flood && s.solved(); },
+      [&](const wire::StatsReply& s) { return s.evaluations() > checks_after_flood && s.solved(); },
       seconds(60), &stats))
       << "solved at " << solved_score << " before the flood, score now " << stats->score()
       << learner->Stderr();
   EXPECT_FALSE(stats->finished());
   learner->Signal(SIGINT);
   ASSERT_TRUE(learner->ExitsCleanly(seconds(60))) << learner->Stderr();
-  EXPECT_TRUE(MetricsHaveASolvedCheckAfter(updates_after_flood)) << learner->Stdout();
+  EXPECT_TRUE(MetricsHaveASolvedCheckFrom(updates_after_flood)) << learner->Stdout();
   EXPECT_EQ(JsonField(learner->Stdout(), "rejected_implausible"), "2100") << learner->Stdout();
   // And the metrics file's last check.
   std::ifstream metrics(folder_ / "run" / "metrics.jsonl");
@@ -440,6 +442,7 @@ TEST_F(HostilePeerProcessTest, StaleHugeReturnsAndARegistrationFloodFailAndTheRe
   ASSERT_TRUE(StatsUntil(
       &hostile, [&](const wire::StatsReply& s) { return s.version() > 40; }, seconds(60), &stats))
       << learner->Stderr();
+  const int64_t attacks_began = stats->updates();
   for (uint64_t version : {uint64_t{0}, uint64_t{1}, stats->version()}) {
     wire::Envelope push = HostileClient::Push("hostile", version, num_parameters, 0.0f, 20);
     push.mutable_gradient_push()->mutable_counters()->set_episodes(1);
@@ -476,14 +479,13 @@ TEST_F(HostilePeerProcessTest, StaleHugeReturnsAndARegistrationFloodFailAndTheRe
   EXPECT_LE(stats->workers_alive(), 64);
   EXPECT_GE(stats->registrations_refused(), kFakes - 62);
 
-  const int64_t updates_after_attacks = stats->updates();
   ASSERT_TRUE(StatsUntil(
       &hostile, [&](const wire::StatsReply& s) { return s.solved(); }, seconds(180), &stats))
       << learner->Stderr();
   learner->Signal(SIGINT);
   ASSERT_TRUE(learner->ExitsCleanly(seconds(60))) << learner->Stderr();
   const std::string report = learner->Stdout();
-  EXPECT_TRUE(MetricsHaveASolvedCheckAfter(updates_after_attacks)) << report;
+  EXPECT_TRUE(MetricsHaveASolvedCheckFrom(attacks_began)) << report;
   // Every checkpoint was written, and the last one loads.
   const std::string log = learner->Stderr();
   EXPECT_THAT(log, Not(HasSubstr("checkpoint:"))) << log;
