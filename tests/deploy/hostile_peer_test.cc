@@ -54,6 +54,13 @@ constexpr uint32_t kProtocol = kProtocolVersion;
 // accepted ones, and needs GradientRule::warmup (16) of them first.
 constexpr int64_t kRealUpdatesFirst = 32;
 
+// How many times `text` occurs in `log`.
+int Occurrences(const std::string& log, const std::string& text) {
+  int count = 0;
+  for (size_t at = log.find(text); at != std::string::npos; at = log.find(text, at + 1)) ++count;
+  return count;
+}
+
 // The hostile peer: one DEALER, messages built field by field.
 class HostileClient {
  public:
@@ -408,11 +415,7 @@ TEST_F(HostilePeerProcessTest, AFloodOfAllOnesGradientsIsRefusedAndTheSolvedMode
   EXPECT_EQ(JsonField(last_check, "rejected_implausible"), "2100") << last_check;
   // Refusals are logged, at most 10 a second: not 2,100 lines.
   const std::string log = learner->Stderr();
-  int refusal_lines = 0;
-  for (size_t at = log.find("refused: gradient not of a softmax policy"); at != std::string::npos;
-       at = log.find("refused: gradient not of a softmax policy", at + 1)) {
-    ++refusal_lines;
-  }
+  const int refusal_lines = Occurrences(log, "refused: gradient not of a softmax policy");
   EXPECT_GE(refusal_lines, 1) << log;
   EXPECT_LT(refusal_lines, 500) << "rate-limited";
   EXPECT_TRUE(worker->ExitsCleanly(seconds(10))) << worker->Stderr();
@@ -494,11 +497,7 @@ TEST_F(HostilePeerProcessTest, StaleHugeReturnsAndARegistrationFloodFailAndTheRe
   BackgroundProcess* eval = Start({kTaxi, "eval", "--quiet", "--checkpoint", checkpoint});
   EXPECT_TRUE(eval->ExitsCleanly(seconds(60))) << eval->Stderr();
   // Refusals are logged rate-limited: not 1,938 lines.
-  int refusal_lines = 0;
-  for (size_t at = log.find("registration refused"); at != std::string::npos;
-       at = log.find("registration refused", at + 1)) {
-    ++refusal_lines;
-  }
+  const int refusal_lines = Occurrences(log, "registration refused");
   EXPECT_GE(refusal_lines, 1) << log;
   EXPECT_LT(refusal_lines, 500) << "rate-limited";
   EXPECT_TRUE(worker->ExitsCleanly(seconds(10))) << worker->Stderr();
