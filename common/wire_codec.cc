@@ -8,11 +8,17 @@ namespace taxirl {
 namespace {
 
 bool AllFinite(const float* values, int64_t n) {
-  // x * 0 is 0 for every finite x and NaN for NaN and the infinities, and a NaN survives
-  // the sum: one vectorisable pass instead of a branch per element.
-  float sum = 0.0f;
-  for (int64_t i = 0; i < n; ++i) sum += values[i] * 0.0f;
-  return sum == 0.0f;
+  // A float is NaN or infinite when its exponent bits are all ones. An OR over integers has
+  // no order to keep, so the compiler vectorises it; a float sum (the old x * 0 trick) is
+  // one serial chain of adds, about 4 cycles a value.
+  constexpr uint32_t kExponent = 0x7f800000u;
+  uint32_t non_finite = 0;
+  for (int64_t i = 0; i < n; ++i) {
+    uint32_t bits;
+    std::memcpy(&bits, values + i, sizeof(bits));
+    non_finite |= static_cast<uint32_t>((bits & kExponent) == kExponent);
+  }
+  return non_finite == 0;
 }
 
 void CopyInto(const Eigen::VectorXf& source, int64_t begin, int64_t end,

@@ -1,18 +1,24 @@
 // The ZeroMQ transport: the one adapter that turns libzmq's exceptions into Statuses, the
-// ZAP handler that checks CURVE clients against the allowed list, received frames handed
-// out in their zmq::message_t and shared frames sent zero-copy.
+// ZAP handler that checks CURVE clients against the allowed list, the connection guard that
+// closes connections above the cap, received frames handed out in their zmq::message_t and
+// shared frames sent zero-copy.
 #include <arpa/inet.h>
 #include <netinet/in.h>
+#include <poll.h>
+#include <pthread.h>
+#include <signal.h>
 #include <spdlog/spdlog.h>
 #include <sys/socket.h>
 #include <sys/un.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cerrno>
 #include <chrono>
 #include <cstring>
 #include <set>
 #include <string_view>
+#include <thread>
 #include <zmq.hpp>
 
 #include "common/transport.h"
@@ -89,7 +95,8 @@ class ZmqServer final : public ServerTransport {
       if (options_.max_connections > 0) {
         // Monitored before the bind: no connection may be accepted unseen.
         if (zmq_socket_monitor(router_.handle(), kMonitorEndpoint,
-                               ZMQ_EVENT_ACCEPTED | ZMQ_EVENT_DISCONNECTED) != 0) {
+                               ZMQ_EVENT_ACCEPTED | ZMQ_EVENT_DISCONNECTED |
+                                   ZMQ_EVENT_MONITOR_STOPPED) != 0) {
           throw zmq::error_t();
         }
         monitor_ = zmq::socket_t(context_, zmq::socket_type::pair);
@@ -100,10 +107,20 @@ class ZmqServer final : public ServerTransport {
       }
       router_.bind(requested_endpoint_);
       endpoint_ = router_.get(zmq::sockopt::last_endpoint);
+      router_fd_ = router_.get(zmq::sockopt::fd);
     } catch (const zmq::error_t& error) {
       return ZmqFailure("cannot bind " + requested_endpoint_, error);
     }
+    // From here on the monitor socket belongs to the guard's thread.
+    if (monitor_) connection_guard_ = std::thread([this] { GuardConnections(); });
     return Status::Ok();
+  }
+
+  ~ZmqServer() override {
+    if (!connection_guard_.joinable()) return;
+    // Stopping the monitor sends MONITOR_STOPPED, the guard's cue to return.
+    zmq_socket_monitor(router_.handle(), nullptr, 0);
+    connection_guard_.join();
   }
 
   const std::string& endpoint() const override { return endpoint_; }
@@ -112,34 +129,22 @@ class ZmqServer final : public ServerTransport {
     const auto deadline = std::chrono::steady_clock::now() + timeout;
     try {
       // Frames already queued are taken without a poll: the learner drains a burst of
-      // pushes with one wake-up. With CURVE the ZAP socket needs the poll.
-      if (monitor_) TakeConnectionEvents();
-      if (!zap_) {
-        if (auto message = TryReceive(); message) return message;
-      }
+      // pushes with one wake-up.
+      if (auto message = TryReceive(); message) return message;
       while (true) {
-        // On the stack: this runs once per frame on the learner's hot path.
-        zmq::pollitem_t items[3] = {{router_.handle(), 0, ZMQ_POLLIN, 0}};
-        int count = 1;
-        int zap_item = -1, monitor_item = -1;
+        const auto left = std::max(std::chrono::duration_cast<std::chrono::milliseconds>(
+                                       deadline - std::chrono::steady_clock::now()),
+                                   std::chrono::milliseconds(0));
         if (zap_) {
-          zap_item = count;
-          items[count++] = {zap_.handle(), 0, ZMQ_POLLIN, 0};
+          // With CURVE the ZAP socket is waited on too.
+          zmq::pollitem_t items[2] = {{router_.handle(), 0, ZMQ_POLLIN, 0},
+                                      {zap_.handle(), 0, ZMQ_POLLIN, 0}};
+          zmq::poll(items, 2, left);
+          if (items[1].revents & ZMQ_POLLIN) AnswerZap();
+        } else if (!WaitForRouterSignal(left)) {
+          return std::optional<ServerMessage>();
         }
-        if (monitor_) {
-          monitor_item = count;
-          items[count++] = {monitor_.handle(), 0, ZMQ_POLLIN, 0};
-        }
-        const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
-            deadline - std::chrono::steady_clock::now());
-        zmq::poll(items, count, std::max(left, std::chrono::milliseconds(0)));
-        if (monitor_item >= 0 && (items[monitor_item].revents & ZMQ_POLLIN)) {
-          TakeConnectionEvents();
-        }
-        if (zap_item >= 0 && (items[zap_item].revents & ZMQ_POLLIN)) AnswerZap();
-        if (items[0].revents & ZMQ_POLLIN) {
-          if (auto message = TryReceive(); message) return message;
-        }
+        if (auto message = TryReceive(); message) return message;
         if (std::chrono::steady_clock::now() >= deadline) return std::optional<ServerMessage>();
       }
     } catch (const zmq::error_t& error) {
@@ -179,7 +184,7 @@ class ZmqServer final : public ServerTransport {
   }
 
   int64_t denied_handshakes() const override { return denied_; }
-  int64_t refused_connections() const override { return refused_connections_; }
+  int64_t refused_connections() const override { return refused_connections_.load(); }
 
  private:
   static zmq::send_flags Flags(SendMore more) {
@@ -192,6 +197,19 @@ class ZmqServer final : public ServerTransport {
     if (continuing_) return true;
     return router_.send(zmq::buffer(peer), zmq::send_flags::sndmore | zmq::send_flags::dontwait)
         .has_value();
+  }
+
+  // Waits on the router's signalling descriptor, as zmq_poll would for one socket but without
+  // its extra zero-timeout pass: a receive that found nothing has already read the mailbox,
+  // so the descriptor becomes readable when the next frame (or command) arrives. Returns
+  // false for a signal: no frame this time, the caller checks its flags.
+  bool WaitForRouterSignal(std::chrono::milliseconds timeout) const {
+    pollfd item{router_fd_, POLLIN, 0};
+    if (::poll(&item, 1, ToMillis(timeout)) < 0) {
+      if (errno == EINTR) return false;
+      throw zmq::error_t();
+    }
+    return true;
   }
 
   // One message if one is queued: [routing id][payload][extra frames...].
@@ -246,25 +264,39 @@ class ZmqServer final : public ServerTransport {
     zap_.send(zmq::str_buffer(""), zmq::send_flags::none);  // metadata
   }
 
-  // The monitor's events: [event id (uint16) and value (uint32)][endpoint]. For accepted and
-  // disconnected connections the value is the connection's file descriptor.
-  void TakeConnectionEvents() {
+  // The connection guard's thread: takes the monitor's events, [event id (uint16) and value
+  // (uint32)][endpoint], as they come, so a burst of connections is closed while the serving
+  // thread is busy (an exact check, a checkpoint write) and its descriptors never pile up.
+  // For accepted and disconnected connections the value is the connection's descriptor.
+  void GuardConnections() {
+    // Signals go to the serving thread, whose wait they interrupt.
+    sigset_t all;
+    sigfillset(&all);
+    pthread_sigmask(SIG_BLOCK, &all, nullptr);
+    std::set<int> connections;
     while (true) {
-      zmq::message_t event;
-      if (!monitor_.recv(event, zmq::recv_flags::dontwait)) return;
-      zmq::message_t address;
-      if (monitor_.get(zmq::sockopt::rcvmore)) (void)monitor_.recv(address);
+      zmq::message_t event, address;
+      try {
+        if (!monitor_.recv(event)) continue;
+        if (monitor_.get(zmq::sockopt::rcvmore)) (void)monitor_.recv(address);
+      } catch (const zmq::error_t& error) {
+        if (error.num() == EINTR) continue;
+        if (error.num() != ETERM) spdlog::error("{}: connection guard: {}", endpoint_, error.what());
+        return;
+      }
       if (event.size() < 6) continue;
       uint16_t id;
       uint32_t value;
       std::memcpy(&id, event.data(), sizeof(id));
       std::memcpy(&value, static_cast<const char*>(event.data()) + 2, sizeof(value));
       const int fd = static_cast<int>(value);
+      if (id == ZMQ_EVENT_MONITOR_STOPPED) return;
       if (id == ZMQ_EVENT_DISCONNECTED) {
-        connections_.erase(fd);
+        connections.erase(fd);
       } else if (id == ZMQ_EVENT_ACCEPTED) {
-        connections_.insert(fd);
-        if (static_cast<int>(connections_.size()) > options_.max_connections) RefuseConnection(fd);
+        connections.insert(fd);
+        const int open = static_cast<int>(connections.size());
+        if (open > options_.max_connections) RefuseConnection(fd, open - 1);
       }
     }
   }
@@ -272,7 +304,7 @@ class ZmqServer final : public ServerTransport {
   // Closes the connection just accepted on `fd`: shutting it down makes libzmq see its end
   // and release the descriptor itself. The descriptor is checked to still be a connection
   // of this endpoint (not a file or a listening socket that took its number meanwhile).
-  void RefuseConnection(int fd) {
+  void RefuseConnection(int fd, int others_open) {
     int listening = 1;
     socklen_t length = sizeof(listening);
     sockaddr_storage local{};
@@ -283,13 +315,13 @@ class ZmqServer final : public ServerTransport {
       return;
     }
     ::shutdown(fd, SHUT_RDWR);
-    ++refused_connections_;
+    const int64_t refused = ++refused_connections_;
     const auto now = std::chrono::steady_clock::now();
-    if (refused_connections_ > 1 && now - refused_connections_logged_ < kRefusedLogPeriod) return;
+    if (refused > 1 && now - refused_connections_logged_ < kRefusedLogPeriod) return;
     refused_connections_logged_ = now;
     spdlog::warn(fmt::runtime("{}: {} connections open, the most allowed: closed a new one; {} "
                               "closed so far"),
-                 endpoint_, connections_.size() - 1, refused_connections_);
+                 endpoint_, others_open, refused);
   }
 
   // Whether a socket's local address is this server's endpoint: its TCP port, or for ipc
@@ -331,10 +363,11 @@ class ZmqServer final : public ServerTransport {
   zmq::context_t context_;
   zmq::socket_t zap_;
   zmq::socket_t router_;
-  zmq::socket_t monitor_;      // the router's connection events, with max_connections only
-  std::set<int> connections_;  // their file descriptors
-  int64_t refused_connections_ = 0;
-  std::chrono::steady_clock::time_point refused_connections_logged_{};
+  int router_fd_ = -1;     // signals the router's mailbox (ZMQ_FD)
+  zmq::socket_t monitor_;  // the router's connection events, with max_connections only
+  std::thread connection_guard_;  // owns monitor_ once started
+  std::atomic<int64_t> refused_connections_{0};
+  std::chrono::steady_clock::time_point refused_connections_logged_{};  // the guard's
   std::string endpoint_;
   int64_t denied_ = 0;
   std::chrono::steady_clock::time_point refused_logged_{};

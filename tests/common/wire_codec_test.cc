@@ -243,6 +243,36 @@ TEST(WireCodec, NonFiniteGradientRejected) {
   EXPECT_FALSE(DecodeGradient(shape, push, &back).ok());
 }
 
+// The finiteness check reads exponent bits: every non-finite pattern at every position is
+// refused, and the extremes of the finite floats are not.
+TEST(WireCodec, FinitenessIsDecidedByEveryValuesBits) {
+  const NetworkShape shape = OneHotShape();
+  const float negative_nan = -std::numeric_limits<float>::quiet_NaN();
+  const float signalling_nan = std::numeric_limits<float>::signaling_NaN();
+  for (int64_t position : {int64_t{0}, int64_t{1}, int64_t{17}, shape.num_parameters() / 2,
+                           shape.num_parameters() - 2}) {
+    for (float bad : {negative_nan, signalling_nan}) {
+      Eigen::VectorXf gradient = RandomVector(shape.num_parameters(), 7);
+      gradient[position] = bad;
+      wire::GradientPush push;
+      EncodeGradient(shape, gradient, GradientEncoding::kDense, &push);
+      Eigen::VectorXf back;
+      EXPECT_FALSE(DecodeGradient(shape, push, &back).ok()) << position;
+    }
+  }
+  Eigen::VectorXf gradient = RandomVector(shape.num_parameters(), 8);
+  gradient[0] = std::numeric_limits<float>::max();
+  gradient[1] = std::numeric_limits<float>::lowest();
+  gradient[2] = std::numeric_limits<float>::denorm_min();
+  gradient[3] = -0.0f;
+  wire::GradientPush push;
+  EncodeGradient(shape, gradient, GradientEncoding::kDense, &push);
+  Eigen::VectorXf back;
+  ASSERT_TRUE(DecodeGradient(shape, push, &back).ok());
+  EXPECT_EQ(back[0], std::numeric_limits<float>::max());
+  EXPECT_EQ(back[2], std::numeric_limits<float>::denorm_min());
+}
+
 TEST(WireCodec, MalformedSparseRowsRejected) {
   const NetworkShape shape = OneHotShape();
   const Eigen::VectorXf gradient = RolloutLikeGradient(shape, {1, 2});
