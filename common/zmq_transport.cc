@@ -54,6 +54,18 @@ int ToMillis(std::chrono::milliseconds timeout) {
   return static_cast<int>(std::clamp<int64_t>(timeout.count(), 0, INT32_MAX));
 }
 
+// Waits on a socket's signalling descriptor (ZMQ_FD) for at most `timeout`, as zmq_poll
+// would for one socket, without its extra zero-timeout pass and event reads. Valid only
+// after a receive found nothing: that receive read the socket's command mailbox, so the
+// descriptor becomes readable when the next frame (or another command) arrives. Returns
+// false when a signal interrupted the wait: no frame this time, the caller checks its flags.
+bool WaitForMailbox(int fd, std::chrono::milliseconds timeout) {
+  pollfd item{fd, POLLIN, 0};
+  if (::poll(&item, 1, ToMillis(timeout)) >= 0) return true;
+  if (errno == EINTR) return false;
+  throw zmq::error_t();
+}
+
 // Reads the rest of a multipart message after `first`; returns how many frames it had.
 int DrainMore(zmq::socket_t& socket) {
   int extra = 0;
@@ -94,9 +106,9 @@ class ZmqServer final : public ServerTransport {
       }
       if (options_.max_connections > 0) {
         // Monitored before the bind: no connection may be accepted unseen.
-        if (zmq_socket_monitor(router_.handle(), kMonitorEndpoint,
-                               ZMQ_EVENT_ACCEPTED | ZMQ_EVENT_DISCONNECTED |
-                                   ZMQ_EVENT_MONITOR_STOPPED) != 0) {
+        if (zmq_socket_monitor(
+                router_.handle(), kMonitorEndpoint,
+                ZMQ_EVENT_ACCEPTED | ZMQ_EVENT_DISCONNECTED | ZMQ_EVENT_MONITOR_STOPPED) != 0) {
           throw zmq::error_t();
         }
         monitor_ = zmq::socket_t(context_, zmq::socket_type::pair);
@@ -132,7 +144,7 @@ class ZmqServer final : public ServerTransport {
       // pushes with one wake-up.
       if (auto message = TryReceive(); message) return message;
       while (true) {
-        const auto left = std::max(std::chrono::duration_cast<std::chrono::milliseconds>(
+        const auto left = std::max(std::chrono::ceil<std::chrono::milliseconds>(
                                        deadline - std::chrono::steady_clock::now()),
                                    std::chrono::milliseconds(0));
         if (zap_) {
@@ -141,7 +153,7 @@ class ZmqServer final : public ServerTransport {
                                       {zap_.handle(), 0, ZMQ_POLLIN, 0}};
           zmq::poll(items, 2, left);
           if (items[1].revents & ZMQ_POLLIN) AnswerZap();
-        } else if (!WaitForRouterSignal(left)) {
+        } else if (!WaitForMailbox(router_fd_, left)) {
           return std::optional<ServerMessage>();
         }
         if (auto message = TryReceive(); message) return message;
@@ -197,19 +209,6 @@ class ZmqServer final : public ServerTransport {
     if (continuing_) return true;
     return router_.send(zmq::buffer(peer), zmq::send_flags::sndmore | zmq::send_flags::dontwait)
         .has_value();
-  }
-
-  // Waits on the router's signalling descriptor, as zmq_poll would for one socket but without
-  // its extra zero-timeout pass: a receive that found nothing has already read the mailbox,
-  // so the descriptor becomes readable when the next frame (or command) arrives. Returns
-  // false for a signal: no frame this time, the caller checks its flags.
-  bool WaitForRouterSignal(std::chrono::milliseconds timeout) const {
-    pollfd item{router_fd_, POLLIN, 0};
-    if (::poll(&item, 1, ToMillis(timeout)) < 0) {
-      if (errno == EINTR) return false;
-      throw zmq::error_t();
-    }
-    return true;
   }
 
   // One message if one is queued: [routing id][payload][extra frames...].
@@ -281,7 +280,8 @@ class ZmqServer final : public ServerTransport {
         if (monitor_.get(zmq::sockopt::rcvmore)) (void)monitor_.recv(address);
       } catch (const zmq::error_t& error) {
         if (error.num() == EINTR) continue;
-        if (error.num() != ETERM) spdlog::error("{}: connection guard: {}", endpoint_, error.what());
+        if (error.num() != ETERM)
+          spdlog::error("{}: connection guard: {}", endpoint_, error.what());
         return;
       }
       if (event.size() < 6) continue;
@@ -363,8 +363,8 @@ class ZmqServer final : public ServerTransport {
   zmq::context_t context_;
   zmq::socket_t zap_;
   zmq::socket_t router_;
-  int router_fd_ = -1;     // signals the router's mailbox (ZMQ_FD)
-  zmq::socket_t monitor_;  // the router's connection events, with max_connections only
+  int router_fd_ = -1;            // signals the router's mailbox (ZMQ_FD)
+  zmq::socket_t monitor_;         // the router's connection events, with max_connections only
   std::thread connection_guard_;  // owns monitor_ once started
   std::atomic<int64_t> refused_connections_{0};
   std::chrono::steady_clock::time_point refused_connections_logged_{};  // the guard's
@@ -390,6 +390,7 @@ class ZmqClient final : public ClientTransport {
         dealer_.set(zmq::sockopt::curve_secretkey, security_.client_keys->secret_key);
       }
       dealer_.connect(endpoint_);
+      dealer_fd_ = dealer_.get(zmq::sockopt::fd);
     } catch (const zmq::error_t& error) {
       return ZmqFailure("cannot connect to " + endpoint_, error);
     }
@@ -399,14 +400,8 @@ class ZmqClient final : public ClientTransport {
   Result<std::optional<FrameBytes>> Receive(std::chrono::milliseconds timeout) override {
     try {
       zmq::message_t payload;
-      // A frame already queued (the weights right behind their Ack) needs no poll.
-      if (!dealer_.recv(payload, zmq::recv_flags::dontwait)) {
-        if (timeout.count() <= 0) return std::optional<FrameBytes>();
-        zmq::pollitem_t items[1] = {{dealer_.handle(), 0, ZMQ_POLLIN, 0}};
-        zmq::poll(items, 1, timeout);
-        if (!(items[0].revents & ZMQ_POLLIN)) return std::optional<FrameBytes>();
-        if (!dealer_.recv(payload, zmq::recv_flags::dontwait)) return std::optional<FrameBytes>();
-      }
+      // A frame already queued (the weights right behind their Ack) needs no wait.
+      if (!ReceiveWithin(timeout, &payload)) return std::optional<FrameBytes>();
       // The next frame of a message of several comes with the next call, at once.
       return std::optional<FrameBytes>(TakeMessage(&payload));
     } catch (const zmq::error_t& error) {
@@ -437,10 +432,25 @@ class ZmqClient final : public ClientTransport {
   }
 
  private:
+  // A queued frame, or the first to come within `timeout`; false when none came (or a
+  // signal interrupted the wait).
+  bool ReceiveWithin(std::chrono::milliseconds timeout, zmq::message_t* payload) {
+    if (dealer_.recv(*payload, zmq::recv_flags::dontwait)) return true;
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    while (true) {
+      const auto left =
+          std::chrono::ceil<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+      if (left.count() <= 0 || !WaitForMailbox(dealer_fd_, left)) return false;
+      // A command that is not a frame (a pipe attached) wakes the wait too.
+      if (dealer_.recv(*payload, zmq::recv_flags::dontwait)) return true;
+    }
+  }
+
   std::string endpoint_;
   ClientSecurity security_;
   zmq::context_t context_;
   zmq::socket_t dealer_;
+  int dealer_fd_ = -1;  // signals the dealer's mailbox (ZMQ_FD)
 };
 
 }  // namespace
