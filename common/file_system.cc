@@ -5,10 +5,13 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
+#include <chrono>
 #include <cstring>
 #include <filesystem>
+#include <thread>
 
 namespace taxirl {
 namespace {
@@ -17,6 +20,26 @@ std::string ErrnoText(int error) { return std::strerror(error); }
 
 Status Errno(const std::string& what, const std::string& path, int error) {
   return Status::IoError(what + " '" + path + "': " + ErrnoText(error));
+}
+
+// open(2), waiting out a shortage of file descriptors (EMFILE, ENFILE) for at most
+// kDescriptorWait. A burst of connections can take the learner's reserve for a moment
+// before its connection guard closes them; a checkpoint must not fail in that moment.
+constexpr std::chrono::milliseconds kDescriptorWait{2000};
+
+int OpenWaitingForDescriptors(const char* path, int flags, mode_t mode = 0) {
+  const auto give_up = std::chrono::steady_clock::now() + kDescriptorWait;
+  std::chrono::milliseconds pause{1};
+  while (true) {
+    const int fd = ::open(path, flags, mode);
+    if (fd >= 0) return fd;
+    if (errno == EINTR) continue;
+    if ((errno != EMFILE && errno != ENFILE) || std::chrono::steady_clock::now() >= give_up) {
+      return -1;
+    }
+    std::this_thread::sleep_for(pause);
+    pause = std::min(pause * 2, std::chrono::milliseconds(64));
+  }
 }
 
 std::string KindOf(mode_t mode) {
@@ -69,7 +92,7 @@ class Posix final : public FileSystem {
  public:
   Result<std::string> ReadRegularFile(const std::string& path, uint64_t max_bytes) override {
     // O_NONBLOCK: opening a FIFO for reading would otherwise wait for a writer forever.
-    const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+    const int fd = OpenWaitingForDescriptors(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
     if (fd < 0) return Errno("cannot open", path, errno);
     struct stat info {};
     if (::fstat(fd, &info) != 0) {
@@ -120,7 +143,8 @@ class Posix final : public FileSystem {
   }
 
   Result<std::unique_ptr<WritableFile>> CreateNewFile(const std::string& path) override {
-    const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+    const int fd =
+        OpenWaitingForDescriptors(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
     if (fd < 0) return Errno("cannot create", path, errno);
     return std::unique_ptr<WritableFile>(std::make_unique<PosixWritableFile>(path, fd));
   }
@@ -140,7 +164,7 @@ class Posix final : public FileSystem {
   }
 
   Status SyncFolder(const std::string& folder) override {
-    const int fd = ::open(folder.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+    const int fd = OpenWaitingForDescriptors(folder.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
     if (fd < 0) return Errno("cannot open the folder", folder, errno);
     const int result = ::fsync(fd);
     const int error = errno;
@@ -150,8 +174,13 @@ class Posix final : public FileSystem {
   }
 
   Result<std::vector<std::string>> ListFolder(const std::string& folder) override {
-    DIR* dir = ::opendir(folder.c_str());
-    if (dir == nullptr) return Errno("cannot list the folder", folder, errno);
+    const int fd = OpenWaitingForDescriptors(folder.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+    DIR* dir = fd < 0 ? nullptr : ::fdopendir(fd);
+    if (dir == nullptr) {
+      const int error = errno;
+      if (fd >= 0) ::close(fd);
+      return Errno("cannot list the folder", folder, error);
+    }
     std::vector<std::string> names;
     while (const dirent* entry = ::readdir(dir)) {
       const std::string name = entry->d_name;
@@ -172,7 +201,8 @@ class Posix final : public FileSystem {
         (std::filesystem::path(folder) /
          (".taxirl-write-probe." + std::to_string(::getpid()) + "." + std::to_string(counter++)))
             .string();
-    const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
+    const int fd =
+        OpenWaitingForDescriptors(probe.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
     if (fd < 0) return Errno("cannot create files in the folder", folder, errno);
     ::close(fd);
     ::unlink(probe.c_str());
