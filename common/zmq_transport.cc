@@ -1,7 +1,7 @@
-// The ZeroMQ transport: the one adapter that turns libzmq's exceptions into Statuses, the
-// ZAP handler that checks CURVE clients against the allowed list, the connection guard that
-// closes connections above the cap, received frames handed out in their zmq::message_t and
-// shared frames sent zero-copy.
+// The ZeroMQ transport: the one adapter that turns libzmq's exceptions into Statuses; the
+// server's guard thread, which answers ZAP (checks CURVE clients against the allowed list)
+// and closes connections above the cap; received frames handed out in their
+// zmq::message_t and shared frames sent zero-copy.
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <poll.h>
@@ -32,6 +32,8 @@ constexpr const char* kZapEndpoint = "inproc://zeromq.zap.01";
 // Where the router's connection events are published (zmq_socket_monitor); one server per
 // context, so the name needs no suffix.
 constexpr const char* kMonitorEndpoint = "inproc://taxirl.router.monitor";
+// Where the server tells its guard thread to return.
+constexpr const char* kGuardStopEndpoint = "inproc://taxirl.guard.stop";
 
 // A received zmq::message_t as FrameBytes: the message moves to the heap, no byte is copied.
 FrameBytes TakeMessage(zmq::message_t* message) {
@@ -106,9 +108,8 @@ class ZmqServer final : public ServerTransport {
       }
       if (options_.max_connections > 0) {
         // Monitored before the bind: no connection may be accepted unseen.
-        if (zmq_socket_monitor(
-                router_.handle(), kMonitorEndpoint,
-                ZMQ_EVENT_ACCEPTED | ZMQ_EVENT_DISCONNECTED | ZMQ_EVENT_MONITOR_STOPPED) != 0) {
+        if (zmq_socket_monitor(router_.handle(), kMonitorEndpoint,
+                               ZMQ_EVENT_ACCEPTED | ZMQ_EVENT_DISCONNECTED) != 0) {
           throw zmq::error_t();
         }
         monitor_ = zmq::socket_t(context_, zmq::socket_type::pair);
@@ -120,19 +121,31 @@ class ZmqServer final : public ServerTransport {
       router_.bind(requested_endpoint_);
       endpoint_ = router_.get(zmq::sockopt::last_endpoint);
       router_fd_ = router_.get(zmq::sockopt::fd);
+      if (zap_ || monitor_) {
+        guard_stop_sender_ = zmq::socket_t(context_, zmq::socket_type::pair);
+        guard_stop_sender_.set(zmq::sockopt::linger, 0);
+        guard_stop_sender_.bind(kGuardStopEndpoint);
+        guard_stop_ = zmq::socket_t(context_, zmq::socket_type::pair);
+        guard_stop_.set(zmq::sockopt::linger, 0);
+        guard_stop_.connect(kGuardStopEndpoint);
+      }
     } catch (const zmq::error_t& error) {
       return ZmqFailure("cannot bind " + requested_endpoint_, error);
     }
-    // From here on the monitor socket belongs to the guard's thread.
-    if (monitor_) connection_guard_ = std::thread([this] { GuardConnections(); });
+    // From here on the ZAP, monitor and stop sockets belong to the guard's thread.
+    if (guard_stop_) guard_ = std::thread([this] { Guard(); });
     return Status::Ok();
   }
 
   ~ZmqServer() override {
-    if (!connection_guard_.joinable()) return;
-    // Stopping the monitor sends MONITOR_STOPPED, the guard's cue to return.
-    zmq_socket_monitor(router_.handle(), nullptr, 0);
-    connection_guard_.join();
+    if (!guard_.joinable()) return;
+    try {
+      guard_stop_sender_.send(zmq::str_buffer(""), zmq::send_flags::none);
+    } catch (const zmq::error_t& error) {
+      spdlog::error("{}: cannot stop the guard thread: {}", endpoint_, error.what());
+      std::terminate();  // joining would wait for ever
+    }
+    guard_.join();
   }
 
   const std::string& endpoint() const override { return endpoint_; }
@@ -147,15 +160,7 @@ class ZmqServer final : public ServerTransport {
         const auto left = std::max(std::chrono::ceil<std::chrono::milliseconds>(
                                        deadline - std::chrono::steady_clock::now()),
                                    std::chrono::milliseconds(0));
-        if (zap_) {
-          // With CURVE the ZAP socket is waited on too.
-          zmq::pollitem_t items[2] = {{router_.handle(), 0, ZMQ_POLLIN, 0},
-                                      {zap_.handle(), 0, ZMQ_POLLIN, 0}};
-          zmq::poll(items, 2, left);
-          if (items[1].revents & ZMQ_POLLIN) AnswerZap();
-        } else if (!WaitForMailbox(router_fd_, left)) {
-          return std::optional<ServerMessage>();
-        }
+        if (!WaitForMailbox(router_fd_, left)) return std::optional<ServerMessage>();
         if (auto message = TryReceive(); message) return message;
         if (std::chrono::steady_clock::now() >= deadline) return std::optional<ServerMessage>();
       }
@@ -195,7 +200,7 @@ class ZmqServer final : public ServerTransport {
     return Status::Ok();
   }
 
-  int64_t denied_handshakes() const override { return denied_; }
+  int64_t denied_handshakes() const override { return denied_.load(); }
   int64_t refused_connections() const override { return refused_connections_.load(); }
 
  private:
@@ -263,40 +268,59 @@ class ZmqServer final : public ServerTransport {
     zap_.send(zmq::str_buffer(""), zmq::send_flags::none);  // metadata
   }
 
-  // The connection guard's thread: takes the monitor's events, [event id (uint16) and value
-  // (uint32)][endpoint], as they come, so a burst of connections is closed while the serving
-  // thread is busy (an exact check, a checkpoint write) and its descriptors never pile up.
-  // For accepted and disconnected connections the value is the connection's descriptor.
-  void GuardConnections() {
+  // The guard thread: answers ZAP requests and takes the monitor's connection events as
+  // they come, so the serving thread waits on the router alone, and a burst of connections
+  // is closed even while it is busy (an exact check, a checkpoint write).
+  void Guard() {
     // Signals go to the serving thread, whose wait they interrupt.
     sigset_t all;
     sigfillset(&all);
     pthread_sigmask(SIG_BLOCK, &all, nullptr);
-    std::set<int> connections;
     while (true) {
-      zmq::message_t event, address;
+      zmq::pollitem_t items[3] = {{guard_stop_.handle(), 0, ZMQ_POLLIN, 0}};
+      int count = 1, zap_item = -1, monitor_item = -1;
+      if (zap_) {
+        zap_item = count;
+        items[count++] = {zap_.handle(), 0, ZMQ_POLLIN, 0};
+      }
+      if (monitor_) {
+        monitor_item = count;
+        items[count++] = {monitor_.handle(), 0, ZMQ_POLLIN, 0};
+      }
       try {
-        if (!monitor_.recv(event)) continue;
-        if (monitor_.get(zmq::sockopt::rcvmore)) (void)monitor_.recv(address);
+        zmq::poll(items, count, std::chrono::milliseconds(-1));
+        if (items[0].revents & ZMQ_POLLIN) return;
+        if (zap_item >= 0 && (items[zap_item].revents & ZMQ_POLLIN)) AnswerZap();
+        if (monitor_item >= 0 && (items[monitor_item].revents & ZMQ_POLLIN)) {
+          TakeConnectionEvents();
+        }
       } catch (const zmq::error_t& error) {
         if (error.num() == EINTR) continue;
-        if (error.num() != ETERM)
-          spdlog::error("{}: connection guard: {}", endpoint_, error.what());
+        if (error.num() != ETERM) spdlog::error("{}: guard thread: {}", endpoint_, error.what());
         return;
       }
+    }
+  }
+
+  // The monitor's events: [event id (uint16) and value (uint32)][endpoint]. For accepted and
+  // disconnected connections the value is the connection's file descriptor.
+  void TakeConnectionEvents() {
+    while (true) {
+      zmq::message_t event;
+      if (!monitor_.recv(event, zmq::recv_flags::dontwait)) return;
+      zmq::message_t address;
+      if (monitor_.get(zmq::sockopt::rcvmore)) (void)monitor_.recv(address);
       if (event.size() < 6) continue;
       uint16_t id;
       uint32_t value;
       std::memcpy(&id, event.data(), sizeof(id));
       std::memcpy(&value, static_cast<const char*>(event.data()) + 2, sizeof(value));
       const int fd = static_cast<int>(value);
-      if (id == ZMQ_EVENT_MONITOR_STOPPED) return;
       if (id == ZMQ_EVENT_DISCONNECTED) {
-        connections.erase(fd);
+        connections_.erase(fd);
       } else if (id == ZMQ_EVENT_ACCEPTED) {
-        connections.insert(fd);
-        const int open = static_cast<int>(connections.size());
-        if (open > options_.max_connections) RefuseConnection(fd, open - 1);
+        connections_.insert(fd);
+        if (static_cast<int>(connections_.size()) > options_.max_connections) RefuseConnection(fd);
       }
     }
   }
@@ -304,7 +328,7 @@ class ZmqServer final : public ServerTransport {
   // Closes the connection just accepted on `fd`: shutting it down makes libzmq see its end
   // and release the descriptor itself. The descriptor is checked to still be a connection
   // of this endpoint (not a file or a listening socket that took its number meanwhile).
-  void RefuseConnection(int fd, int others_open) {
+  void RefuseConnection(int fd) {
     int listening = 1;
     socklen_t length = sizeof(listening);
     sockaddr_storage local{};
@@ -321,7 +345,7 @@ class ZmqServer final : public ServerTransport {
     refused_connections_logged_ = now;
     spdlog::warn(fmt::runtime("{}: {} connections open, the most allowed: closed a new one; {} "
                               "closed so far"),
-                 endpoint_, others_open, refused);
+                 endpoint_, connections_.size() - 1, refused);
   }
 
   // Whether a socket's local address is this server's endpoint: its TCP port, or for ipc
@@ -346,14 +370,14 @@ class ZmqServer final : public ServerTransport {
 
   // Counts a refused handshake; logs the first, then the count at most once per period.
   void CountRefused(const std::string& address, const std::string& key) {
-    ++denied_;
+    const int64_t denied = ++denied_;
     const auto now = std::chrono::steady_clock::now();
-    if (denied_ > 1 && now - refused_logged_ < kRefusedLogPeriod) return;
+    if (denied > 1 && now - refused_logged_ < kRefusedLogPeriod) return;
     refused_logged_ = now;
     spdlog::warn(fmt::runtime("{}: refused handshake from {} (key {}): not on the allowed "
                               "list; {} refused so far"),
                  endpoint_, address.empty() ? "an unknown address" : address,
-                 key.empty() ? "none" : key, denied_);
+                 key.empty() ? "none" : key, denied);
   }
 
   std::string requested_endpoint_;
@@ -361,16 +385,22 @@ class ZmqServer final : public ServerTransport {
   std::set<std::string> allowed_;
   // Declared first, destroyed last: sockets close before their context.
   zmq::context_t context_;
-  zmq::socket_t zap_;
   zmq::socket_t router_;
-  int router_fd_ = -1;            // signals the router's mailbox (ZMQ_FD)
-  zmq::socket_t monitor_;         // the router's connection events, with max_connections only
-  std::thread connection_guard_;  // owns monitor_ once started
-  std::atomic<int64_t> refused_connections_{0};
-  std::chrono::steady_clock::time_point refused_connections_logged_{};  // the guard's
+  int router_fd_ = -1;  // signals the router's mailbox (ZMQ_FD)
   std::string endpoint_;
-  int64_t denied_ = 0;
+  // The guard thread's: the ZAP handler (CURVE only), the router's connection events
+  // (max_connections only) and the stop signal, with what they keep.
+  zmq::socket_t zap_;
+  zmq::socket_t monitor_;
+  zmq::socket_t guard_stop_;
+  std::set<int> connections_;  // the open connections' descriptors
+  std::chrono::steady_clock::time_point refused_connections_logged_{};
   std::chrono::steady_clock::time_point refused_logged_{};
+  // Read by the serving thread.
+  std::atomic<int64_t> refused_connections_{0};
+  std::atomic<int64_t> denied_{0};
+  zmq::socket_t guard_stop_sender_;  // the serving thread's end of the stop signal
+  std::thread guard_;
   bool continuing_ = false;  // the last frame sent said more of its message follows
 };
 
