@@ -14,7 +14,9 @@
 // weights go out once per version, whatever the number of workers.
 //
 // Thread safety: a transport object is used by one thread at a time (ZeroMQ sockets are
-// not thread-safe).
+// not thread-safe). The ZeroMQ server keeps a guard thread of its own, which answers CURVE
+// handshakes and closes connections above max_connections, so that the serving thread
+// waits on the router alone and a connection burst is closed while it is busy.
 #pragma once
 
 #include <chrono>
