@@ -6,8 +6,8 @@
 //
 // Every method returns a Status whose message names the path and what the system said; no
 // method throws. PosixFileSystem() waits up to 2 s for a file descriptor when the process
-// has none free (EMFILE, ENFILE) before it reports the failure. Thread safety: PosixFileSystem() is safe to use from any thread; a fake
-// is as safe as it says.
+// has none free (EMFILE, ENFILE) before it reports the failure. Thread safety: PosixFileSystem() is
+// safe to use from any thread; a fake is as safe as it says.
 #pragma once
 
 #include <cstdint>
