@@ -5,13 +5,14 @@
 #include <fcntl.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <signal.h>
 #include <sys/resource.h>
+#include <sys/time.h>
 #include <unistd.h>
 
-#include <chrono>
+#include <atomic>
 #include <filesystem>
 #include <string>
-#include <thread>
 #include <vector>
 
 namespace taxirl {
@@ -20,29 +21,47 @@ namespace {
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
-// Takes every free descriptor under a lowered soft limit; gives them back at the end.
+// A lowered soft limit on descriptors, all of which a test can take and give back.
+//
+// While every descriptor is taken, the test makes no call that UBSan checks for the first
+// time: its vptr check opens a pipe on a cache miss, and without a descriptor it reports a
+// false "invalid vptr". So the file system and its files are used once before (their
+// vtables are then cached) and the results are checked after the descriptors are back.
 class DescriptorShortageTest : public ::testing::Test {
  protected:
   void SetUp() override {
     dir_ = fs::temp_directory_path() / ("taxirl-fd-test-" + std::to_string(::getpid()));
     fs::create_directories(dir_);
+    // Each kind of object the file system makes is made once while descriptors are free.
+    auto warm = PosixFileSystem().CreateNewFile((dir_ / "warm").string());
+    ASSERT_TRUE(warm.ok()) << warm.status().message();
+    ASSERT_TRUE((*warm)->Append(std::string("warm")).ok());
+    ASSERT_TRUE((*warm)->Close().ok());
+    ASSERT_TRUE(PosixFileSystem().ListFolder(dir_.string()).ok());
     ASSERT_EQ(::getrlimit(RLIMIT_NOFILE, &saved_), 0);
     rlimit lowered = saved_;
     lowered.rlim_cur = 64;
     ASSERT_EQ(::setrlimit(RLIMIT_NOFILE, &lowered), 0);
-    while (true) {
-      const int fd = ::open("/dev/null", O_RDONLY | O_CLOEXEC);
-      if (fd < 0) break;
-      held_.push_back(fd);
-    }
-    ASSERT_EQ(errno, EMFILE);
-    ASSERT_FALSE(held_.empty());
   }
 
   void TearDown() override {
-    for (int fd : held_) ::close(fd);
+    GiveBack();
     ::setrlimit(RLIMIT_NOFILE, &saved_);
     fs::remove_all(dir_);
+  }
+
+  // Opens descriptors until none is left; false if the limit was not what stopped it.
+  bool TakeEveryDescriptor() {
+    while (true) {
+      const int fd = ::open("/dev/null", O_RDONLY | O_CLOEXEC);
+      if (fd < 0) return errno == EMFILE && !held_.empty();
+      held_.push_back(fd);
+    }
+  }
+
+  void GiveBack() {
+    for (int fd : held_) ::close(fd);
+    held_.clear();
   }
 
   fs::path dir_;
@@ -50,16 +69,33 @@ class DescriptorShortageTest : public ::testing::Test {
   std::vector<int> held_;
 };
 
+// The descriptor the alarm frees (close(2) is async-signal-safe).
+std::atomic<int> descriptor_to_free{-1};
+void FreeOneDescriptor(int /*signal*/) { ::close(descriptor_to_free.exchange(-1)); }
+
 TEST_F(DescriptorShortageTest, AFileIsCreatedOnceADescriptorIsFreed) {
-  // Whenever the descriptor comes back (before the first try or during the wait), the
-  // file is created: nothing is freed by the file system itself.
-  std::thread frees([this] {
-    std::this_thread::sleep_for(std::chrono::milliseconds(30));
-    ::close(held_.back());
-  });
+  // An alarm, not a thread, gives a descriptor back 30 ms later: a thread's end makes a
+  // virtual call UBSan has not checked yet. Whenever the descriptor comes back (before the
+  // first try or during the wait), the file is created: the file system frees nothing.
+  struct sigaction action {
+  }, previous{};
+  action.sa_handler = FreeOneDescriptor;
+  ASSERT_EQ(::sigaction(SIGALRM, &action, &previous), 0);
+  const bool taken = TakeEveryDescriptor();
+  if (taken) {
+    descriptor_to_free = held_.back();
+    held_.pop_back();
+  }
+  itimerval alarm{};
+  alarm.it_value.tv_usec = 30'000;
+  ASSERT_EQ(::setitimer(ITIMER_REAL, &alarm, nullptr), 0);
   auto file = PosixFileSystem().CreateNewFile((dir_ / "checkpoint.tmp").string());
-  frees.join();
-  held_.pop_back();
+  GiveBack();
+  const itimerval off{};
+  ::setitimer(ITIMER_REAL, &off, nullptr);
+  ::sigaction(SIGALRM, &previous, nullptr);
+  ASSERT_TRUE(taken);
+  EXPECT_EQ(descriptor_to_free.load(), -1) << "the alarm has fired";
   ASSERT_TRUE(file.ok()) << file.status().message();
   const std::string bytes = "taxirl";
   EXPECT_TRUE((*file)->Append(bytes).ok());
@@ -68,15 +104,18 @@ TEST_F(DescriptorShortageTest, AFileIsCreatedOnceADescriptorIsFreed) {
 }
 
 TEST_F(DescriptorShortageTest, ALastingShortageIsReportedAfterTheWait) {
+  const bool taken = TakeEveryDescriptor();
   auto file = PosixFileSystem().CreateNewFile((dir_ / "checkpoint.tmp").string());
+  const Status synced = PosixFileSystem().SyncFolder(dir_.string());
+  const Status listed = PosixFileSystem().ListFolder(dir_.string()).status();
+  GiveBack();
+  ASSERT_TRUE(taken);
   ASSERT_FALSE(file.ok());
   EXPECT_THAT(file.status().message(), HasSubstr("Too many open files"));
   EXPECT_THAT(file.status().message(), HasSubstr("checkpoint.tmp"));
   // The other calls that open a descriptor say the same.
-  EXPECT_THAT(PosixFileSystem().SyncFolder(dir_.string()).message(),
-              HasSubstr("Too many open files"));
-  EXPECT_THAT(PosixFileSystem().ListFolder(dir_.string()).status().message(),
-              HasSubstr("Too many open files"));
+  EXPECT_THAT(synced.message(), HasSubstr("Too many open files"));
+  EXPECT_THAT(listed.message(), HasSubstr("Too many open files"));
 }
 
 }  // namespace
