@@ -156,6 +156,7 @@ class ZmqServer final : public ServerTransport {
       // Frames already queued are taken without a poll: the learner drains a burst of
       // pushes with one wake-up.
       if (auto message = TryReceive(); message) return message;
+      if (timeout.count() <= 0) return std::optional<ServerMessage>();
       while (true) {
         const auto left = std::max(std::chrono::ceil<std::chrono::milliseconds>(
                                        deadline - std::chrono::steady_clock::now()),

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "common/cli.h"
+#include "common/format.h"
 #include "common/processor_affinity.h"
 #include "common/random.h"
 #include "common/stop_signal.h"
@@ -67,6 +68,9 @@ std::vector<std::string> LearnerArgs(const LaunchOptions& launch, const std::str
   if (launch.json) args.push_back("--json");
   if (!launch.http.empty()) args.insert(args.end(), {"--http", launch.http});
   if (launch.http_public) args.push_back("--http-public");
+  if (launch.cannot_learn_seconds > 0) {
+    args.insert(args.end(), {"--cannot-learn-seconds", ShortNumber(launch.cannot_learn_seconds)});
+  }
   if (launch.resume == ResumeMode::kContinue) args.push_back("--resume");
   return args;
 }

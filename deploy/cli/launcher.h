@@ -26,6 +26,8 @@ struct LaunchOptions {
   // The learner's dashboard (its --http ADDRESS:PORT, --http-public); empty: none.
   std::string http;
   bool http_public = false;
+  // The learner's --cannot-learn-seconds; 0: its default.
+  double cannot_learn_seconds = 0.0;
   // The run folder (it must exist): the launcher writes its config, the learner the rest.
   std::string run_dir;
   ResumeMode resume = ResumeMode::kFresh;  // kContinue: the learner resumes the run

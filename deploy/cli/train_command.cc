@@ -91,6 +91,10 @@ void AddTrainFlags(CLI::App* app, TrainFlags* flags) {
                   "(loopback, e.g. 127.0.0.1:8080; port 0 picks a free one)");
   app->add_flag("--http-public", flags->launch.http_public,
                 "Allow --http on a non-loopback address (needs the learner's CURVE)");
+  app->add_option("--cannot-learn-seconds", flags->launch.cannot_learn_seconds,
+                  "Distributed: stop as cannot-learn (exit 1) when pushes come but none was "
+                  "applied for this long (the learner's default: 30)")
+      ->check(CLI::Range(1e-3, 1e6));
   cli::AddChoiceOption(app, "--pin", {{"on", true}, {"off", false}}, &flags->launch.pin,
                        "Distributed: each process on a processor of its own where there are "
                        "enough (the learner on the last, the workers round the rest)");
@@ -109,6 +113,12 @@ std::optional<int> CheckFlags(const char* program, const TrainFlags& flags,
   if (flags.in_process && !flags.launch.http.empty()) {
     std::cerr << program << ": error: --http: the dashboard is served by the learner; required "
               << "distributed training, got --in-process\n";
+    return cli::kExitUsage;
+  }
+  if (flags.in_process && flags.launch.cannot_learn_seconds > 0) {
+    std::cerr << program << ": error: --cannot-learn-seconds: in one process every refused "
+              << "gradient is the run's own and 200 in a row stop it; required distributed "
+              << "training, got --in-process\n";
     return cli::kExitUsage;
   }
   if (Status status = options.Validate(); !status.ok()) {

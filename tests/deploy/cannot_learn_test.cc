@@ -109,5 +109,30 @@ TEST_F(CannotLearnTest, DistributedAHugeLearningRateOrRewardStopsWithExit1AndASh
   }
 }
 
+// taxi train takes the learner's --cannot-learn-seconds itself and hands it on; in one
+// process, where the refusal count alone decides, the option is a usage error.
+TEST_F(CannotLearnTest, TaxiTrainPassesCannotLearnSecondsToTheLearner) {
+  const ProgramResult r =
+      Train({"--workers", "1", "--learning-rate", "1e30", "--cannot-learn-seconds", "2"});
+  EXPECT_EQ(r.exit_code, 1) << r.err.substr(0, 4000);
+  EXPECT_EQ(JsonField(r.out, "stop_reason"), "cannot-learn") << r.out;
+  // Idle for the 2 s asked, not the learner's default 30.
+  const std::string idle = "none applied for ";
+  const size_t at = r.err.find(idle);
+  ASSERT_NE(at, std::string::npos) << r.err.substr(0, 4000);
+  const double seconds = std::stod(r.err.substr(at + idle.size()));
+  EXPECT_GE(seconds, 2.0);
+  EXPECT_LT(seconds, 30.0);
+
+  const ProgramResult in_process = Train({"--in-process", "--cannot-learn-seconds", "2"});
+  EXPECT_EQ(in_process.exit_code, 2) << in_process.err;
+  EXPECT_THAT(in_process.err, HasSubstr("--cannot-learn-seconds"));
+  EXPECT_THAT(in_process.err, HasSubstr("required distributed training"));
+
+  const ProgramResult zero = Train({"--workers", "1", "--cannot-learn-seconds", "0"});
+  EXPECT_EQ(zero.exit_code, 2) << zero.err;
+  EXPECT_THAT(zero.err, HasSubstr("--cannot-learn-seconds"));
+}
+
 }  // namespace
 }  // namespace taxirl
