@@ -93,8 +93,9 @@ void AddTrainFlags(CLI::App* app, TrainFlags* flags) {
                 "Allow --http on a non-loopback address (needs the learner's CURVE)");
   app->add_option("--cannot-learn-seconds", flags->launch.cannot_learn_seconds,
                   "Distributed: stop as cannot-learn (exit 1) when pushes come but none was "
-                  "applied for this long (the learner's default: 30)")
-      ->check(CLI::Range(1e-3, 1e6));
+                  "applied for this long (0: the learner's default, 30)")
+      ->check(CLI::Range(0.0, 1e6))
+      ->capture_default_str();
   cli::AddChoiceOption(app, "--pin", {{"on", true}, {"off", false}}, &flags->launch.pin,
                        "Distributed: each process on a processor of its own where there are "
                        "enough (the learner on the last, the workers round the rest)");

@@ -129,9 +129,9 @@ TEST_F(CannotLearnTest, TaxiTrainPassesCannotLearnSecondsToTheLearner) {
   EXPECT_THAT(in_process.err, HasSubstr("--cannot-learn-seconds"));
   EXPECT_THAT(in_process.err, HasSubstr("required distributed training"));
 
-  const ProgramResult zero = Train({"--workers", "1", "--cannot-learn-seconds", "0"});
-  EXPECT_EQ(zero.exit_code, 2) << zero.err;
-  EXPECT_THAT(zero.err, HasSubstr("--cannot-learn-seconds"));
+  const ProgramResult negative = Train({"--workers", "1", "--cannot-learn-seconds", "-1"});
+  EXPECT_EQ(negative.exit_code, 2) << negative.err;
+  EXPECT_THAT(negative.err, HasSubstr("--cannot-learn-seconds"));
 }
 
 }  // namespace
