@@ -191,6 +191,18 @@ class HostilePeerProcessTest : public ::testing::Test {
         seconds(20));
     return endpoint;
   }
+  // Registers `client` as `id`: the network's parameter count from the reply, 0 without one.
+  static int64_t RegisterHostile(HostileClient* client, const std::string& id) {
+    client->Send(HostileClient::Register(id));
+    const std::optional<wire::Envelope> reply = client->Next();
+    if (!reply || !reply->has_register_reply()) return 0;
+    return reply->register_reply().shape().num_parameters();
+  }
+  // The real worker that trains next to the attacks.
+  BackgroundProcess* StartRealWorker(const std::string& endpoint) {
+    return Start({kWorker, "--connect", endpoint, "--seed", "1", "--id", "worker-1", "--quiet",
+                  "--json", "--give-up-after", "30"});
+  }
   // Whether the run's metrics file holds a solved exact check made at `updates` updates or
   // later.
   bool MetricsHaveASolvedCheckFrom(int64_t updates) const {
@@ -237,14 +249,10 @@ TEST_F(HostilePeerProcessTest,
   BackgroundProcess* learner = nullptr;
   const std::string endpoint = StartLearner(&learner);
   ASSERT_FALSE(endpoint.empty()) << learner->Stderr();
-  BackgroundProcess* worker = Start({kWorker, "--connect", endpoint, "--seed", "1", "--id",
-                                     "worker-1", "--quiet", "--json", "--give-up-after", "30"});
+  BackgroundProcess* worker = StartRealWorker(endpoint);
 
   HostileClient hostile(endpoint);
-  hostile.Send(HostileClient::Register("hostile"));
-  std::optional<wire::Envelope> reply = hostile.Next();
-  ASSERT_TRUE(reply && reply->has_register_reply());
-  const int64_t num_parameters = reply->register_reply().shape().num_parameters();
+  const int64_t num_parameters = RegisterHostile(&hostile, "hostile");
   ASSERT_GT(num_parameters, 0);
 
   // The real worker has trained a little: the learner knows what its gradients look like.
@@ -255,6 +263,7 @@ TEST_F(HostilePeerProcessTest,
   const int64_t attacks_began = stats->updates();
 
   // Row 10: the real worker's id, from this connection, every 2 ms.
+  std::optional<wire::Envelope> reply;
   int busy = 0;
   for (int i = 0; i < 200; ++i) {
     hostile.Send(HostileClient::Register("worker-1"));
@@ -334,10 +343,8 @@ TEST_F(HostilePeerProcessTest, AFloodOfAllOnesGradientsIsRefusedAndTheSolvedMode
   const std::string endpoint = StartLearner(&learner);
   ASSERT_FALSE(endpoint.empty()) << learner->Stderr();
   HostileClient hostile(endpoint);
-  hostile.Send(HostileClient::Register("hostile"));
-  std::optional<wire::Envelope> reply = hostile.Next();
-  ASSERT_TRUE(reply && reply->has_register_reply());
-  const int64_t num_parameters = reply->register_reply().shape().num_parameters();
+  const int64_t num_parameters = RegisterHostile(&hostile, "hostile");
+  ASSERT_GT(num_parameters, 0);
 
   // Pushes `count` gradients of `value` everywhere, each from the version the last answer
   // named; returns how many were applied, and counts the structure refusals.
@@ -363,8 +370,7 @@ TEST_F(HostilePeerProcessTest, AFloodOfAllOnesGradientsIsRefusedAndTheSolvedMode
   EXPECT_EQ(flood(1e17f, 100), 0) << "row 5 before any real gradient";
   EXPECT_EQ(implausible, 100);
 
-  BackgroundProcess* worker = Start({kWorker, "--connect", endpoint, "--seed", "1", "--id",
-                                     "worker-1", "--quiet", "--json", "--give-up-after", "30"});
+  BackgroundProcess* worker = StartRealWorker(endpoint);
   std::optional<wire::StatsReply> stats;
   ASSERT_TRUE(StatsUntil(
       &hostile, [&](const wire::StatsReply& s) { return s.solved(); }, seconds(180), &stats))
@@ -431,13 +437,10 @@ TEST_F(HostilePeerProcessTest, StaleHugeReturnsAndARegistrationFloodFailAndTheRe
   BackgroundProcess* learner = nullptr;
   const std::string endpoint = StartLearner(&learner);
   ASSERT_FALSE(endpoint.empty()) << learner->Stderr();
-  BackgroundProcess* worker = Start({kWorker, "--connect", endpoint, "--seed", "1", "--id",
-                                     "worker-1", "--quiet", "--json", "--give-up-after", "30"});
+  BackgroundProcess* worker = StartRealWorker(endpoint);
   HostileClient hostile(endpoint);
-  hostile.Send(HostileClient::Register("hostile"));
-  std::optional<wire::Envelope> reply = hostile.Next();
-  ASSERT_TRUE(reply && reply->has_register_reply());
-  const int64_t num_parameters = reply->register_reply().shape().num_parameters();
+  const int64_t num_parameters = RegisterHostile(&hostile, "hostile");
+  ASSERT_GT(num_parameters, 0);
 
   // Row 4, once the learner is well past max_staleness (16) versions; then the same claim
   // from the current version.
@@ -464,7 +467,7 @@ TEST_F(HostilePeerProcessTest, StaleHugeReturnsAndARegistrationFloodFailAndTheRe
   }
   int accepted = 0, refused = 0;
   for (int i = 0; i < kFakes; ++i) {
-    reply = hostile.Next();
+    const std::optional<wire::Envelope> reply = hostile.Next();
     ASSERT_TRUE(reply) << "no answer to registration " << i;
     if (reply->has_register_reply()) {
       ++accepted;
@@ -513,11 +516,8 @@ TEST_F(HostilePeerProcessTest, AnA2cPeerThatOnlyHeartbeatsIsWaitedForOnceNotAtEv
       StartLearner(&learner, {"--algo", "a2c", "--a2c-deadline-ms", "2000"});
   ASSERT_FALSE(endpoint.empty()) << learner->Stderr();
   HostileClient lurker(endpoint);
-  lurker.Send(HostileClient::Register("lurker"));
-  std::optional<wire::Envelope> reply = lurker.Next();
-  ASSERT_TRUE(reply && reply->has_register_reply());
-  BackgroundProcess* worker = Start({kWorker, "--connect", endpoint, "--seed", "1", "--id",
-                                     "worker-1", "--quiet", "--json", "--give-up-after", "30"});
+  ASSERT_GT(RegisterHostile(&lurker, "lurker"), 0);
+  BackgroundProcess* worker = StartRealWorker(endpoint);
   // The lurker stays alive (liveness: 4 heartbeats of 250 ms) and never pushes.
   std::optional<wire::StatsReply> stats;
   const auto deadline = Clock::now() + seconds(60);

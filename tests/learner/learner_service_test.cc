@@ -88,6 +88,23 @@ class LearnerServiceTest : public ::testing::Test {
     return weights ? weights->weights_reply().version() : 0;
   }
 
+  // An a2c service with the step deadline given and workers "a" and "b" registered; b stays
+  // alive for the whole test, however silent.
+  std::pair<std::unique_ptr<ClientTransport>, std::unique_ptr<ClientTransport>> StartA2cPair(
+      milliseconds step_deadline) {
+    TrainOptions options = SmallClassic();
+    options.algorithm = Algorithm::kA2c;
+    LearnerOptions learner;
+    learner.a2c_step_deadline = step_deadline;
+    learner.heartbeat_liveness = 1000;
+    Start(options, learner);
+    auto a = network_.Connect();
+    auto b = network_.Connect();
+    Register(a.get(), "a");
+    Register(b.get(), "b");
+    return {std::move(a), std::move(b)};
+  }
+
   // A push computed from `version` by a worker that holds the same version.
   wire::Envelope Push(const std::string& id, uint64_t version, const Eigen::VectorXf& gradient,
                       int64_t steps = 20) {
@@ -681,16 +698,7 @@ TEST_F(LearnerServiceTest, A2cStepIsTheMeanOfTheWorkersThatRemainAfterOneIsForgo
 }
 
 TEST_F(LearnerServiceTest, A2cStepLeavesOutALiveWorkerThatMissesTheDeadline) {
-  TrainOptions options = SmallClassic();
-  options.algorithm = Algorithm::kA2c;
-  LearnerOptions learner;
-  learner.a2c_step_deadline = milliseconds(30);
-  learner.heartbeat_liveness = 1000;  // b stays alive for the whole test, silent
-  Start(options, learner);
-  auto a = network_.Connect();
-  auto b = network_.Connect();
-  Register(a.get(), "a");
-  Register(b.get(), "b");
+  auto [a, b] = StartA2cPair(milliseconds(30));
   Send(a.get(), Push("a", 0, GradientNumber(0)));
   auto ack = Next(a.get());
   ASSERT_TRUE(ack && ack->has_ack());
@@ -706,17 +714,8 @@ TEST_F(LearnerServiceTest, A2cStepLeavesOutALiveWorkerThatMissesTheDeadline) {
 }
 
 TEST_F(LearnerServiceTest, A2cWorkerLeftOutIsNotWaitedForAgainUntilItPushes) {
-  TrainOptions options = SmallClassic();
-  options.algorithm = Algorithm::kA2c;
-  LearnerOptions learner;
-  // Long enough that no step below can reach it within one Serve() call.
-  learner.a2c_step_deadline = milliseconds(500);
-  learner.heartbeat_liveness = 1000;  // b stays alive for the whole test
-  Start(options, learner);
-  auto a = network_.Connect();
-  auto b = network_.Connect();
-  Register(a.get(), "a");
-  Register(b.get(), "b");
+  // A deadline long enough that no step below can reach it within one Serve() call.
+  auto [a, b] = StartA2cPair(milliseconds(500));
   // Step 1 waits the deadline for b, then leaves it out.
   Send(a.get(), Push("a", 0, GradientNumber(0)));
   auto ack = Next(a.get());
