@@ -97,6 +97,7 @@ Result<std::unique_ptr<LearnerService>> LearnerService::Create(
       .progress_seconds = learner.progress_seconds,
       .updates_per_check = std::max(1, options.eval_interval / rollouts),
       .max_check_share = learner.max_check_share,
+      .checks_on_own_thread = true,
       .description = {.program = "taxi-learner",
                       .mode = "distributed",
                       .launched_workers = learner.launched_workers},

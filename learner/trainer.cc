@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cinttypes>
 #include <cmath>
@@ -55,7 +56,7 @@ Trainer::Trainer(const TrainOptions& options, const TrainerOptions& trainer)
       server_(std::make_unique<ParameterServer>(ParameterServerOptions::From(options))),
       eval_net_(std::make_unique<ActorCriticNet>(options.network_shape(), 1)) {}
 
-Trainer::~Trainer() = default;
+Trainer::~Trainer() { StopCheckThread(); }
 
 Result<std::unique_ptr<Trainer>> Trainer::Create(const TrainOptions& options,
                                                  const TrainerOptions& trainer) {
@@ -222,9 +223,10 @@ bool Trainer::CannotLearn(Clock::time_point now, std::string* why) const {
   return true;
 }
 
-double Trainer::SecondsNow() const {
+double Trainer::SecondsAt(Clock::time_point at) const {
   if (!started_) return seconds_before_resume_;
-  return seconds_before_resume_ + SecondsBetween(*started_, stopped_.value_or(Clock::now()));
+  const Clock::time_point end = stopped_ ? std::min(*stopped_, at) : at;
+  return seconds_before_resume_ + SecondsBetween(*started_, end);
 }
 
 bool Trainer::Periodic() {
@@ -236,14 +238,17 @@ bool Trainer::Periodic() {
   const TrainingCounters counters = server_->counters();
   const auto now = Clock::now();
   std::string reason;
+  std::optional<ParameterServerState> solved;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     if (options_.stop_when_solved == StopWhenSolved::kYes && checked_.evaluations > 0 &&
         checked_.score.solved) {
       reason = "solved";
+      solved = std::move(solved_state_);
+      solved_state_.reset();
     } else if (options_.max_steps > 0 && counters.env_steps >= options_.max_steps) {
       reason = "max-steps";
-    } else if (options_.max_seconds > 0 && started_ && SecondsNow() >= options_.max_seconds) {
+    } else if (options_.max_seconds > 0 && started_ && SecondsAt(now) >= options_.max_seconds) {
       reason = "max-seconds";
     } else if (std::string why; CannotLearn(now, &why)) {
       reason = kCannotLearn;
@@ -253,6 +258,12 @@ bool Trainer::Periodic() {
     if (!reason.empty()) {
       checked_.stop_reason = reason;
       stopped_ = now;
+    }
+  }
+  // The run ends with the model that was scored solved, not the updates after its snapshot.
+  if (solved && solved->version != server_->version()) {
+    if (Status status = server_->RestoreState(std::move(*solved)); !status.ok()) {
+      spdlog::error(fmt::runtime("trainer: keeping the solved model: {}"), status.message());
     }
   }
   if (reason.empty() && trainer_.checkpoint_interval_seconds > 0 && !checkpoint_.empty() &&
@@ -266,63 +277,136 @@ bool Trainer::Periodic() {
 }
 
 bool Trainer::CheckDue() const {
+  if (CheckInFlight()) return false;
   const int64_t updates = server_->counters().updates;
-  if (updates_at_last_check_ < 0) return updates > 0;
   const int64_t interval =
       trainer_.updates_per_check > 0 ? trainer_.updates_per_check : options_.eval_interval;
-  if (updates - updates_at_last_check_ < interval) return false;
-  if (trainer_.max_check_share <= 0) return true;
-  constexpr double kCheckAllowanceSeconds = 0.02;
+  if (updates_at_last_check_ >= 0 && updates - updates_at_last_check_ < interval) return false;
+  if (updates_at_last_check_ < 0 && updates == 0) return false;
   std::lock_guard<std::mutex> lock(mutex_);
+  // The run stops at the first solved check: a later one must not replace its score.
+  if (options_.stop_when_solved == StopWhenSolved::kYes && checked_.evaluations > 0 &&
+      checked_.score.solved) {
+    return false;
+  }
+  if (updates_at_last_check_ < 0 || trainer_.max_check_share <= 0) return true;
+  constexpr double kCheckAllowanceSeconds = 0.02;
   const double live = started_ ? SecondsBetween(*started_, Clock::now()) : 0.0;
   return checked_.evaluation_seconds <= kCheckAllowanceSeconds + trainer_.max_check_share * live;
 }
 
+bool Trainer::CheckInFlight() const {
+  std::lock_guard<std::mutex> lock(check_mutex_);
+  return check_in_flight_;
+}
+
 void Trainer::Check() {
+  CheckSnapshot snapshot = TakeCheckSnapshot();
+  {
+    std::lock_guard<std::mutex> lock(check_mutex_);
+    if (trainer_.checks_on_own_thread && !check_thread_quit_) {
+      if (!check_thread_.joinable()) check_thread_ = std::thread(&Trainer::CheckThreadLoop, this);
+      posted_check_ = std::move(snapshot);
+      check_in_flight_ = true;
+      check_changed_.notify_all();
+      return;
+    }
+  }
+  ScoreAndPublish(std::move(snapshot));
+}
+
+Trainer::CheckSnapshot Trainer::TakeCheckSnapshot() {
   const auto begin = Clock::now();
-  server_->CopyWeights(&eval_net_->mutable_parameters());
-  const NetworkPolicies policies = ComputePolicies(eval_net_.get(), options_.masking);
-  const PolicyScore score = server_->scorer().ScoreDeterministic(policies.greedy);
-  const double stochastic = server_->scorer().ScoreStochastic(policies.probabilities).score;
-  const TrainingCounters counters = server_->counters();
+  CheckSnapshot snapshot;
+  snapshot.state = server_->SaveState();
+  snapshot.learning_rate = server_->learning_rate();
+  const TrainingCounters& counters = snapshot.state.counters;
   const int64_t episodes = counters.episodes - episodes_at_last_check_;
   const double returns = counters.episode_return_sum - returns_at_last_check_;
+  snapshot.sampled_return =
+      episodes > 0 ? std::optional<double>(returns / static_cast<double>(episodes)) : std::nullopt;
+  snapshot.policy_loss = MeanOrNothing(policy_loss_sum_, policy_losses_);
+  snapshot.entropy = MeanOrNothing(entropy_sum_, policy_losses_);
+  snapshot.value_loss = MeanOrNothing(value_loss_sum_, value_losses_);
+  snapshot.gradient_norm = MeanOrNothing(gradient_norm_sum_, gradient_norms_);
   updates_at_last_check_ = counters.updates;
   episodes_at_last_check_ = counters.episodes;
   returns_at_last_check_ = counters.episode_return_sum;
+  policy_loss_sum_ = value_loss_sum_ = entropy_sum_ = gradient_norm_sum_ = 0.0;
+  policy_losses_ = value_losses_ = gradient_norms_ = 0;
+  snapshot.taken = Clock::now();
+  double seconds = 0.0;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    const double seconds = SecondsNow();
-    const double interval = seconds - seconds_at_last_check_;
-    seconds_at_last_check_ = seconds;
+    seconds = SecondsAt(snapshot.taken);
+  }
+  const double interval = seconds - seconds_at_last_check_;
+  seconds_at_last_check_ = seconds;
+  for (auto& [worker, steps] : worker_steps_) {
+    snapshot.worker_steps_per_second[worker] =
+        interval > 0 ? static_cast<double>(steps) / interval : 0.0;
+    steps = 0;
+  }
+  snapshot.copy_seconds = SecondsBetween(begin, Clock::now());
+  return snapshot;
+}
+
+void Trainer::ScoreAndPublish(CheckSnapshot snapshot) {
+  const auto begin = Clock::now();
+  eval_net_->mutable_parameters() = snapshot.state.weights;
+  const NetworkPolicies policies = ComputePolicies(eval_net_.get(), options_.masking);
+  const PolicyScore score = server_->scorer().ScoreDeterministic(policies.greedy);
+  const double stochastic = server_->scorer().ScoreStochastic(policies.probabilities).score;
+  TrainingStats now;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
     checked_.score = score;
     checked_.stochastic_score = stochastic;
     ++checked_.evaluations;
-    checked_.sampled_return =
-        episodes > 0 ? std::optional<double>(returns / episodes) : std::nullopt;
-    checked_.policy_loss = MeanOrNothing(policy_loss_sum_, policy_losses_);
-    checked_.entropy = MeanOrNothing(entropy_sum_, policy_losses_);
-    checked_.value_loss = MeanOrNothing(value_loss_sum_, value_losses_);
-    checked_.gradient_norm = MeanOrNothing(gradient_norm_sum_, gradient_norms_);
-    checked_.worker_steps_per_second.clear();
-    for (auto& [worker, steps] : worker_steps_) {
-      checked_.worker_steps_per_second[worker] = interval > 0 ? steps / interval : 0.0;
-      steps = 0;
+    checked_.sampled_return = snapshot.sampled_return;
+    checked_.policy_loss = snapshot.policy_loss;
+    checked_.entropy = snapshot.entropy;
+    checked_.value_loss = snapshot.value_loss;
+    checked_.gradient_norm = snapshot.gradient_norm;
+    checked_.worker_steps_per_second = std::move(snapshot.worker_steps_per_second);
+    checked_.evaluation_seconds += snapshot.copy_seconds + SecondsBetween(begin, Clock::now());
+    now = StatsAt(snapshot.state.counters, snapshot.state.version, snapshot.learning_rate,
+                  snapshot.taken);
+    if (trainer_.checks_on_own_thread && score.solved && !solved_state_ &&
+        options_.stop_when_solved == StopWhenSolved::kYes) {
+      solved_state_ = std::move(snapshot.state);
     }
   }
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    checked_.evaluation_seconds += SecondsBetween(begin, Clock::now());
-  }
-  policy_loss_sum_ = value_loss_sum_ = entropy_sum_ = gradient_norm_sum_ = 0.0;
-  policy_losses_ = value_losses_ = gradient_norms_ = 0;
-  const TrainingStats now = stats();
   WriteMetricsLine(MetricsCheckLine(now));
   if (trainer_.progress_seconds > 0 &&
       now.seconds - last_progress_seconds_ >= trainer_.progress_seconds) {
     last_progress_seconds_ = now.seconds;
     std::fprintf(stderr, "%s\n", ProgressLine(now).c_str());
   }
+}
+
+void Trainer::CheckThreadLoop() {
+  std::unique_lock<std::mutex> lock(check_mutex_);
+  while (true) {
+    check_changed_.wait(lock, [this] { return posted_check_.has_value() || check_thread_quit_; });
+    if (!posted_check_) return;  // told to quit, nothing left to score
+    CheckSnapshot snapshot = std::move(*posted_check_);
+    posted_check_.reset();
+    lock.unlock();
+    ScoreAndPublish(std::move(snapshot));
+    lock.lock();
+    check_in_flight_ = false;
+  }
+}
+
+void Trainer::StopCheckThread() {
+  {
+    std::lock_guard<std::mutex> lock(check_mutex_);
+    check_thread_quit_ = true;
+    check_changed_.notify_all();
+  }
+  // The thread scores what was posted before it returns.
+  if (check_thread_.joinable()) check_thread_.join();
 }
 
 void Trainer::WriteMetricsLine(const nlohmann::ordered_json& line) {
@@ -353,6 +437,7 @@ void Trainer::Stop(const std::string& reason) {
     if (checked_.stop_reason.empty()) checked_.stop_reason = reason;
     if (!stopped_) stopped_ = Clock::now();
   }
+  StopCheckThread();
   if (server_->counters().updates != updates_at_last_check_) Check();
   std::lock_guard<std::mutex> lock(mutex_);
   checked_.finished = true;
@@ -435,6 +520,11 @@ TrainingStats Trainer::stats() const {
   const int64_t version = server_->version();
   const double rate = server_->learning_rate();
   std::lock_guard<std::mutex> lock(mutex_);
+  return StatsAt(counters, version, rate, Clock::now());
+}
+
+TrainingStats Trainer::StatsAt(const TrainingCounters& counters, int64_t version,
+                               double learning_rate, Clock::time_point at) const {
   TrainingStats stats = checked_;
   stats.version = version;
   stats.env_steps = counters.env_steps;
@@ -451,10 +541,10 @@ TrainingStats Trainer::stats() const {
   stats.rejected_implausible = peers_.rejected_implausible;
   stats.registrations_refused = peers_.registrations_refused;
   stats.refused_handshakes = peers_.refused_handshakes;
-  stats.learning_rate = rate;
-  stats.seconds = SecondsNow();
+  stats.learning_rate = learning_rate;
+  stats.seconds = SecondsAt(at);
   if (started_) {
-    const double live = SecondsBetween(*started_, stopped_.value_or(Clock::now()));
+    const double live = SecondsAt(at) - seconds_before_resume_;
     stats.steps_per_second =
         live > 0 ? static_cast<double>(counters.env_steps - env_steps_at_start_) / live : 0.0;
   }

@@ -7,6 +7,9 @@
 //     stochastic policy, one line of metrics.jsonl and the progress line; the stop criteria
 //     (solved, max-steps, max-seconds); a checkpoint every checkpoint_interval_seconds;
 //   - Stop() and Finish(): the last check, the final checkpoint and report.json.
+// The exact check scores a snapshot of the server's state. In-process it runs on the owner
+// thread, so that a seed gives the same run; the service scores it on a thread of its own
+// (TrainerOptions::checks_on_own_thread), so that updates go on meanwhile.
 // `taxi train --in-process` runs RunInProcess() with a LearningRule; the learner service
 // (learner/learner_service.h) calls Apply() for every gradient a worker sends and
 // Periodic() between frames. The files live in the run folder (learner/run_folder.h).
@@ -18,6 +21,7 @@
 #include <Eigen/Core>
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <cstdint>
 #include <fstream>
 #include <map>
@@ -26,6 +30,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <thread>
 #include <vector>
 
 #include "common/actor_critic_net.h"
@@ -67,6 +72,11 @@ struct TrainerOptions {
   // service sets it; in-process training keeps its checks on the update count alone, so
   // that a seed gives the same run.
   double max_check_share = 0.0;
+  // When true, a check scores its snapshot on a thread of its own (one check at a time)
+  // while the owner thread applies updates; its metrics line reports the snapshot's
+  // counters. A run stopped as solved then ends with the state that was scored solved: the
+  // updates applied while that check ran are dropped. The service sets it.
+  bool checks_on_own_thread = false;
   // Who runs it, for the report.
   RunDescription description;
   // A run that cannot learn stops with kCannotLearn (SPEC 7: a non-zero exit): when this
@@ -156,16 +166,39 @@ class Trainer {
  private:
   using Clock = std::chrono::steady_clock;
 
+  // What a check scores and reports: the server's state and the owner thread's
+  // bookkeeping since the previous check, at one moment.
+  struct CheckSnapshot {
+    ParameterServerState state;
+    double learning_rate = 0.0;
+    Clock::time_point taken;
+    double copy_seconds = 0.0;  // the owner thread's share of the check
+    std::optional<double> sampled_return, policy_loss, entropy, value_loss, gradient_norm;
+    std::map<std::string, double> worker_steps_per_second;
+  };
+
   Trainer(const TrainOptions& options, const TrainerOptions& trainer);
   Status Open();
   Status Resume();
+  // On the owner thread: the check now, or handed to the check thread.
   void Check();
+  CheckSnapshot TakeCheckSnapshot();
+  // Scores the snapshot with eval_net_ and publishes it (stats, metrics line, progress):
+  // on the check thread, or on the owner thread when no check is in flight.
+  void ScoreAndPublish(CheckSnapshot snapshot);
+  void CheckThreadLoop();
+  // Returns once no check is in flight; then stops the check thread.
+  void StopCheckThread();
+  bool CheckInFlight() const;
+  // The stats with the server's figures of `state` at `at` (requires mutex_).
+  TrainingStats StatsAt(const TrainingCounters& counters, int64_t version, double learning_rate,
+                        Clock::time_point at) const;
   void WriteMetricsLine(const nlohmann::ordered_json& line);
   // Whether the cannot-learn rule holds at `now`; if so *why says so, with the likely
   // causes.
   bool CannotLearn(Clock::time_point now, std::string* why) const;
   Status WriteCheckpoint();
-  double SecondsNow() const;  // requires mutex_
+  double SecondsAt(Clock::time_point at) const;  // requires mutex_
 
   const TrainOptions options_;
   TrainerOptions trainer_;
@@ -205,6 +238,17 @@ class Trainer {
   PeerCounters peers_;
   TrainingStats checked_;  // the fields the last check set, and the end
   std::vector<std::string> history_;
+  // The state the first solved check scored, kept until the run stops on it.
+  std::optional<ParameterServerState> solved_state_;
+
+  // The check thread (checks_on_own_thread): started with the first check, it owns
+  // eval_net_, the metrics file and the progress clock while a check is in flight.
+  std::thread check_thread_;
+  mutable std::mutex check_mutex_;  // guards the three below
+  std::condition_variable check_changed_;
+  std::optional<CheckSnapshot> posted_check_;
+  bool check_in_flight_ = false;
+  bool check_thread_quit_ = false;
 };
 
 }  // namespace taxirl

@@ -69,6 +69,17 @@ class LearnerServiceTest : public ::testing::Test {
     return std::nullopt;
   }
 
+  // Returns once the service has published `checks` exact checks (they are scored on a
+  // thread of their own), false if the deadline passes first.
+  bool WaitForChecks(int64_t checks, milliseconds deadline = kDeadline) {
+    const auto end = std::chrono::steady_clock::now() + deadline;
+    while (service_->stats().evaluations < checks) {
+      if (std::chrono::steady_clock::now() >= end) return false;
+      std::this_thread::sleep_for(milliseconds(1));
+    }
+    return true;
+  }
+
   void Send(ClientTransport* client, wire::Envelope envelope) {
     ASSERT_TRUE(client->Send(EncodeEnvelope(&envelope)).ok());
   }
@@ -515,6 +526,8 @@ TEST_F(LearnerServiceTest, CheckpointOnFinishAndResumeRestoreTheRun) {
     ASSERT_EQ(ack->ack().verdict(), wire::Ack::VERDICT_APPLIED);
     ASSERT_TRUE(ack->ack().weights_follow());
     ASSERT_TRUE(Next(client.get())->has_weights_reply());
+    // The check of this update is published before the next update comes.
+    ASSERT_TRUE(WaitForChecks(static_cast<int64_t>(version) + 1));
   }
   ASSERT_TRUE(service_->Finish("test").ok());
   ASSERT_TRUE(service_->stats().checkpoint_error.empty());

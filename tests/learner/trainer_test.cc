@@ -226,5 +226,49 @@ TEST_F(TrainerTest, AMetricsWriteThatFailsIsReportedAndTheRunGoesOn) {
   EXPECT_TRUE(std::filesystem::exists((*trainer)->checkpoint_path()));
 }
 
+// The service scores its checks on a thread of their own while updates go on (in-process
+// here, so that the rule keeps updating during every check). Each metrics line reports the
+// counters of the state it scored, and a run stopped as solved ends with the state that
+// was scored solved, not with the updates applied after its snapshot.
+TEST_F(TrainerTest, ChecksOnTheirOwnThreadReportAndKeepTheStateTheyScored) {
+  TrainOptions options = Tiny(Algorithm::kA3c, 5'000'000);
+  options.hidden = TrainOptions{}.hidden;
+  options.eval_interval = 5;
+  options.stop_when_solved = StopWhenSolved::kYes;
+  TrainerOptions trainer_options = InFolder("own-thread");
+  trainer_options.checks_on_own_thread = true;
+  auto trainer = Trainer::Create(options, trainer_options);
+  ASSERT_TRUE(trainer.ok()) << trainer.status().message();
+  const auto rule = MakeLearningRule(options);
+  auto stats = (*trainer)->RunInProcess(rule.get(), nullptr);
+  ASSERT_TRUE(stats.ok()) << stats.status().message();
+  ASSERT_EQ(stats->stop_reason, "solved");
+
+  const std::vector<nlohmann::json> lines = ReadLines(folder_ / "own-thread" / "metrics.jsonl");
+  ASSERT_GE(lines.size(), 2u);
+  for (size_t k = 2; k < lines.size(); ++k) {
+    EXPECT_GE(lines[k]["updates"].get<int64_t>(),
+              lines[k - 1]["updates"].get<int64_t>() + options.eval_interval)
+        << "line " << k;
+    EXPECT_FALSE(lines[k - 1]["solved"].get<bool>()) << "a check after the solved one, line " << k;
+  }
+  // The last line is the solved check, and the run's state is the one it scored.
+  const nlohmann::json& solved = lines.back();
+  EXPECT_TRUE(solved["solved"].get<bool>());
+  EXPECT_EQ(stats->updates, solved["updates"].get<int64_t>());
+  EXPECT_EQ(stats->env_steps, solved["env_steps"].get<int64_t>());
+  EXPECT_EQ(stats->version, solved["version"].get<int64_t>());
+  EXPECT_EQ(stats->evaluations, static_cast<int64_t>(lines.size()) - 1);
+  const PolicyScore final_score = (*trainer)->server().Evaluate();
+  EXPECT_TRUE(final_score.solved);
+  EXPECT_DOUBLE_EQ(final_score.gap, solved["gap"].get<double>());
+  auto checkpoint = LoadCheckpoint((folder_ / "own-thread" / "checkpoint").string());
+  ASSERT_TRUE(checkpoint.ok()) << checkpoint.status().message();
+  EXPECT_EQ(checkpoint->weight_version, stats->version);
+  Eigen::VectorXf weights;
+  (*trainer)->server().CopyWeights(&weights);
+  EXPECT_EQ(checkpoint->weights, weights);
+}
+
 }  // namespace
 }  // namespace taxirl
