@@ -7,13 +7,15 @@
 #   bench/e2e_bench.sh build 5 "classic three" "0 1 2 4" "1 8 32"
 #   WORKER_ARGS="--pushes-in-flight 2" bench/e2e_bench.sh build 5 classic 2
 #   PIN=off bench/e2e_bench.sh build 5 classic 2     # processes not pinned
+#   NICE=0 bench/e2e_bench.sh build 5 classic 2      # workers at the learner's priority
 #   FIXED_SECONDS=3 bench/e2e_bench.sh build 3 classic "0 2"  # steady steps/s: 3 s, no stop when solved
 #
 # Each distributed run is one taxi-learner and N taxi-worker processes on a private ipc://
 # endpoint, as `taxi train --workers N` starts them, with the default options but
 # --rollouts-per-push; worker k of seed s gets seed 1000*s+k. As taxi train pins them (PIN=on,
 # the default), the learner runs on the last processor and worker k on processor k-1 modulo
-# their number. "seconds" is the learner's:
+# their number, and the workers run NICE (default 5, as taxi train's --worker-nice) steps below
+# the learner's priority. "seconds" is the learner's:
 # from the first worker's registration to the solved exact check, exact checks included
 # (in-process: from the start of training). "cpu_seconds" is user+system CPU of every
 # process of the run (getrusage through /usr/bin/time), the figure to trust on a loaded
@@ -28,6 +30,7 @@ WORKER_COUNTS=${4:-"0 1 2 4"}
 ROLLOUTS=${5:-"default"}
 read -r -a WORKER_OPTIONS <<< "${WORKER_ARGS:-}"  # more options for every taxi-worker
 PIN=${PIN:-on}
+NICE=${NICE:-5}
 LIMITS=(--max-steps 5000000 --max-seconds 120)
 [[ -n ${FIXED_SECONDS:-} ]] && LIMITS=(--max-seconds "$FIXED_SECONDS" --stop-when-solved no)
 PROCESSORS=$(nproc)
@@ -70,16 +73,16 @@ for game in $GAMES; do
           PIDS+=("$!")
           for k in $(seq 1 "$workers"); do
             /usr/bin/time -o "$FOLDER/w$k.time" -f "$TIME_FORMAT" \
-              "$WORKER" --quiet --log-level warn --json --connect "$endpoint" --id "w$k" \
+              "$WORKER" --quiet --log-level warn --json --nice "$NICE" --connect "$endpoint" --id "w$k" \
               --seed $((1000 * seed + k)) --give-up-after 30 "${WORKER_OPTIONS[@]}" $(pin_to $(((k - 1) % PROCESSORS))) > "$FOLDER/w$k.json" 2> "$FOLDER/w$k.err" &
             PIDS+=("$!")
           done
           wait "${PIDS[@]}" || true
         fi
-        python3 - "$FOLDER" "$workers" "$game" "$seed" "$rollouts" "${WORKER_ARGS:-}" "$PIN" >> "$RUNS" <<'PY'
+        python3 - "$FOLDER" "$workers" "$game" "$seed" "$rollouts" "${WORKER_ARGS:-}" "$PIN" "$NICE" >> "$RUNS" <<'PY'
 import glob, json, re, sys
 folder, workers, game, seed, rollouts = sys.argv[1], int(sys.argv[2]), sys.argv[3], int(sys.argv[4]), sys.argv[5]
-worker_args, pin = sys.argv[6], sys.argv[7]
+worker_args, pin, nice = sys.argv[6], sys.argv[7], int(sys.argv[8])
 learner = json.loads(open(f"{folder}/learner.json").read().strip().splitlines()[-1])
 cpu = sum(sum(map(float, open(t).read().split()[-2:])) for t in glob.glob(f"{folder}/*.time"))
 run = {"game": game, "workers": workers, "rollouts_per_push": rollouts, "seed": seed,
@@ -89,6 +92,7 @@ run = {"game": game, "workers": workers, "rollouts_per_push": rollouts, "seed": 
 if workers > 0:
     run["worker_args"] = worker_args
     run["pin"] = pin
+    run["nice"] = nice
     ws = [json.loads(open(f"{folder}/w{k}.json").read().strip().splitlines()[-1]) for k in range(1, workers + 1)]
     run["worker_waiting_share"] = round(sum(w["seconds_waiting"] for w in ws) / max(sum(w["seconds"] for w in ws), 1e-9), 3)
     run["rejected_stale"] = learner["rejected_stale"]
@@ -110,13 +114,13 @@ runs = [json.loads(line) for line in open(sys.argv[1])]
 groups = {}
 for run in runs:
     groups.setdefault((run["game"], run["workers"], run["rollouts_per_push"], run.get("worker_args", ""),
-                       run.get("pin", "")), []).append(run)
+                       run.get("pin", ""), run.get("nice", 0)), []).append(run)
 def median(group, key):
     values = [r[key] for r in group if key in r]
     return statistics.median(values) if values else None
-for (game, workers, rollouts, worker_args, pin), group in groups.items():
+for (game, workers, rollouts, worker_args, pin, nice), group in groups.items():
     print(json.dumps({"summary": True, "game": game, "workers": workers, "rollouts_per_push": rollouts,
-                      "worker_args": worker_args, "pin": pin,
+                      "worker_args": worker_args, "pin": pin, "nice": nice,
                       "runs": len(group), "solved": sum(r["solved"] for r in group),
                       "median_seconds": round(median(group, "seconds"), 3),
                       "max_seconds": round(max(r["seconds"] for r in group), 3),

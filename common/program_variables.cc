@@ -75,6 +75,7 @@ constexpr std::string_view kOptionNames[] = {
     "max-workers",
     "metrics",
     "name",
+    "nice",
     "optimizer",
     "out",
     "out-q",
@@ -110,6 +111,7 @@ constexpr std::string_view kOptionNames[] = {
     "value-coefficient",
     "vpg-baseline",
     "vpg-episodes",
+    "worker-nice",
     "workers",
 };
 

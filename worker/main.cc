@@ -13,6 +13,7 @@
 
 #include "common/cli.h"
 #include "common/curve_setup.h"
+#include "common/process_priority.h"
 #include "common/processor_affinity.h"
 #include "common/stop_signal.h"
 #include "common/transport.h"
@@ -27,6 +28,7 @@ struct ProgramFlags {
   bool json = false;
   std::string log_level = "info";
   int cpu = -1;  // the processor to run on, -1: any
+  int nice = 0;  // steps below the priority it was started with
   WorkerOptions worker;
 };
 
@@ -37,6 +39,11 @@ void AddProgramFlags(CLI::App* app, ProgramFlags* flags) {
     const cli::HelpGroup run(app, cli::kRunGroup);
     app->add_option("--cpu", flags->cpu,
                     "Run on this processor only (0-based among the allowed; -1: any)")
+        ->capture_default_str();
+    app->add_option("--nice", flags->nice,
+                    "Run this many steps lower in priority (0-19), so that a learner on the "
+                    "same processor is not kept waiting")
+        ->check(CLI::Range(0, 19))
         ->capture_default_str();
   }
   const cli::HelpGroup output(app, cli::kOutputGroup);
@@ -93,6 +100,9 @@ int main(int argc, char** argv) {
     if (Status status = PinToProcessor(flags.cpu); !status.ok()) {
       return Fail(status.message(), cli::kExitUsage);
     }
+  }
+  if (Status status = LowerPriority(flags.nice); !status.ok()) {
+    return Fail(status.message(), cli::kExitFailure);
   }
   cli::PrintEffectiveOptions(app, flags.quiet);
   // Logs go to stderr: stdout carries only the report (one JSON object with --json).

@@ -75,10 +75,12 @@ std::vector<std::string> LearnerArgs(const LaunchOptions& launch, const std::str
   return args;
 }
 
-std::vector<std::string> WorkerArgs(const TrainOptions& options, const std::string& endpoint,
-                                    int index) {
+std::vector<std::string> WorkerArgs(const TrainOptions& options, const LaunchOptions& launch,
+                                    const std::string& endpoint, int index) {
   const uint64_t seed = Rng::DeriveSeed(options.seed, static_cast<uint64_t>(index));
-  return {"--connect",
+  return {"--nice",
+          std::to_string(launch.worker_nice),
+          "--connect",
           endpoint,
           "--seed",
           std::to_string(seed),
@@ -119,7 +121,7 @@ bool StartProcesses(const TrainOptions& options, const LaunchOptions& launch,
   for (int k = 0; k < launch.workers; ++k) {
     ChildProcess& worker = processes->workers[k];
     worker.name = "taxi-worker " + std::to_string(k);
-    std::vector<std::string> worker_args = WorkerArgs(options, endpoint, k);
+    std::vector<std::string> worker_args = WorkerArgs(options, launch, endpoint, k);
     if (pin) worker_args.insert(worker_args.end(), {"--cpu", std::to_string(k % processors)});
     auto pid = Spawn(worker_program, worker_args);
     if (!pid.ok()) {

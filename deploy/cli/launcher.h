@@ -35,6 +35,10 @@ struct LaunchOptions {
   // their number): on a VM a wake-up across processors costs several times one on the
   // same processor (bench/platform_bench.cc). Nothing is pinned on one processor.
   bool pin = true;
+  // The workers' --nice: steps below the learner's priority, so that a push wakes a learner
+  // that shares a processor with a worker at once (bench/RESULTS.md, "Workers that yield
+  // to the learner").
+  int worker_nice = 5;
 };
 
 // Trains `options` with a learner and launch.workers workers; returns the exit status

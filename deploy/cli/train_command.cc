@@ -99,6 +99,11 @@ void AddTrainFlags(CLI::App* app, TrainFlags* flags) {
   cli::AddChoiceOption(app, "--pin", {{"on", true}, {"off", false}}, &flags->launch.pin,
                        "Distributed: each process on a processor of its own where there are "
                        "enough (the learner on the last, the workers round the rest)");
+  app->add_option("--worker-nice", flags->launch.worker_nice,
+                  "Distributed: the workers run this many steps below the learner's priority, "
+                  "so that a push wakes a learner sharing their processor at once")
+      ->check(CLI::Range(0, 19))
+      ->capture_default_str();
   group.emplace(app, cli::kOutputGroup);
   app->add_flag("--json", flags->json, "End with one JSON object on stdout instead of the report");
   app->add_option("--run-dir", flags->run_dir,

@@ -15,6 +15,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -557,6 +558,50 @@ std::vector<pid_t> ChildrenOf(pid_t parent) {
     if (ppid == parent) children.push_back(std::stoi(pid));
   }
   return children;
+}
+
+// A process's name and niceness, from /proc/<pid>/stat ("" and 0 once it is gone).
+struct ProcessPriority {
+  std::string name;
+  int nice = 0;
+};
+
+ProcessPriority PriorityOf(pid_t pid) {
+  const std::string stat = ReadFile("/proc/" + std::to_string(pid) + "/stat");
+  const size_t open = stat.find('('), close = stat.rfind(')');
+  if (open == std::string::npos || close == std::string::npos) return {};
+  // After the name: state, ppid, ... ; nice is the 17th of them (proc(5), field 19).
+  std::istringstream rest(stat.substr(close + 1));
+  std::string field;
+  for (int k = 0; k < 17; ++k) rest >> field;
+  return {stat.substr(open + 1, close - open - 1), std::stoi(field)};
+}
+
+// taxi train runs its workers --worker-nice steps below the learner, which keeps the
+// priority taxi train was started with.
+TEST_F(DistributedTest, TaxiTrainRunsItsWorkersBelowTheLearnersPriority) {
+  ASSERT_EQ(prctl(PR_SET_CHILD_SUBREAPER, 1), 0);
+  const int ours = PriorityOf(getpid()).nice;
+  const int lowered = std::min(ours + 7, 19);
+  Process* taxi = Start(kTaxi, {"train", "--workers", "2", "--worker-nice", "7", "--game", "three",
+                                "--max-seconds", "100", "--stop-when-solved", "no", "--quiet"});
+  // Each worker lowers itself once its options are read: wait until both have.
+  ASSERT_TRUE(WaitFor(
+      [&] {
+        int workers = 0, learners = 0;
+        for (pid_t child : ChildrenOf(taxi->pid())) {
+          const ProcessPriority priority = PriorityOf(child);
+          workers += priority.name == "taxi-worker" && priority.nice == lowered;
+          learners += priority.name == "taxi-learner" && priority.nice == ours;
+        }
+        return workers == 2 && learners == 1;
+      },
+      seconds(20)))
+      << "want 2 workers at niceness " << lowered << " and the learner at " << ours;
+  taxi->Signal(SIGINT);
+  ASSERT_TRUE(taxi->ExitsCleanly(seconds(30))) << taxi->err();
+  EXPECT_TRUE(OurChildren().empty()) << "processes left behind by taxi train after SIGINT";
+  prctl(PR_SET_CHILD_SUBREAPER, 0);
 }
 
 TEST_F(DistributedTest, TaxiTrainWithWorkersLeavesNoProcessBehind) {

@@ -69,13 +69,14 @@ class LearnerServiceTest : public ::testing::Test {
     return std::nullopt;
   }
 
-  // Returns once the service has published `checks` exact checks (they are scored on a
-  // thread of their own), false if the deadline passes first.
-  bool WaitForChecks(int64_t checks, milliseconds deadline = kDeadline) {
+  // Serves until the service has published `checks` exact checks (they are scored on a
+  // thread of their own, and a due one is handed over between frames), false if the
+  // deadline passes first.
+  bool ServeUntilChecks(int64_t checks, milliseconds deadline = kDeadline) {
     const auto end = std::chrono::steady_clock::now() + deadline;
     while (service_->stats().evaluations < checks) {
       if (std::chrono::steady_clock::now() >= end) return false;
-      std::this_thread::sleep_for(milliseconds(1));
+      EXPECT_TRUE(service_->Serve(milliseconds(1)).ok());
     }
     return true;
   }
@@ -527,7 +528,7 @@ TEST_F(LearnerServiceTest, CheckpointOnFinishAndResumeRestoreTheRun) {
     ASSERT_TRUE(ack->ack().weights_follow());
     ASSERT_TRUE(Next(client.get())->has_weights_reply());
     // The check of this update is published before the next update comes.
-    ASSERT_TRUE(WaitForChecks(static_cast<int64_t>(version) + 1));
+    ASSERT_TRUE(ServeUntilChecks(static_cast<int64_t>(version) + 1));
   }
   ASSERT_TRUE(service_->Finish("test").ok());
   ASSERT_TRUE(service_->stats().checkpoint_error.empty());
