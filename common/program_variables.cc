@@ -60,6 +60,7 @@ constexpr std::string_view kOptionNames[] = {
     "in-process",
     "initial-q",
     "insecure",
+    "io-threads",
     "json",
     "keep-going",
     "learning-rate",

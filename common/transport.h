@@ -165,6 +165,9 @@ struct ZmqServerOptions {
   int max_connections = 0;
   // How long closing waits to deliver queued frames (the final Stop to every worker).
   std::chrono::milliseconds linger{500};
+  // ZeroMQ's I/O threads (ZMQ_IO_THREADS): each connection is read and written by one of
+  // them, so with several the connections' socket work runs on several processors.
+  int io_threads = 1;
 };
 
 // Binds a ROUTER to `endpoint` ("tcp://127.0.0.1:*", "tcp://*:5555", "ipc:///tmp/x").

@@ -86,6 +86,8 @@ class ZmqServer final : public ServerTransport {
 
   Status Open() {
     try {
+      // Before the first socket: the context starts its I/O threads with it.
+      context_.set(zmq::ctxopt::io_threads, options_.io_threads);
       const ServerSecurity& security = options_.security;
       if (security.server_keys) {
         if (!zmq_has("curve")) {

@@ -42,10 +42,13 @@ struct ProgramFlags {
   bool http_public = false;
   bool insecure = false;
   bool force = false;
-  int cpu = -1;  // the processor to run on, -1: any
+  int cpu = -1;        // the processor to run on, -1: any
+  int io_threads = 0;  // ZeroMQ I/O threads; 0: by the processors this process may use
   TrainOptions train;
   LearnerOptions learner;
 };
+
+constexpr int kMaxIoThreads = 16;
 
 // The exit status `code` after "taxi-learner: error: `message`" on stderr.
 int Fail(std::string_view message, int code) {
@@ -77,6 +80,18 @@ void AddProgramFlags(CLI::App* app, ProgramFlags* flags) {
                   "e.g. 127.0.0.1:8080; port 0 picks a free one and logs it)");
   app->add_flag("--http-public", flags->http_public,
                 "Allow --http on a non-loopback address (needs --curve-key)");
+  app->add_option("--io-threads", flags->io_threads,
+                  "ZeroMQ I/O threads, which share the workers' connections (0: 2 where this "
+                  "process may use 3 processors or more, else 1)")
+      ->check(CLI::Range(0, kMaxIoThreads))
+      ->capture_default_str();
+}
+
+// Two I/O threads need processors of their own beside the serving thread to pay: with
+// fewer, the extra thread only adds wake-ups (bench/RESULTS.md, "Two I/O threads").
+int IoThreads(int requested) {
+  if (requested > 0) return requested;
+  return AllowedProcessorCount() >= 3 ? 2 : 1;
 }
 
 // The checks of the parsed options that CLI11 cannot make; an exit status when one fails.
@@ -245,6 +260,7 @@ int main(int argc, char** argv) {
   spdlog::set_level(spdlog::level::from_str(flags.log_level));
 
   ZmqServerOptions transport_options;
+  transport_options.io_threads = IoThreads(flags.io_threads);
   if (auto exit_code = LimitConnections(&transport_options)) return *exit_code;
   // Frames a few times the run's largest push are refused before they are read (row 6).
   transport_options.max_message_bytes = *frame_limit;

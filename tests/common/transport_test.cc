@@ -173,6 +173,47 @@ TEST(ZmqTransport, RoundTripOverTcpAndIpc) {
   std::filesystem::remove_all(folder);
 }
 
+// The threads of this process whose name begins with `prefix` (ZeroMQ names its own).
+int ThreadsNamed(const std::string& prefix) {
+  int count = 0;
+  for (const auto& task : std::filesystem::directory_iterator("/proc/self/task")) {
+    std::ifstream comm(task.path() / "comm");
+    std::string name;
+    if (std::getline(comm, name) && name.rfind(prefix, 0) == 0) ++count;
+  }
+  return count;
+}
+
+TEST(ZmqTransport, ServerRunsTheIoThreadsItIsGivenAndServesEveryClient) {
+  const int before = ThreadsNamed("ZMQbg/IO/");
+  ZmqServerOptions options;
+  options.io_threads = 3;
+  auto server = BindZmqServer("tcp://127.0.0.1:*", options);
+  ASSERT_TRUE(server.ok()) << server.status().message();
+  // Each thread names itself as it starts: wait for the names, within the deadline.
+  const auto deadline = std::chrono::steady_clock::now() + kWait;
+  while (ThreadsNamed("ZMQbg/IO/") - before < 3 && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::yield();
+  }
+  EXPECT_EQ(ThreadsNamed("ZMQbg/IO/") - before, 3);
+  // Connections spread over the threads; every client is still answered.
+  std::vector<std::unique_ptr<ClientTransport>> clients;
+  for (int k = 0; k < 6; ++k) {
+    auto client = ConnectZmqClient((*server)->endpoint());
+    ASSERT_TRUE(client.ok()) << client.status().message();
+    ASSERT_TRUE((*client)->Send("ping " + std::to_string(k)).ok());
+    clients.push_back(std::move(*client));
+  }
+  for (int k = 0; k < 6; ++k) {
+    auto got = ReceiveOne(server->get());
+    ASSERT_TRUE(got);
+    ASSERT_TRUE((*server)->Send(got->peer, "pong for " + std::string(got->payload.view())).ok());
+  }
+  for (int k = 0; k < 6; ++k) {
+    EXPECT_EQ(ReceiveOne(clients[k].get()), "pong for ping " + std::to_string(k));
+  }
+}
+
 TEST(ZmqTransport, MultipartAndEmptyMessagesAreReportedAsSuch) {
   auto server = BindZmqServer("tcp://127.0.0.1:*");
   ASSERT_TRUE(server.ok());
