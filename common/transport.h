@@ -107,6 +107,10 @@ class ServerTransport {
   // Connections closed at once because max_connections were open (ZmqServerOptions).
   virtual int64_t refused_connections() const { return 0; }
 
+  // The connections open now; -1 where the transport does not count them (ZeroMQ's counts
+  // with a connection cap only).
+  virtual int open_connections() const { return -1; }
+
   // CURVE handshakes refused because the client key was not on the allowed list. The
   // transport logs the first and then the count at most once per kRefusedLogPeriod.
   virtual int64_t denied_handshakes() const { return 0; }

@@ -205,6 +205,9 @@ class ZmqServer final : public ServerTransport {
 
   int64_t denied_handshakes() const override { return denied_.load(); }
   int64_t refused_connections() const override { return refused_connections_.load(); }
+  int open_connections() const override {
+    return options_.max_connections > 0 ? open_connections_.load() : -1;
+  }
 
  private:
   static zmq::send_flags Flags(SendMore more) {
@@ -325,6 +328,7 @@ class ZmqServer final : public ServerTransport {
         connections_.insert(fd);
         if (static_cast<int>(connections_.size()) > options_.max_connections) RefuseConnection(fd);
       }
+      open_connections_.store(static_cast<int>(connections_.size()));
     }
   }
 
@@ -401,6 +405,7 @@ class ZmqServer final : public ServerTransport {
   std::chrono::steady_clock::time_point refused_logged_{};
   // Read by the serving thread.
   std::atomic<int64_t> refused_connections_{0};
+  std::atomic<int> open_connections_{0};  // connections_.size(), for the serving thread
   std::atomic<int64_t> denied_{0};
   zmq::socket_t guard_stop_sender_;  // the serving thread's end of the stop signal
   std::thread guard_;
@@ -417,6 +422,10 @@ class ZmqClient final : public ClientTransport {
       dealer_ = zmq::socket_t(context_, zmq::socket_type::dealer);
       // Frames queued for a learner that is gone are worthless after a reconnect.
       dealer_.set(zmq::sockopt::linger, 0);
+      // A worker started beside its learner connects as soon as the learner listens:
+      // ZeroMQ's default retries every 100 ms. Later tries back off to a second.
+      dealer_.set(zmq::sockopt::reconnect_ivl, 10);
+      dealer_.set(zmq::sockopt::reconnect_ivl_max, 1000);
       if (security_.client_keys) {
         dealer_.set(zmq::sockopt::curve_serverkey, security_.server_public_key);
         dealer_.set(zmq::sockopt::curve_publickey, security_.client_keys->public_key);

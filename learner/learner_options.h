@@ -33,7 +33,8 @@ struct LearnerOptions {
   // (taxi keygen writes both kinds). Empty: plain TCP.
   std::string curve_key;
   std::string curve_allowed;
-  // After stopping, how long the learner keeps answering Stop to late workers.
+  // After stopping, how long the learner keeps answering Stop to late workers (less once
+  // no connection is left, where the transport counts them).
   std::chrono::milliseconds drain{300};
   // Workers the run was launched with (reported; 0 when unknown).
   int launched_workers = 0;

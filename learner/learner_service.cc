@@ -575,10 +575,14 @@ Status LearnerService::Finish(const std::string& reason) {
                workers_.size());
   for (const auto& [id, worker] : workers_) SendStop(worker.peer);
   a2c_answers_.clear();
+  // Late frames are answered for the drain time, or until no connection is left: the
+  // workers told have gone, and nobody else can still ask.
+  constexpr std::chrono::milliseconds kDrainSlice{5};
   const auto drain_end = Clock::now() + learner_.drain;
-  while (Clock::now() < drain_end) {
-    auto received = transport_->Receive(
-        std::chrono::duration_cast<std::chrono::milliseconds>(drain_end - Clock::now()));
+  while (Clock::now() < drain_end && transport_->open_connections() != 0) {
+    const auto left =
+        std::chrono::duration_cast<std::chrono::milliseconds>(drain_end - Clock::now());
+    auto received = transport_->Receive(std::min(left, kDrainSlice));
     if (!received.ok()) return received.status();
     if (received->has_value()) Handle(**received);
   }

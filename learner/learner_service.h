@@ -118,7 +118,8 @@ class LearnerService {
   // forgetting, evaluation, checkpoints); returns true once training is over.
   Result<bool> Serve(std::chrono::milliseconds timeout);
   // Stops training (if not yet stopped, with `reason`), tells every worker to stop,
-  // answers late frames for the drain time and writes the final checkpoint.
+  // answers late frames for the drain time (less once no connection is left) and writes the
+  // final checkpoint.
   Status Finish(const std::string& reason);
 
   LearnerStats stats() const;

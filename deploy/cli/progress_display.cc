@@ -20,32 +20,34 @@ constexpr std::chrono::seconds kLogProgressPeriod{2};
 }  // namespace
 
 ProgressDisplay::ProgressDisplay(const std::string& endpoint, const std::string& run_dir)
-    : terminal_(isatty(STDERR_FILENO)), run_dir_(run_dir) {
-  auto client = ConnectZmqClient(endpoint);
-  if (client.ok()) client_ = std::move(*client);
-}
+    : terminal_(isatty(STDERR_FILENO)), run_dir_(run_dir), endpoint_(endpoint) {}
 
 ProgressDisplay::~ProgressDisplay() {
   if (terminal_ && drawn_) std::fprintf(stderr, "\n");
 }
 
 void ProgressDisplay::Update() {
-  if (!client_) return;
   const auto now = Clock::now();
-  if (now - last_asked_ < kProgressPeriod) return;
-  last_asked_ = now;
-  wire::Envelope envelope;
-  envelope.mutable_stats_request();
-  if (!client_->Send(EncodeEnvelope(&envelope)).ok()) return;
-  const auto deadline = now + kStatsTimeout;
-  while (Clock::now() < deadline) {
-    auto frame = client_->Receive(
-        std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()));
-    if (!frame.ok() || !frame->has_value()) return;
-    if (!DecodeEnvelope(**frame, &envelope).ok() || !envelope.has_stats_reply()) continue;
-    Draw(envelope.stats_reply());
+  if (asking_) {
+    wire::Envelope envelope;
+    while (true) {
+      auto frame = asking_->Receive(std::chrono::milliseconds(0));
+      if (!frame.ok() || !frame->has_value()) break;
+      if (!DecodeEnvelope(**frame, &envelope).ok() || !envelope.has_stats_reply()) continue;
+      Draw(envelope.stats_reply());
+      asking_.reset();
+      return;
+    }
+    if (now - last_asked_ >= kStatsTimeout) asking_.reset();  // unanswered: leave the line
     return;
   }
+  if (now - last_asked_ < kProgressPeriod) return;
+  last_asked_ = now;
+  auto client = ConnectZmqClient(endpoint_);
+  if (!client.ok()) return;
+  wire::Envelope envelope;
+  envelope.mutable_stats_request();
+  if ((*client)->Send(EncodeEnvelope(&envelope)).ok()) asking_ = std::move(*client);
 }
 
 void ProgressDisplay::Draw(const wire::StatsReply& stats) {

@@ -2,6 +2,10 @@
 // its stats (a StatsRequest on the learner's own endpoint) at most every 250 ms and draws
 // the answer on stderr, over the previous line on a terminal, as a log line every 2 s
 // otherwise. A learner that does not answer within 200 ms leaves the line as it was.
+// Update() never waits: it asks, and takes the answer at a later call, so the launcher
+// sees at once when the learner exits. Each question has a connection of its own, closed
+// with the answer: between questions the launcher holds none, so the learner's drain after
+// the stop ends as soon as its workers have gone (LearnerService::Finish).
 // Not thread-safe: one thread calls Update().
 #pragma once
 
@@ -16,15 +20,15 @@ namespace taxirl::launcher {
 
 class ProgressDisplay {
  public:
-  // Connects to the learner at `endpoint`; when that fails, Update() draws nothing.
-  // `run_dir` is named on the line.
+  // Asks the learner at `endpoint`; `run_dir` is named on the line.
   ProgressDisplay(const std::string& endpoint, const std::string& run_dir);
   // Ends a line drawn on a terminal, so the next output starts on its own.
   ~ProgressDisplay();
   ProgressDisplay(const ProgressDisplay&) = delete;
   ProgressDisplay& operator=(const ProgressDisplay&) = delete;
 
-  // Asks and draws when the last question is old enough; returns at once otherwise.
+  // Draws the answer to the last question if it has come; asks again when that one is
+  // old enough. Returns at once.
   void Update();
 
  private:
@@ -35,7 +39,8 @@ class ProgressDisplay {
   bool terminal_;
   std::string run_dir_;
   bool drawn_ = false;
-  std::unique_ptr<ClientTransport> client_;
+  std::string endpoint_;
+  std::unique_ptr<ClientTransport> asking_;  // the connection of the question unanswered
   Clock::time_point last_asked_{};
   Clock::time_point last_logged_{};
 };

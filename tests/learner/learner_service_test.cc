@@ -1112,5 +1112,47 @@ TEST_F(HostilePeerTest, ARunWhosePushesAreAllRefusedStopsAsCannotLearn) {
   EXPECT_EQ(stats.updates, 0);
 }
 
+// Over ZeroMQ the learner counts its connections: its drain ends once the workers it told
+// have gone, and lasts its whole time while one is still connected.
+TEST(LearnerServiceDrainTest, EndsOnceNoConnectionIsLeftAndNotBefore) {
+  for (const bool worker_leaves : {true, false}) {
+    SCOPED_TRACE(worker_leaves ? "the worker leaves" : "the worker stays");
+    ZmqServerOptions transport_options;
+    transport_options.max_connections = 8;
+    auto transport = BindZmqServer("tcp://127.0.0.1:*", transport_options);
+    ASSERT_TRUE(transport.ok()) << transport.status().message();
+    LearnerOptions learner;
+    learner.bind = (*transport)->endpoint();
+    learner.drain = worker_leaves ? milliseconds(60000) : milliseconds(200);
+    auto service = LearnerService::Create(SmallClassic(), learner, std::move(*transport));
+    ASSERT_TRUE(service.ok()) << service.status().message();
+    auto client = ConnectZmqClient(learner.bind);
+    ASSERT_TRUE(client.ok()) << client.status().message();
+    wire::Envelope request;
+    request.mutable_register_()->set_worker_id("w1");
+    ASSERT_TRUE((*client)->Send(EncodeEnvelope(&request)).ok());
+    bool registered = false;
+    const auto deadline = std::chrono::steady_clock::now() + kDeadline;
+    while (!registered && std::chrono::steady_clock::now() < deadline) {
+      ASSERT_TRUE((*service)->Serve(milliseconds(1)).ok());
+      auto frame = (*client)->Receive(milliseconds(1));
+      ASSERT_TRUE(frame.ok());
+      wire::Envelope reply;
+      registered =
+          frame->has_value() && DecodeEnvelope(**frame, &reply).ok() && reply.has_register_reply();
+    }
+    ASSERT_TRUE(registered);
+    if (worker_leaves) client->reset();
+    const auto begin = std::chrono::steady_clock::now();
+    ASSERT_TRUE((*service)->Finish("test").ok());
+    const auto took = std::chrono::steady_clock::now() - begin;
+    if (worker_leaves) {
+      EXPECT_LT(took, learner.drain);
+    } else {
+      EXPECT_GE(took, learner.drain);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace taxirl
