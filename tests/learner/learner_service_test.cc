@@ -42,6 +42,15 @@ TrainOptions SmallClassic() {
   return options;
 }
 
+// The learner of an a2c step with this deadline, whose workers stay alive for the whole
+// test, however silent.
+LearnerOptions WithStepDeadline(milliseconds step_deadline) {
+  LearnerOptions learner;
+  learner.a2c_step_deadline = step_deadline;
+  learner.heartbeat_liveness = 1000;
+  return learner;
+}
+
 class LearnerServiceTest : public ::testing::Test {
  protected:
   void Start(const TrainOptions& options, LearnerOptions learner = {}) {
@@ -100,15 +109,11 @@ class LearnerServiceTest : public ::testing::Test {
     return weights ? weights->weights_reply().version() : 0;
   }
 
-  // An a2c service with the step deadline given and workers "a" and "b" registered; b stays
-  // alive for the whole test, however silent.
+  // An a2c service with `learner`'s options and workers "a" and "b" registered.
   std::pair<std::unique_ptr<ClientTransport>, std::unique_ptr<ClientTransport>> StartA2cPair(
-      milliseconds step_deadline) {
+      const LearnerOptions& learner) {
     TrainOptions options = SmallClassic();
     options.algorithm = Algorithm::kA2c;
-    LearnerOptions learner;
-    learner.a2c_step_deadline = step_deadline;
-    learner.heartbeat_liveness = 1000;
     Start(options, learner);
     auto a = network_.Connect();
     auto b = network_.Connect();
@@ -440,16 +445,10 @@ TEST_F(LearnerServiceTest, A2cAppliesTheMeanOnceEveryWorkerHasSentOne) {
 }
 
 TEST_F(LearnerServiceTest, A2cDoesNotWaitForAWorkerThatWasForgotten) {
-  TrainOptions options = SmallClassic();
-  options.algorithm = Algorithm::kA2c;
   LearnerOptions learner;
   learner.heartbeat_interval = milliseconds(10);
   learner.heartbeat_liveness = 3;
-  Start(options, learner);
-  auto a = network_.Connect();
-  auto b = network_.Connect();
-  Register(a.get(), "a");
-  Register(b.get(), "b");
+  auto [a, b] = StartA2cPair(learner);
   // a keeps talking; b falls silent; a's step goes through once b is forgotten.
   Send(a.get(), Push("a", 0, SomeGradient()));
   std::optional<wire::Envelope> ack;
@@ -712,7 +711,7 @@ TEST_F(LearnerServiceTest, A2cStepIsTheMeanOfTheWorkersThatRemainAfterOneIsForgo
 }
 
 TEST_F(LearnerServiceTest, A2cStepLeavesOutALiveWorkerThatMissesTheDeadline) {
-  auto [a, b] = StartA2cPair(milliseconds(30));
+  auto [a, b] = StartA2cPair(WithStepDeadline(milliseconds(30)));
   Send(a.get(), Push("a", 0, GradientNumber(0)));
   auto ack = Next(a.get());
   ASSERT_TRUE(ack && ack->has_ack());
@@ -729,7 +728,7 @@ TEST_F(LearnerServiceTest, A2cStepLeavesOutALiveWorkerThatMissesTheDeadline) {
 
 TEST_F(LearnerServiceTest, A2cWorkerLeftOutIsNotWaitedForAgainUntilItPushes) {
   // A deadline long enough that no step below can reach it within one Serve() call.
-  auto [a, b] = StartA2cPair(milliseconds(500));
+  auto [a, b] = StartA2cPair(WithStepDeadline(milliseconds(500)));
   // Step 1 waits the deadline for b, then leaves it out.
   Send(a.get(), Push("a", 0, GradientNumber(0)));
   auto ack = Next(a.get());
