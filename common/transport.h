@@ -107,9 +107,9 @@ class ServerTransport {
   // Connections closed at once because max_connections were open (ZmqServerOptions).
   virtual int64_t refused_connections() const { return 0; }
 
-  // The connections open now; -1 where the transport does not count them (ZeroMQ's counts
-  // with a connection cap only).
-  virtual int open_connections() const { return -1; }
+  // The connections open now, every peer whose frame was received among them; -1 where the
+  // transport does not count them (ZeroMQ's counts with a connection cap only).
+  virtual int open_connections() { return -1; }
 
   // CURVE handshakes refused because the client key was not on the allowed list. The
   // transport logs the first and then the count at most once per kRefusedLogPeriod.

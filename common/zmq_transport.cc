@@ -33,7 +33,9 @@ constexpr const char* kZapEndpoint = "inproc://zeromq.zap.01";
 // context, so the name needs no suffix.
 constexpr const char* kMonitorEndpoint = "inproc://taxirl.router.monitor";
 // Where the server tells its guard thread to return.
-constexpr const char* kGuardStopEndpoint = "inproc://taxirl.guard.stop";
+constexpr const char* kGuardControlEndpoint = "inproc://taxirl.guard.control";
+// How long the serving thread waits for the guard to count the connections.
+constexpr std::chrono::milliseconds kGuardAnswerTimeout{1000};
 
 // A received zmq::message_t as FrameBytes: the message moves to the heap, no byte is copied.
 FrameBytes TakeMessage(zmq::message_t* message) {
@@ -124,25 +126,25 @@ class ZmqServer final : public ServerTransport {
       endpoint_ = router_.get(zmq::sockopt::last_endpoint);
       router_fd_ = router_.get(zmq::sockopt::fd);
       if (zap_ || monitor_) {
-        guard_stop_sender_ = zmq::socket_t(context_, zmq::socket_type::pair);
-        guard_stop_sender_.set(zmq::sockopt::linger, 0);
-        guard_stop_sender_.bind(kGuardStopEndpoint);
-        guard_stop_ = zmq::socket_t(context_, zmq::socket_type::pair);
-        guard_stop_.set(zmq::sockopt::linger, 0);
-        guard_stop_.connect(kGuardStopEndpoint);
+        guard_control_sender_ = zmq::socket_t(context_, zmq::socket_type::pair);
+        guard_control_sender_.set(zmq::sockopt::linger, 0);
+        guard_control_sender_.bind(kGuardControlEndpoint);
+        guard_control_ = zmq::socket_t(context_, zmq::socket_type::pair);
+        guard_control_.set(zmq::sockopt::linger, 0);
+        guard_control_.connect(kGuardControlEndpoint);
       }
     } catch (const zmq::error_t& error) {
       return ZmqFailure("cannot bind " + requested_endpoint_, error);
     }
     // From here on the ZAP, monitor and stop sockets belong to the guard's thread.
-    if (guard_stop_) guard_ = std::thread([this] { Guard(); });
+    if (guard_control_) guard_ = std::thread([this] { Guard(); });
     return Status::Ok();
   }
 
   ~ZmqServer() override {
     if (!guard_.joinable()) return;
     try {
-      guard_stop_sender_.send(zmq::str_buffer(""), zmq::send_flags::none);
+      guard_control_sender_.send(zmq::str_buffer(""), zmq::send_flags::none);
     } catch (const zmq::error_t& error) {
       spdlog::error("{}: cannot stop the guard thread: {}", endpoint_, error.what());
       std::terminate();  // joining would wait for ever
@@ -205,8 +207,38 @@ class ZmqServer final : public ServerTransport {
 
   int64_t denied_handshakes() const override { return denied_.load(); }
   int64_t refused_connections() const override { return refused_connections_.load(); }
-  int open_connections() const override {
-    return options_.max_connections > 0 ? open_connections_.load() : -1;
+  // Asks the guard thread, which first takes every connection event queued. libzmq queues a
+  // connection's "accepted" event before it reads the connection's first frame, so a peer
+  // whose frame was received is counted (a count kept by the guard as events came could
+  // lag behind it). -1 when the guard does not answer: the caller cannot rely on a count.
+  int open_connections() override {
+    if (options_.max_connections <= 0) return -1;
+    try {
+      const uint64_t question = ++count_questions_;
+      guard_control_sender_.send(zmq::buffer(&question, sizeof(question)), zmq::send_flags::none);
+      const auto deadline = std::chrono::steady_clock::now() + kGuardAnswerTimeout;
+      zmq::pollitem_t item{guard_control_sender_.handle(), 0, ZMQ_POLLIN, 0};
+      while (true) {
+        const auto left = std::chrono::ceil<std::chrono::milliseconds>(
+            deadline - std::chrono::steady_clock::now());
+        if (left.count() <= 0 || zmq::poll(&item, 1, left) <= 0) return -1;
+        zmq::message_t answer;
+        if (!guard_control_sender_.recv(answer, zmq::recv_flags::dontwait)) continue;
+        uint64_t answered;
+        int count;
+        if (answer.size() != sizeof(answered) + sizeof(count)) continue;
+        std::memcpy(&answered, answer.data(), sizeof(answered));
+        std::memcpy(&count, static_cast<const char*>(answer.data()) + sizeof(answered),
+                    sizeof(count));
+        // An answer to an earlier question that timed out is skipped.
+        if (answered == question) return count;
+      }
+    } catch (const zmq::error_t& error) {
+      if (error.num() != EINTR) {
+        spdlog::error("{}: cannot count connections: {}", endpoint_, error.what());
+      }
+    }
+    return -1;
   }
 
  private:
@@ -283,7 +315,7 @@ class ZmqServer final : public ServerTransport {
     sigfillset(&all);
     pthread_sigmask(SIG_BLOCK, &all, nullptr);
     while (true) {
-      zmq::pollitem_t items[3] = {{guard_stop_.handle(), 0, ZMQ_POLLIN, 0}};
+      zmq::pollitem_t items[3] = {{guard_control_.handle(), 0, ZMQ_POLLIN, 0}};
       int count = 1, zap_item = -1, monitor_item = -1;
       if (zap_) {
         zap_item = count;
@@ -295,7 +327,7 @@ class ZmqServer final : public ServerTransport {
       }
       try {
         zmq::poll(items, count, std::chrono::milliseconds(-1));
-        if (items[0].revents & ZMQ_POLLIN) return;
+        if ((items[0].revents & ZMQ_POLLIN) && !AnswerControl()) return;
         if (zap_item >= 0 && (items[zap_item].revents & ZMQ_POLLIN)) AnswerZap();
         if (monitor_item >= 0 && (items[monitor_item].revents & ZMQ_POLLIN)) {
           TakeConnectionEvents();
@@ -306,6 +338,23 @@ class ZmqServer final : public ServerTransport {
         return;
       }
     }
+  }
+
+  // A question from the serving thread (a number: how many connections are open?) is
+  // answered with the number and the count; anything else is the stop signal.
+  bool AnswerControl() {
+    zmq::message_t message;
+    if (!guard_control_.recv(message, zmq::recv_flags::dontwait)) return true;
+    uint64_t question;
+    if (message.size() != sizeof(question)) return false;
+    std::memcpy(&question, message.data(), sizeof(question));
+    if (monitor_) TakeConnectionEvents();
+    const int count = static_cast<int>(connections_.size());
+    char answer[sizeof(question) + sizeof(count)];
+    std::memcpy(answer, &question, sizeof(question));
+    std::memcpy(answer + sizeof(question), &count, sizeof(count));
+    guard_control_.send(zmq::buffer(answer, sizeof(answer)), zmq::send_flags::none);
+    return true;
   }
 
   // The monitor's events: [event id (uint16) and value (uint32)][endpoint]. For accepted and
@@ -328,7 +377,6 @@ class ZmqServer final : public ServerTransport {
         connections_.insert(fd);
         if (static_cast<int>(connections_.size()) > options_.max_connections) RefuseConnection(fd);
       }
-      open_connections_.store(static_cast<int>(connections_.size()));
     }
   }
 
@@ -396,18 +444,18 @@ class ZmqServer final : public ServerTransport {
   int router_fd_ = -1;  // signals the router's mailbox (ZMQ_FD)
   std::string endpoint_;
   // The guard thread's: the ZAP handler (CURVE only), the router's connection events
-  // (max_connections only) and the stop signal, with what they keep.
+  // (max_connections only) and the serving thread's questions and stop, with what they keep.
   zmq::socket_t zap_;
   zmq::socket_t monitor_;
-  zmq::socket_t guard_stop_;
+  zmq::socket_t guard_control_;
   std::set<int> connections_;  // the open connections' descriptors
   std::chrono::steady_clock::time_point refused_connections_logged_{};
   std::chrono::steady_clock::time_point refused_logged_{};
   // Read by the serving thread.
   std::atomic<int64_t> refused_connections_{0};
-  std::atomic<int> open_connections_{0};  // connections_.size(), for the serving thread
   std::atomic<int64_t> denied_{0};
-  zmq::socket_t guard_stop_sender_;  // the serving thread's end of the stop signal
+  zmq::socket_t guard_control_sender_;  // the serving thread's end: questions and the stop
+  uint64_t count_questions_ = 0;        // numbers the questions, to match their answers
   std::thread guard_;
   bool continuing_ = false;  // the last frame sent said more of its message follows
 };

@@ -406,6 +406,37 @@ TEST(ZmqTransport, ConnectionsBeyondTheCapAreClosedAndTheFirstOnesKept) {
   }
 }
 
+// The count is exact when asked: a client whose frame was received is counted at once (the
+// learner's drain ends on a zero count), and one that left is uncounted once its end is seen.
+TEST(ZmqTransport, ConnectionsAreCountedAsSoonAsTheirFrameIsReceived) {
+  auto uncapped = BindZmqServer("tcp://127.0.0.1:*");
+  ASSERT_TRUE(uncapped.ok());
+  EXPECT_EQ((*uncapped)->open_connections(), -1);
+  ZmqServerOptions options;
+  options.max_connections = 64;
+  auto server = BindZmqServer("tcp://127.0.0.1:*", options);
+  ASSERT_TRUE(server.ok());
+  EXPECT_EQ((*server)->open_connections(), 0);
+  std::vector<std::unique_ptr<ClientTransport>> clients;
+  for (int i = 1; i <= 40; ++i) {
+    auto client = ConnectZmqClient((*server)->endpoint());
+    ASSERT_TRUE(client.ok());
+    ASSERT_TRUE((*client)->Send("hello").ok());
+    ASSERT_TRUE(ReceiveOne(server->get()));
+    ASSERT_EQ((*server)->open_connections(), i);
+    clients.push_back(std::move(*client));
+  }
+  while (!clients.empty()) {
+    clients.pop_back();
+    const int left = static_cast<int>(clients.size());
+    const auto deadline = std::chrono::steady_clock::now() + kWait;
+    while ((*server)->open_connections() != left && std::chrono::steady_clock::now() < deadline) {
+      std::this_thread::yield();
+    }
+    ASSERT_EQ((*server)->open_connections(), left);
+  }
+}
+
 TEST(FakeTransport, KeysAreSeenAndStrangersRefusedAndCounted) {
   FakeNetwork network;
   auto server = network.Bind();
