@@ -32,7 +32,7 @@ constexpr const char* kZapEndpoint = "inproc://zeromq.zap.01";
 // Where the router's connection events are published (zmq_socket_monitor); one server per
 // context, so the name needs no suffix.
 constexpr const char* kMonitorEndpoint = "inproc://taxirl.router.monitor";
-// Where the server tells its guard thread to return.
+// Where the serving thread asks its guard thread for the connection count, or tells it to return.
 constexpr const char* kGuardControlEndpoint = "inproc://taxirl.guard.control";
 // How long the serving thread waits for the guard to count the connections.
 constexpr std::chrono::milliseconds kGuardAnswerTimeout{1000};
@@ -136,7 +136,7 @@ class ZmqServer final : public ServerTransport {
     } catch (const zmq::error_t& error) {
       return ZmqFailure("cannot bind " + requested_endpoint_, error);
     }
-    // From here on the ZAP, monitor and stop sockets belong to the guard's thread.
+    // From here on the ZAP, monitor and control sockets belong to the guard's thread.
     if (guard_control_) guard_ = std::thread([this] { Guard(); });
     return Status::Ok();
   }
