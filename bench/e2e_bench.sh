@@ -6,6 +6,7 @@
 #   bench/e2e_bench.sh [BUILD_DIR] [SEEDS] [GAMES] [WORKER_COUNTS] [ROLLOUTS_PER_PUSH]
 #   bench/e2e_bench.sh build 5 "classic three" "0 1 2 4" "1 8 32"
 #   WORKER_ARGS="--pushes-in-flight 2" bench/e2e_bench.sh build 5 classic 2
+#   LEARNER_ARGS="--learning-rate 2.8e-3" bench/e2e_bench.sh build 5 classic "0 2"  # learner and in-process
 #   PIN=off bench/e2e_bench.sh build 5 classic 2     # processes not pinned
 #   NICE=0 bench/e2e_bench.sh build 5 classic 2      # workers at the learner's priority
 #   FIXED_SECONDS=3 bench/e2e_bench.sh build 3 classic "0 2"  # steady steps/s: 3 s, no stop when solved
@@ -29,6 +30,7 @@ GAMES=${3:-"classic three"}
 WORKER_COUNTS=${4:-"0 1 2 4"}
 ROLLOUTS=${5:-"default"}
 read -r -a WORKER_OPTIONS <<< "${WORKER_ARGS:-}"  # more options for every taxi-worker
+read -r -a LEARNER_OPTIONS <<< "${LEARNER_ARGS:-}"  # more options for taxi-learner and --in-process
 PIN=${PIN:-on}
 NICE=${NICE:-5}
 LIMITS=(--max-steps 5000000 --max-seconds 120)
@@ -61,7 +63,7 @@ for game in $GAMES; do
         rm -f "$FOLDER"/*.time "$FOLDER"/*.json "$FOLDER"/*.err
         if [[ $workers == 0 ]]; then
           /usr/bin/time -o "$FOLDER/learner.time" -f "$TIME_FORMAT" \
-            "$TAXI" train --in-process --json --game "$game" --seed "$seed" "${LIMITS[@]}" \
+            "$TAXI" train --in-process --json --game "$game" --seed "$seed" "${LIMITS[@]}" "${LEARNER_OPTIONS[@]}" \
             > "$FOLDER/learner.json" 2> "$FOLDER/learner.err" || true
         else
           endpoint="ipc://$FOLDER/l.sock"
@@ -69,7 +71,7 @@ for game in $GAMES; do
           /usr/bin/time -o "$FOLDER/learner.time" -f "$TIME_FORMAT" \
             "$LEARNER" --quiet --log-level info --progress-interval 0 --json --bind "$endpoint" \
             --game "$game" --seed "$seed" "${LIMITS[@]}" \
-            --workers "$workers" "${rollout_args[@]}" $(pin_to $((PROCESSORS - 1))) > "$FOLDER/learner.json" 2> "$FOLDER/learner.err" &
+            --workers "$workers" "${rollout_args[@]}" "${LEARNER_OPTIONS[@]}" $(pin_to $((PROCESSORS - 1))) > "$FOLDER/learner.json" 2> "$FOLDER/learner.err" &
           PIDS+=("$!")
           for k in $(seq 1 "$workers"); do
             /usr/bin/time -o "$FOLDER/w$k.time" -f "$TIME_FORMAT" \
@@ -79,16 +81,18 @@ for game in $GAMES; do
           done
           wait "${PIDS[@]}" || true
         fi
-        python3 - "$FOLDER" "$workers" "$game" "$seed" "$rollouts" "${WORKER_ARGS:-}" "$PIN" "$NICE" >> "$RUNS" <<'PY'
+        python3 - "$FOLDER" "$workers" "$game" "$seed" "$rollouts" "${WORKER_ARGS:-}" "$PIN" "$NICE" "${LEARNER_ARGS:-}" >> "$RUNS" <<'PY'
 import glob, json, re, sys
 folder, workers, game, seed, rollouts = sys.argv[1], int(sys.argv[2]), sys.argv[3], int(sys.argv[4]), sys.argv[5]
-worker_args, pin, nice = sys.argv[6], sys.argv[7], int(sys.argv[8])
+worker_args, pin, nice, learner_args = sys.argv[6], sys.argv[7], int(sys.argv[8]), sys.argv[9]
 learner = json.loads(open(f"{folder}/learner.json").read().strip().splitlines()[-1])
 cpu = sum(sum(map(float, open(t).read().split()[-2:])) for t in glob.glob(f"{folder}/*.time"))
 run = {"game": game, "workers": workers, "rollouts_per_push": rollouts, "seed": seed,
        "solved": learner["solved"], "seconds": learner["seconds"], "env_steps": learner["env_steps"],
        "updates": learner["updates"], "steps_per_second": learner["steps_per_second"],
        "cpu_seconds": round(cpu, 3), "cpu_us_per_step": round(1e6 * cpu / max(learner["env_steps"], 1), 3)}
+if learner_args:
+    run["learner_args"] = learner_args
 if workers > 0:
     run["worker_args"] = worker_args
     run["pin"] = pin
@@ -114,13 +118,13 @@ runs = [json.loads(line) for line in open(sys.argv[1])]
 groups = {}
 for run in runs:
     groups.setdefault((run["game"], run["workers"], run["rollouts_per_push"], run.get("worker_args", ""),
-                       run.get("pin", ""), run.get("nice", 0)), []).append(run)
+                       run.get("pin", ""), run.get("nice", 0), run.get("learner_args", "")), []).append(run)
 def median(group, key):
     values = [r[key] for r in group if key in r]
     return statistics.median(values) if values else None
-for (game, workers, rollouts, worker_args, pin, nice), group in groups.items():
+for (game, workers, rollouts, worker_args, pin, nice, learner_args), group in groups.items():
     print(json.dumps({"summary": True, "game": game, "workers": workers, "rollouts_per_push": rollouts,
-                      "worker_args": worker_args, "pin": pin, "nice": nice,
+                      "worker_args": worker_args, "pin": pin, "nice": nice, "learner_args": learner_args,
                       "runs": len(group), "solved": sum(r["solved"] for r in group),
                       "median_seconds": round(median(group, "seconds"), 3),
                       "max_seconds": round(max(r["seconds"] for r in group), 3),
