@@ -107,7 +107,8 @@ void AddServiceOptions(CLI::App* app, TrainOptions* o) {
                   "Distributed: reject gradients more than this many versions old")
       ->capture_default_str();
   app->add_option("--rollouts-per-push", o->rollouts_per_push,
-                  "Distributed a3c/vpg: rollouts a worker sums into one gradient push")
+                  "Distributed a3c: rollouts a worker sums into one gradient push (a2c and vpg "
+                  "push one; --vpg-episodes sizes a vpg push)")
       ->capture_default_str();
   app->add_option("--max-weights-lag", o->max_weights_lag,
                   "Distributed: send a worker fresh weights only when its copy is more than "

@@ -59,6 +59,10 @@ LearningRateSchedule TrainOptions::schedule() const {
   return s;
 }
 
+int TrainOptions::rollouts_summed_per_push() const {
+  return algorithm == Algorithm::kA3c ? rollouts_per_push : 1;
+}
+
 Status TrainOptions::Validate() const {
   if (Status s = game.Validate(); !s.ok()) return s;
   if (!(gamma > 0.0 && gamma < 1.0)) return Required("gamma", "(0, 1)", ShortNumber(gamma));

@@ -85,11 +85,11 @@ struct TrainOptions {
 
   // --- The distributed learner (issue 5) ---
   int max_staleness = 16;  // a gradient from more than this many versions ago is rejected
-  // a3c, vpg: rollouts a worker sums into one gradient push, all from the same weights.
+  // a3c: rollouts a worker sums into one gradient push, all from the same weights.
   // More work per push amortises the round trip: 16 took the least CPU to solve both games
   // with 2 workers (issue 10's sweep of 1, 4, 16, 64 in bench/RESULTS.md); 1 is the
-  // paper's one push per rollout. In-process training ignores it; a2c keeps one rollout
-  // per push (its step is the mean over the workers).
+  // paper's one push per rollout. In-process training ignores it; see
+  // rollouts_summed_per_push() for a2c and vpg.
   int rollouts_per_push = 16;
   // The learner sends fresh weights with an Ack only when the worker's copy is more than
   // this many versions behind; 0: whenever there are newer ones.
@@ -102,6 +102,10 @@ struct TrainOptions {
   NetworkShape network_shape() const;
   OptimizerOptions optimizer_options() const;
   LearningRateSchedule schedule() const;
+  // Rollouts a worker sums into one push: a3c's rollouts_per_push; one for a2c (its step is
+  // the mean over the workers) and for vpg, whose rollout is already a batch of whole
+  // episodes (vpg_episodes sizes its push: summing batches cost 3x the env steps to solve).
+  int rollouts_summed_per_push() const;
 
   // Says which field is wrong: "required X, got Y".
   Status Validate() const;

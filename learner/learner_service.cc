@@ -71,7 +71,7 @@ LearnerService::LearnerService(const TrainOptions& options, const LearnerOptions
       trainer_(std::move(trainer)),
       server_(&trainer_->server()),
       shape_(options.network_shape()),
-      admission_(PushLimits::For(options, options.rollouts_per_push), GradientRule{},
+      admission_(PushLimits::For(options, options.rollouts_summed_per_push()), GradientRule{},
                  options.network_shape()),
       registrations_(kRegistrationsPerSecond, kRegistrationBurst),
       a2c_step_(learner.a2c_step_deadline) {
@@ -87,7 +87,7 @@ Result<std::unique_ptr<LearnerService>> LearnerService::Create(
   if (Status status = options.Validate(); !status.ok()) return status;
   if (Status status = learner.Validate(); !status.ok()) return status;
   // A push of R rollouts carries R rollouts' steps: check after as many steps as in-process.
-  const int rollouts = options.algorithm == Algorithm::kA2c ? 1 : options.rollouts_per_push;
+  const int rollouts = options.rollouts_summed_per_push();
   TrainerOptions trainer_options{
       .run_dir = learner.run_dir,
       .resume = learner.resume ? ResumeMode::kContinue : ResumeMode::kFresh,

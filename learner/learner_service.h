@@ -29,12 +29,12 @@
 // a copy (ServerTransport::SendShared).
 // Everything a run does besides the protocol (the exact checks, the metrics file, the stop
 // criteria, checkpoints, the report) is the Trainer's (learner/trainer.h), the same one
-// `taxi train --in-process` uses. The service checks after eval_interval / rollouts_per_push
-// updates (as many env steps as in-process), and only while the checks have taken at most a
-// tenth of its time; a check scores a snapshot on a thread of its own, so that pushes are
-// applied meanwhile. An interrupt (SIGINT/SIGTERM through the flag given to Run) stops it
-// too. When it stops it tells every worker to stop, and the trainer saves the checkpoint
-// and report.json.
+// `taxi train --in-process` uses. The service checks after eval_interval /
+// rollouts_summed_per_push() updates (as many env steps as in-process), and only while the
+// checks have taken at most a tenth of its time; a check scores a snapshot on a thread of
+// its own, so that pushes are applied meanwhile. An interrupt (SIGINT/SIGTERM through the flag
+// given to Run) stops it too. When it stops it tells every worker to stop, and the trainer saves
+// the checkpoint and report.json.
 //
 // Thread safety: one thread calls Run() (or Serve()/Finish()); stats() may be called from
 // any thread.

@@ -211,10 +211,8 @@ Status WorkerService::TakeWeights(const wire::WeightsReply& reply) {
 }
 
 void WorkerService::Rollout() {
-  // a2c's step is the mean over workers of one rollout each.
-  const int rollouts = train_->algorithm == Algorithm::kA2c ? 1 : train_->rollouts_per_push;
-  SumRollouts(rule_, std::span<const float>(weights_.data(), weights_.size()), rollouts, &scratch_,
-              &gradient_);
+  SumRollouts(rule_, std::span<const float>(weights_.data(), weights_.size()),
+              train_->rollouts_summed_per_push(), &scratch_, &gradient_);
   computed_from_ = version_;
 }
 

@@ -3,7 +3,7 @@
 // It registers with the learner, takes the game, the network shape and the learning rule
 // from the reply, pulls the weights, and then loops: roll out with the rule
 // (worker/actor_critic.h for a3c and a2c, worker/vpg.h for vpg) from the weights it has,
-// rollouts_per_push times summed (worker/rollout_sum.h), push the gradient tagged with the
+// rollouts_summed_per_push() times summed (worker/rollout_sum.h), push the gradient tagged with the
 // version it was computed from and the version it holds, and take the fresh weights that
 // follow the acknowledgement when the learner sends them. With pushes in flight (a3c and
 // vpg) the worker computes its next rollouts while up to that many pushes await their

@@ -186,11 +186,10 @@ struct RuleCase {
 
 // Every gradient the worker's rules compute passes, through either wire encoding, for
 // a3c (one rollout of 20 steps, and 16 summed: 320), a2c (16 environments x 5 steps) and
-// vpg (whole episodes), as the network learns; and from a policy far more confident than
-// training makes it (the head's weights x20 and x100: the other actions' probabilities
-// round away next to 1, a step's logit gradient no longer sums to zero in float, and only
-// the floor keeps the push). The worst residual is printed: the margin GradientRule's
-// comment states.
+// vpg (a batch of 4 whole episodes), as the network learns; and from a policy far more confident
+// than training makes it (the head's weights x20 and x100: the other actions' probabilities round
+// away next to 1, a step's logit gradient no longer sums to zero in float, and only the floor keeps
+// the push). The worst residual is printed: the margin GradientRule's comment states.
 TEST(PolicyHeadTest, RealGradientsOfEveryRulePassThroughBothEncodings) {
   const std::vector<RuleCase> cases = {
       {"a3c x1", Algorithm::kA3c, Game::kClassic, Activation::kRelu, Masking::kOn, 1, 1000},
@@ -198,7 +197,7 @@ TEST(PolicyHeadTest, RealGradientsOfEveryRulePassThroughBothEncodings) {
       {"a3c x16 tanh unmasked three", Algorithm::kA3c, Game::kThreePassengers, Activation::kTanh,
        Masking::kOff, 16, 100},
       {"a2c", Algorithm::kA2c, Game::kClassic, Activation::kRelu, Masking::kOn, 1, 1000},
-      {"vpg x4", Algorithm::kVpg, Game::kClassic, Activation::kRelu, Masking::kOn, 4, 60},
+      {"vpg", Algorithm::kVpg, Game::kClassic, Activation::kRelu, Masking::kOn, 1, 240},
   };
   const GradientRule rule;
   double worst_share = 0.0, worst_relative = 0.0;

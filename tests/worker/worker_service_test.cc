@@ -247,6 +247,39 @@ TEST(WorkerServiceTest, WithoutOverlapEachPushIsComputedFromTheWeightsItHolds) {
   ASSERT_TRUE(worker.Join());
 }
 
+// An a3c push sums rollouts_per_push rollouts; a vpg push is one batch of vpg_episodes
+// whole episodes, whatever rollouts_per_push says (summing batches cost 3x the env steps).
+TEST(WorkerServiceTest, APushSumsA3cRolloutsAndHoldsOneVpgBatch) {
+  struct Case {
+    Algorithm algorithm;
+    int64_t env_steps;  // of the first push; 0: not checked
+    int64_t episodes;   // of the first push
+  };
+  // From the first state a fresh policy takes far more than 60 steps to deliver.
+  for (const Case c : {Case{Algorithm::kA3c, 3 * 20, 0}, Case{Algorithm::kVpg, 0, 4}}) {
+    SCOPED_TRACE(AlgorithmName(c.algorithm));
+    FakeNetwork network;
+    ScriptedLearner learner(&network);
+    TrainOptions options = SmallClassic();
+    options.algorithm = c.algorithm;
+    options.rollouts_per_push = c.algorithm == Algorithm::kA3c ? 3 : 16;
+    options.vpg_episodes = 4;
+    WorkerThread worker(&network, Worker(0));
+    learner.Welcome(options);
+    auto push = learner.Next();
+    ASSERT_TRUE(push && push->has_gradient_push());
+    const wire::RolloutCounters& counters = push->gradient_push().counters();
+    if (c.env_steps > 0) {
+      EXPECT_EQ(counters.env_steps(), c.env_steps);
+    }
+    EXPECT_EQ(counters.episodes(), c.episodes);
+    wire::Envelope stop;
+    stop.mutable_stop()->set_reason("solved");
+    learner.Send(stop);
+    ASSERT_TRUE(worker.Join());
+  }
+}
+
 // A real learner with max_staleness 0, behind a network whose round trip is far longer than
 // a rollout: with one push in flight, a push is always one version behind the push before
 // it, so every other push is too stale and rejected, counted the same on both sides; with
