@@ -212,6 +212,23 @@ class DistributedTest : public ::testing::Test {
         timeout);
   }
 
+  // A worker that comes after the learner has stopped never hears the stop, so a test
+  // that wants every worker to exit by itself first sees them all registered; its limit
+  // leaves a run far longer than the workers' start.
+  ::testing::AssertionResult EveryWorkerRegistersBeforeTheEnd(int workers) {
+    wire::StatsReply last;
+    const bool answered = WaitForStats(
+        [&](const wire::StatsReply& stats) {
+          last = stats;
+          return stats.workers_seen() >= workers || stats.finished();
+        },
+        seconds(60));
+    if (answered && last.workers_seen() >= workers) return ::testing::AssertionSuccess();
+    return ::testing::AssertionFailure()
+           << last.workers_seen() << " of " << workers << " workers registered before the run "
+           << (answered ? "ended" : "stopped answering") << "; give it a higher --max-steps";
+  }
+
   std::filesystem::path folder_;
   std::string endpoint_;
   std::vector<std::unique_ptr<Process>> processes_;
@@ -427,10 +444,11 @@ TEST_F(DistributedTest, MalformedFramesFromAnUnknownPeerAreCountedAndTrainingSti
 }
 
 TEST_F(DistributedTest, StaleGradientsAreRejectedAndCountedOnBothSides) {
-  Process* learner =
-      StartLearner({"--game", "classic", "--max-staleness", "0", "--max-steps", "40000"});
+  Process* learner = StartLearner({"--game", "classic", "--max-staleness", "0", "--max-steps",
+                                   "400000", "--stop-when-solved", "no"});
   Process* a = StartWorker(1);
   Process* b = StartWorker(2);
+  ASSERT_TRUE(EveryWorkerRegistersBeforeTheEnd(2));
   ASSERT_TRUE(learner->ExitsCleanly(seconds(120))) << learner->err();
   ASSERT_TRUE(a->ExitsCleanly(seconds(10)));
   ASSERT_TRUE(b->ExitsCleanly(seconds(10)));
@@ -445,8 +463,9 @@ TEST_F(DistributedTest, StaleGradientsAreRejectedAndCountedOnBothSides) {
 
 TEST_F(DistributedTest, LearnerStopsAtItsLimitAndEveryWorkerExitsByItself) {
   // Over TCP on a port the OS picks: the learner logs the endpoint it bound.
-  Process* learner = Start(kLearner, {"--bind", "tcp://127.0.0.1:*", "--quiet", "--json", "--game",
-                                      "three", "--max-steps", "20000"});
+  Process* learner =
+      Start(kLearner, {"--bind", "tcp://127.0.0.1:*", "--quiet", "--json", "--game", "three",
+                       "--max-steps", "1500000", "--stop-when-solved", "no"});
   std::string endpoint;
   ASSERT_TRUE(WaitFor(
       [&] {
@@ -465,9 +484,11 @@ TEST_F(DistributedTest, LearnerStopsAtItsLimitAndEveryWorkerExitsByItself) {
     workers.push_back(Start(
         kWorker, {"--connect", endpoint, "--seed", std::to_string(seed), "--quiet", "--json"}));
   }
+  endpoint_ = endpoint;
+  ASSERT_TRUE(EveryWorkerRegistersBeforeTheEnd(3));
   ASSERT_TRUE(learner->ExitsCleanly(seconds(120))) << learner->err();
   EXPECT_EQ(JsonField(learner->out(), "stop_reason"), "max-steps");
-  EXPECT_GE(JsonNumber(learner->out(), "env_steps"), 20000);
+  EXPECT_GE(JsonNumber(learner->out(), "env_steps"), 1500000);
   for (Process* worker : workers) {
     EXPECT_TRUE(worker->ExitsCleanly(seconds(10))) << worker->err();
     EXPECT_EQ(JsonField(worker->out(), "stop_reason"), "max-steps") << worker->out();
