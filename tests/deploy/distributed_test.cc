@@ -3,10 +3,12 @@
 // a test starts is owned by a Process object that kills and reaps it, also when the test
 // fails; waits are polls of a condition with a deadline, never sleeps for luck.
 //
-// Budgets (each far above what the runs need; see bench/RESULTS.md "Distributed A3C"):
-//   a3c, classic, 2 workers, seed 1: solved within 600,000 env steps (typically ~130,000);
-//   a2c, classic, 2 workers: solved within 1,500,000 env steps (typically ~350,000);
-//   vpg, classic, 2 workers: gap < 0.5 within 2,000,000 env steps (typically solved ~700,000).
+// Budgets, each far above what the runs need: measured 2026-12-17 over 12-40 runs each, with
+// the learner and a worker sharing a processor with a busy loop (bench/RESULTS.md, "VPG's
+// push: one batch of whole episodes"):
+//   a3c, classic, 2 workers, seed 1: solved within 600,000 env steps (took 216,000-324,000);
+//   a2c, classic, 2 workers: solved within 1,500,000 env steps (took 187,000-313,000);
+//   vpg, classic, 2 workers: gap < 0.5 within 2,000,000 env steps (solved in 273,000-988,000).
 #include <fcntl.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
