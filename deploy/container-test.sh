@@ -132,11 +132,13 @@ size=$(docker image inspect -f '{{.Size}}' "$image")
 log "image $image: $((size / 1000000)) MB"
 
 # --- 3. A learner and 2 workers, scaled to 3 mid-run --------------------------------------
-# The classic game; the first exact check after the start comes after 300000 updates
-# (40 s on a quiet machine, minutes on a loaded one), so the run lasts long enough to add
-# a worker and ask the learner for its count; the learner stops at the
-# first solved check.
-use_env TAXIRL_GAME=classic TAXIRL_SEED=7 TAXIRL_JSON=true TAXIRL_EVAL_INTERVAL=300000 \
+# The classic game; the first exact check after the start comes after 100,000 pushes (the
+# learner checks every eval-interval / rollouts-per-push = 1,600,000 / 16 of them: about a
+# minute on a quiet machine, minutes on a loaded one), so the run lasts long enough to add a
+# worker and ask the learner for its count; the learner stops at the first solved check.
+# (300000 gave 18,750 pushes, 9 s: the learner could finish before the health check, and
+# the scale-up's `compose up` started it again.)
+use_env TAXIRL_GAME=classic TAXIRL_SEED=7 TAXIRL_JSON=true TAXIRL_EVAL_INTERVAL=1600000 \
   TAXIRL_MAX_SECONDS=900
 timeout 120 "${compose[@]}" down -v -t 5 > /dev/null 2>&1 || true
 compose_up=1
