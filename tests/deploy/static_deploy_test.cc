@@ -1053,9 +1053,12 @@ TEST(ComposeTopology, RestartedLearnerResumesFromTheCheckpointInTheVolume) {
   const long long first_version = ReportVersion(first);
   ASSERT_GT(first_version, 0) << first;
 
-  // The same container started again (same environment, same volume), as after a crash.
+  // The same container started again (same environment, same volume), as after a crash. With
+  // one worker: the resumed run is solved at its first check, a few milliseconds after the
+  // first push, so a second worker could come after the end and, never told to stop, keep
+  // retrying as it would for a restarting learner (CI saw it once under load).
   std::string log;
-  const std::string second = TrainToTheEnd(topology, topology.replicas, dir.path(), "second", &log);
+  const std::string second = TrainToTheEnd(topology, 1, dir.path(), "second", &log);
   EXPECT_TRUE(std::regex_search(second, std::regex(R"("solved":true)"))) << second;
   EXPECT_GT(ReportVersion(second), first_version) << "it started over instead of resuming";
   // Its first progress line already has the first run's version.
