@@ -9,7 +9,6 @@
 #include "common/wire_codec.h"
 #include "learner/push_admission.h"
 #include "worker/learning_rules.h"
-#include "worker/rollout_sum.h"
 
 namespace taxirl {
 namespace {
@@ -24,15 +23,12 @@ struct Push {
 Push MakePush(int hidden) {
   Push push;
   if (hidden > 0) push.options.hidden = {hidden, hidden};
-  std::unique_ptr<LearningRule> rule = MakeLearningRule(push.options);
+  std::unique_ptr<LearningRule> rule = MakeLearningRule(push.options, push.options.seed);
   ActorCriticNet net(push.options.network_shape(), 1);
   net.Initialize(1);
   *rule->weights_buffer() = net.parameters();
-  RolloutGradient sum, scratch;
-  const RolloutRule one = [&rule](std::span<const float>, RolloutGradient* out) {
-    rule->ComputeGradient(out);
-  };
-  SumRollouts(one, {}, push.options.rollouts_per_push, &scratch, &sum);
+  RolloutGradient sum;
+  rule->ComputePush(&sum);
   push.gradient = sum.gradient;
   EncodeGradient(push.options.network_shape(), push.gradient, GradientEncoding::kDense, &push.wire);
   return push;

@@ -1,9 +1,13 @@
-// LearningRule: a policy-gradient rule as the in-process trainer drives it (SPEC 5).
+// LearningRule: what makes a run's pushes, one worker's or one in-process actor's (SPEC 5).
 //
-// The trainer (learner/trainer.h) copies the global weights into weights_buffer(), asks for
-// one gradient and applies it; the worker's rules (worker/learning_rules.h makes one from
-// the options) implement it. Between the two, only this interface: the learner and the
-// worker share code only through common/. Not thread-safe: one caller.
+// A rule owns its environments, its random streams and a copy of the network. From the
+// weights in weights_buffer() it makes one push: rollouts_summed_per_push() rollouts of the
+// run's options, their gradients summed (worker/rollout_sum.h) with their counters. The
+// worker service sends the push over the wire; the in-process trainer (learner/trainer.h)
+// applies it in the same process. Either way the parameter server applies one push as one
+// update, so the two modes run one algorithm. worker/learning_rules.h makes the rules; the
+// learner and the worker share code only through this interface. Not thread-safe: one
+// caller.
 #pragma once
 
 #include <Eigen/Core>
@@ -19,14 +23,15 @@ class LearningRule {
  public:
   virtual ~LearningRule() = default;
 
-  // The rule's own weight vector: copy the global weights straight into it, and
-  // ComputeGradient() copies nothing.
+  // The rule's own weight vector: copy (or decode) the weights to act with straight into
+  // it, and ComputePush() copies nothing.
   virtual Eigen::VectorXf* weights_buffer() = 0;
-  // One rollout from *weights_buffer() and the gradient it gives (overwrites *out).
-  virtual void ComputeGradient(RolloutGradient* out) = 0;
+  // One push from *weights_buffer(): the summed gradient of its rollouts, their env steps,
+  // episodes and returns, and their mean losses (overwrites *out).
+  virtual void ComputePush(RolloutGradient* out) = 0;
 
   // Everything random or mid-episode about the rule, for a checkpoint: restoring it makes
-  // the next gradients those an uninterrupted run would compute.
+  // the next pushes those an uninterrupted run would compute.
   virtual std::vector<NamedRngState> SaveState() = 0;
   virtual Status RestoreState(const std::vector<NamedRngState>& state) = 0;
 };

@@ -93,22 +93,29 @@ void AddRunOptions(CLI::App* app, TrainOptions* o) {
   app->add_option("--max-seconds", o->max_seconds, "Stop after this wall time (0: no limit)")
       ->capture_default_str();
   app->add_option("--eval-interval", o->eval_interval,
-                  "Updates between exact checks of the greedy policy")
+                  "Rollouts between exact checks of the greedy policy (an a3c push sums "
+                  "--rollouts-per-push of them)")
       ->capture_default_str();
   cli::AddChoiceOption(app, "--stop-when-solved",
                        {{"yes", StopWhenSolved::kYes}, {"no", StopWhenSolved::kNo}},
                        &o->stop_when_solved, "Stop at the first exact check with gap < 0.01");
 }
 
-// How a distributed run's workers and pushes are paced.
+// How pushes are made and travel: the same in one process and over the service, but for
+// the options marked distributed, which one process refuses.
 void AddServiceOptions(CLI::App* app, TrainOptions* o) {
   const cli::HelpGroup group(app, cli::kServiceGroup);
   app->add_option("--max-staleness", o->max_staleness,
-                  "Distributed: reject gradients more than this many versions old")
+                  "Reject pushes computed from more than this many versions ago")
       ->capture_default_str();
   app->add_option("--rollouts-per-push", o->rollouts_per_push,
-                  "Distributed a3c: rollouts a worker sums into one gradient push (a2c and vpg "
-                  "push one; --vpg-episodes sizes a vpg push)")
+                  "a3c: rollouts a worker (or in-process actor) sums into one push, one update "
+                  "(a2c and vpg push one; --vpg-episodes sizes a vpg push)")
+      ->capture_default_str();
+  app->add_option("--pushes-in-flight", o->pushes_in_flight,
+                  "Distributed a3c, vpg: pushes a worker keeps awaiting their answer while it "
+                  "computes the next (0: wait for each; in one process there are none)")
+      ->check(CLI::Range(0, kMaxPushesInFlight))
       ->capture_default_str();
   app->add_option("--max-weights-lag", o->max_weights_lag,
                   "Distributed: send a worker fresh weights only when its copy is more than "

@@ -1,5 +1,6 @@
 #include "common/train_options.h"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -63,6 +64,10 @@ int TrainOptions::rollouts_summed_per_push() const {
   return algorithm == Algorithm::kA3c ? rollouts_per_push : 1;
 }
 
+int TrainOptions::updates_per_check() const {
+  return std::max(1, eval_interval / rollouts_summed_per_push());
+}
+
 Status TrainOptions::Validate() const {
   if (Status s = game.Validate(); !s.ok()) return s;
   if (!(gamma > 0.0 && gamma < 1.0)) return Required("gamma", "(0, 1)", ShortNumber(gamma));
@@ -98,6 +103,10 @@ Status TrainOptions::Validate() const {
   if (rollouts_per_push < 1 || rollouts_per_push > kMaxRolloutsPerPush) {
     return Required("rollouts-per-push", "in [1, " + std::to_string(kMaxRolloutsPerPush) + "]",
                     std::to_string(rollouts_per_push));
+  }
+  if (pushes_in_flight < 0 || pushes_in_flight > kMaxPushesInFlight) {
+    return Required("pushes-in-flight", "in [0, " + std::to_string(kMaxPushesInFlight) + "]",
+                    std::to_string(pushes_in_flight));
   }
   if (max_weights_lag < 0 || max_weights_lag > max_staleness) {
     return Required("max-weights-lag",
@@ -152,6 +161,7 @@ std::map<std::string, std::string> TrainOptions::OptionValues() const {
       {"stop-when-solved", stop_when_solved == StopWhenSolved::kYes ? "yes" : "no"},
       {"max-staleness", std::to_string(max_staleness)},
       {"rollouts-per-push", std::to_string(rollouts_per_push)},
+      {"pushes-in-flight", std::to_string(pushes_in_flight)},
       {"max-weights-lag", std::to_string(max_weights_lag)},
       {"checkpoint", checkpoint},
   };

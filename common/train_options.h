@@ -35,6 +35,8 @@ enum class StopWhenSolved { kNo, kYes };
 
 // The most rollouts a worker sums into one push: beyond it a push carries seconds of work.
 inline constexpr int kMaxRolloutsPerPush = 1024;
+// The most pushes a worker keeps awaiting their answer: each adds a version of staleness.
+inline constexpr int kMaxPushesInFlight = 8;
 
 struct TrainOptions {
   // --- What is trained ---
@@ -80,19 +82,28 @@ struct TrainOptions {
   // --- When to stop, how to watch ---
   int64_t max_steps = 20'000'000;  // env steps; 0 means no limit
   double max_seconds = 0.0;        // wall time; 0 means no limit
-  int eval_interval = 100;         // updates between exact checks of the greedy policy
+  // Rollouts between exact checks of the greedy policy (an a3c push sums rollouts_per_push
+  // of them, an a2c or vpg push is one): updates_per_check() derives the update count.
+  int eval_interval = 100;
   StopWhenSolved stop_when_solved = StopWhenSolved::kYes;  // stop at the first solved check
 
-  // --- The distributed learner (issue 5) ---
-  int max_staleness = 16;  // a gradient from more than this many versions ago is rejected
-  // a3c: rollouts a worker sums into one gradient push, all from the same weights.
-  // More work per push amortises the round trip: 16 took the least CPU to solve both games
-  // with 2 workers (issue 10's sweep of 1, 4, 16, 64 in bench/RESULTS.md); 1 is the
-  // paper's one push per rollout. In-process training ignores it; see
-  // rollouts_summed_per_push() for a2c and vpg.
+  // --- How pushes are made and travel ---
+  // In one process and over the service alike, a run's workers (or in-process actors) each
+  // compute pushes from the weights they hold and the parameter server applies each push
+  // as one update.
+  int max_staleness = 16;  // a push from more than this many versions ago is rejected
+  // a3c: rollouts summed into one push, all from the same weights (a2c and vpg: see
+  // rollouts_summed_per_push()). More work per update amortises a round trip and lowers
+  // the gradient's variance; 1 is the paper's one update per rollout. bench/RESULTS.md
+  // holds the sweep behind the default.
   int rollouts_per_push = 16;
+  // Pushes a worker may keep awaiting their answer while it computes the next (a3c, vpg;
+  // an a2c step always waits). 0: one rollout, one round trip, as in the paper; each more
+  // hides a round trip and adds about one version of staleness. Distributed only: in one
+  // process an actor's push is applied before the next is computed.
+  int pushes_in_flight = 2;
   // The learner sends fresh weights with an Ack only when the worker's copy is more than
-  // this many versions behind; 0: whenever there are newer ones.
+  // this many versions behind; 0: whenever there are newer ones. Distributed only.
   int max_weights_lag = 0;
 
   // --- Checkpoints (written by the checkpoint code, issue 4) ---
@@ -106,6 +117,9 @@ struct TrainOptions {
   // the mean over the workers) and for vpg, whose rollout is already a batch of whole
   // episodes (vpg_episodes sizes its push: summing batches cost 3x the env steps to solve).
   int rollouts_summed_per_push() const;
+  // Updates between exact checks: eval_interval rollouts' worth (at least one), so that a
+  // check comes after as many env steps whatever a push sums.
+  int updates_per_check() const;
 
   // Says which field is wrong: "required X, got Y".
   Status Validate() const;

@@ -84,6 +84,7 @@ void TrainOptionsToWire(const TrainOptions& options, wire::TrainOptions* out) {
   out->set_reward_scale(options.reward_scale);
   out->set_masking(MaskingToProto(options.masking));
   out->set_rollouts_per_push(options.rollouts_per_push);
+  out->set_pushes_in_flight(options.pushes_in_flight);
 }
 
 Status TrainOptionsFromWire(const wire::TrainOptions& in, TrainOptions* options) {
@@ -111,6 +112,7 @@ Status TrainOptionsFromWire(const wire::TrainOptions& in, TrainOptions* options)
   if (!masking.ok()) return masking.status();
   options->masking = *masking;
   options->rollouts_per_push = in.rollouts_per_push();
+  options->pushes_in_flight = in.pushes_in_flight();
   return options->Validate();
 }
 

@@ -43,15 +43,16 @@ class A2cStep {
   // True once the deadline has passed since the first gradient of this step.
   bool DeadlinePassed(Clock::time_point now) const;
 
-  // The step: *mean gets the mean of the gradients held and every counter received since
-  // the last Take; returns the oldest version among the gradients, and *workers the ids
-  // that contributed (ascending). Then the step is empty. Requires !empty().
+  // The step: *mean gets the mean of the gradients held and of their losses, and every
+  // counter received since the last Take; returns the oldest version among the gradients, and
+  // *workers the ids that contributed (ascending). Then the step is empty. Requires !empty().
   int64_t Take(RolloutGradient* mean, std::vector<std::string>* workers);
 
  private:
   struct Entry {
     Eigen::VectorXf gradient;
     int64_t version = 0;
+    double policy_loss = 0.0, value_loss = 0.0, entropy = 0.0;
   };
 
   std::chrono::milliseconds deadline_;

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iomanip>
+#include <limits>
 #include <sstream>
 
 #include "common/checkpoint.h"
@@ -60,6 +61,22 @@ std::string ClaimedWorkerId(const wire::Envelope& envelope) {
   }
 }
 
+// The losses a push reports, for the metrics: a value outside what a rule can report (a
+// policy loss not finite, a negative value loss, an entropy outside [0, log 6]) is NaN,
+// as a loss the push does not report is; the update itself never depends on them.
+void ReportedLosses(const wire::RolloutCounters& counters, RolloutGradient* update) {
+  constexpr double kNone = std::numeric_limits<double>::quiet_NaN();
+  constexpr double kMaxLoss = 1e12;
+  const double policy = counters.has_policy_loss() ? counters.policy_loss() : kNone;
+  const double value = counters.has_value_loss() ? counters.value_loss() : kNone;
+  const double entropy = counters.has_entropy() ? counters.entropy() : kNone;
+  update->policy_loss = std::abs(policy) <= kMaxLoss ? policy : kNone;
+  update->value_loss = value >= 0.0 && value <= kMaxLoss ? value : kNone;
+  update->entropy = entropy >= 0.0 && entropy <= std::log(static_cast<double>(kNumActions)) + 1e-6
+                        ? entropy
+                        : kNone;
+}
+
 }  // namespace
 
 LearnerService::LearnerService(const TrainOptions& options, const LearnerOptions& learner,
@@ -83,19 +100,18 @@ LearnerService::~LearnerService() = default;
 
 Result<std::unique_ptr<LearnerService>> LearnerService::Create(
     const TrainOptions& options, const LearnerOptions& learner,
-    std::unique_ptr<ServerTransport> transport, const std::string& config_text) {
+    std::unique_ptr<ServerTransport> transport, const std::string& config_text,
+    ConfigFile config_file) {
   if (Status status = options.Validate(); !status.ok()) return status;
   if (Status status = learner.Validate(); !status.ok()) return status;
-  // A push of R rollouts carries R rollouts' steps: check after as many steps as in-process.
-  const int rollouts = options.rollouts_summed_per_push();
   TrainerOptions trainer_options{
       .run_dir = learner.run_dir,
       .resume = learner.resume ? ResumeMode::kContinue : ResumeMode::kFresh,
       .config_text = config_text,
+      .config_file = config_file,
       .metrics = learner.metrics,
       .checkpoint_interval_seconds = learner.checkpoint_interval_seconds,
       .progress_seconds = learner.progress_seconds,
-      .updates_per_check = std::max(1, options.eval_interval / rollouts),
       .max_check_share = learner.max_check_share,
       .checks_on_own_thread = true,
       .description = {.program = "taxi-learner",
@@ -329,6 +345,7 @@ void LearnerService::HandleGradient(const PeerId& peer, const wire::GradientPush
   update_.env_steps = counters.env_steps();
   update_.episodes_finished = counters.episodes();
   update_.episode_return_sum = counters.sum_of_returns();
+  ReportedLosses(counters, &update_);
   if (options_.algorithm == Algorithm::kA2c) return HandleA2cGradient(push, norm);
 
   // Applied now, in arrival order: the batch changes when answers go, not what is applied.

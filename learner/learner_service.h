@@ -94,12 +94,12 @@ class LearnerService {
 
   // `options` and `learner` must be valid. With learner.resume and an existing checkpoint
   // file the server state is restored from it (Create fails if the file does not fit).
-  // `config_text` (the effective options) goes to the run folder's config and metrics
-  // header; empty: the config file is left as it is.
-  static Result<std::unique_ptr<LearnerService>> Create(const TrainOptions& options,
-                                                        const LearnerOptions& learner,
-                                                        std::unique_ptr<ServerTransport> transport,
-                                                        const std::string& config_text = "");
+  // `config_text` (the effective options) goes to the metrics header and, with
+  // ConfigFile::kWrite, to the run folder's config.
+  static Result<std::unique_ptr<LearnerService>> Create(
+      const TrainOptions& options, const LearnerOptions& learner,
+      std::unique_ptr<ServerTransport> transport, const std::string& config_text = "",
+      ConfigFile config_file = ConfigFile::kWrite);
   ~LearnerService();
 
   const std::string& endpoint() const { return transport_->endpoint(); }

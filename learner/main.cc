@@ -112,11 +112,11 @@ std::optional<int> CheckFlags(const ProgramFlags& flags, DashboardOptions* dashb
   return std::nullopt;
 }
 
-// Makes the run folder when none was given; the run's config file: these options, unless
-// they were read from it (taxi train wrote it and launched this learner with --config
-// <run>/config), then "".
+// Makes the run folder when none was given; the effective options for the metrics header,
+// and in *written whether they go to the run's config file: not when they were read from
+// it (taxi train wrote it and launched this learner with --config <run>/config).
 Result<std::string> RunFolderConfig(const CLI::App& app, LearnerOptions* learner,
-                                    const TrainOptions& train) {
+                                    const TrainOptions& train, ConfigFile* written) {
   if (learner->run_dir.empty()) {
     auto made =
         MakeRunDir(DefaultRunDir(train, std::chrono::system_clock::now()), RunDirUse::kFresh);
@@ -125,10 +125,11 @@ Result<std::string> RunFolderConfig(const CLI::App& app, LearnerOptions* learner
   }
   const std::string config_file = app.get_config_ptr()->as<std::string>();
   std::error_code ignored;
-  const bool config_is_the_runs =
-      !config_file.empty() &&
-      std::filesystem::equivalent(config_file, RunPaths{learner->run_dir}.config(), ignored);
-  return config_is_the_runs ? "" : RunConfigText(cli::EffectiveOptions(app));
+  *written = !config_file.empty() && std::filesystem::equivalent(
+                                         config_file, RunPaths{learner->run_dir}.config(), ignored)
+                 ? ConfigFile::kKeep
+                 : ConfigFile::kWrite;
+  return RunConfigText(cli::EffectiveOptions(app));
 }
 
 // Connections cost descriptors; a checkpoint write must never be the one that fails: the
@@ -199,11 +200,12 @@ std::optional<int> PrepareCheckpoint(const ProgramFlags& flags) {
 // report; the exit status.
 int Serve(const ProgramFlags& flags, const ZmqServerOptions& transport_options,
           const DashboardOptions& dashboard_options, const std::string& effective_options,
-          const std::string& config_text, std::atomic<bool>* stop_requested) {
+          const std::string& config_text, ConfigFile config_file,
+          std::atomic<bool>* stop_requested) {
   auto transport = BindZmqServer(flags.learner.bind, transport_options);
   if (!transport.ok()) return Fail(transport.status().message(), cli::kExitFailure);
-  auto service =
-      LearnerService::Create(flags.train, flags.learner, std::move(*transport), config_text);
+  auto service = LearnerService::Create(flags.train, flags.learner, std::move(*transport),
+                                        config_text, config_file);
   if (!service.ok()) return Fail(service.status().message(), cli::kExitFailure);
   std::unique_ptr<Dashboard> dashboard;
   if (!flags.http.empty()) {
@@ -253,7 +255,9 @@ int main(int argc, char** argv) {
     }
   }
   cli::PrintEffectiveOptions(app, flags.quiet);
-  const Result<std::string> config_text = RunFolderConfig(app, &flags.learner, flags.train);
+  ConfigFile config_file = ConfigFile::kWrite;
+  const Result<std::string> config_text =
+      RunFolderConfig(app, &flags.learner, flags.train, &config_file);
   if (!config_text.ok()) return Fail(config_text.status().message(), cli::kExitFailure);
   // Logs go to stderr: stdout carries only the report (one JSON object with --json).
   spdlog::set_default_logger(spdlog::stderr_color_mt("taxirl"));
@@ -267,5 +271,5 @@ int main(int argc, char** argv) {
   if (auto exit_code = SecureTransport(flags, &transport_options)) return *exit_code;
   if (auto exit_code = PrepareCheckpoint(flags)) return *exit_code;
   return Serve(flags, transport_options, dashboard_options, cli::EffectiveOptions(app),
-               *config_text, stop_requested);
+               *config_text, config_file, stop_requested);
 }

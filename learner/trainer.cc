@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "common/format.h"
+#include "learner/a2c_step.h"
 
 #ifndef TAXIRL_VERSION
 #define TAXIRL_VERSION "unknown"
@@ -48,7 +49,20 @@ std::optional<double> MeanOrNothing(double sum, int64_t count) {
   return sum / static_cast<double>(count);
 }
 
+// Whether `path` names something; a file system that cannot say is an error, not "no".
+Result<bool> PathExists(const std::string& path) {
+  std::error_code error;
+  const bool exists = std::filesystem::exists(path, error);
+  if (error) return Status::IoError(path + ": " + error.message());
+  return exists;
+}
+
 }  // namespace
+
+std::string InProcessActorId(size_t k) { return "worker-" + std::to_string(k); }
+
+// The checkpoint's name of the in-process turn: the next actor's index in its first word.
+constexpr char kNextActor[] = "in-process/next-actor";
 
 Trainer::Trainer(const TrainOptions& options, const TrainerOptions& trainer)
     : options_(options),
@@ -78,21 +92,27 @@ Status Trainer::Open() {
   if (has_folder) {
     auto made = MakeRunDir(trainer_.run_dir, RunDirUse::kExisting);
     if (!made.ok()) return made.status();
-    if (trainer_.resume == ResumeMode::kFresh &&
-        (std::filesystem::exists(paths.checkpoint()) || std::filesystem::exists(paths.metrics()))) {
+    const Result<bool> has_checkpoint = PathExists(paths.checkpoint());
+    if (!has_checkpoint.ok()) return has_checkpoint.status();
+    const Result<bool> has_metrics = PathExists(paths.metrics());
+    if (!has_metrics.ok()) return has_metrics.status();
+    if (trainer_.resume == ResumeMode::kFresh && (*has_checkpoint || *has_metrics)) {
       return Status::InvalidArgument("run-dir: " + trainer_.run_dir +
                                      " already holds a run; required a new folder, or --resume " +
                                      trainer_.run_dir + " to continue it");
     }
-    if (!trainer_.config_text.empty()) {
+    if (!trainer_.config_text.empty() && trainer_.config_file == ConfigFile::kWrite) {
       if (Status status = WriteTextFile(paths.config(), trainer_.config_text); !status.ok()) {
         return status;
       }
     }
   }
-  if (trainer_.resume == ResumeMode::kContinue && !checkpoint_.empty() &&
-      std::filesystem::exists(checkpoint_)) {
-    if (Status status = Resume(); !status.ok()) return status;
+  if (trainer_.resume == ResumeMode::kContinue && !checkpoint_.empty()) {
+    const Result<bool> exists = PathExists(checkpoint_);
+    if (!exists.ok()) return exists.status();
+    if (*exists) {
+      if (Status status = Resume(); !status.ok()) return status;
+    }
   }
   if (!metrics.empty()) {
     metrics_path_ = metrics;
@@ -139,6 +159,13 @@ Status Trainer::Resume() {
       checkpoint_,
       CheckpointExpectations{.game = options_.game, .shape = options_.network_shape()});
   if (!checkpoint.ok()) return checkpoint.status();
+  if (checkpoint->algorithm != options_.algorithm) {
+    return Status::InvalidArgument(
+        "resume: " + checkpoint_ + " was trained with --algo " +
+        std::string(AlgorithmName(checkpoint->algorithm)) + "; required the run's algorithm, " +
+        std::string(AlgorithmName(options_.algorithm)) + " (give --algo " +
+        std::string(AlgorithmName(checkpoint->algorithm)) + " to continue it)");
+  }
   ParameterServerState state;
   state.weights = std::move(checkpoint->weights);
   state.optimizer_state = std::move(checkpoint->optimizer.state);
@@ -152,7 +179,7 @@ Status Trainer::Resume() {
   state.counters.rejected_stale = c.rejected_stale;
   state.counters.rejected_invalid = c.rejected_invalid;
   if (Status status = server_->RestoreState(std::move(state)); !status.ok()) return status;
-  resumed_rule_state_ = std::move(checkpoint->rng_states);
+  resumed_actor_state_ = std::move(checkpoint->rng_states);
   resumed_ = true;
   updates_at_last_check_ = c.updates;
   episodes_at_last_check_ = c.episodes;
@@ -279,8 +306,7 @@ bool Trainer::Periodic() {
 bool Trainer::CheckDue() const {
   if (CheckInFlight()) return false;
   const int64_t updates = server_->counters().updates;
-  const int64_t interval =
-      trainer_.updates_per_check > 0 ? trainer_.updates_per_check : options_.eval_interval;
+  const int64_t interval = options_.updates_per_check();
   if (updates_at_last_check_ >= 0 && updates - updates_at_last_check_ < interval) return false;
   if (updates_at_last_check_ < 0 && updates == 0) return false;
   std::lock_guard<std::mutex> lock(mutex_);
@@ -449,11 +475,9 @@ Status Trainer::WriteCheckpoint() {
   const CheckpointCounters counters{c.env_steps,      c.episodes,         c.updates,
                                     c.rejected_stale, c.rejected_invalid, c.episode_return_sum,
                                     stats().seconds};
-  std::vector<NamedRngState> rule_state;
-  if (rule_ != nullptr) rule_state = rule_->SaveState();
   const Checkpoint checkpoint =
       MakeCheckpoint(options_, std::move(state.weights), std::move(state.optimizer_state),
-                     state.optimizer_steps, state.version, counters, std::move(rule_state));
+                     state.optimizer_steps, state.version, counters, SaveActors());
   Status saved = SaveCheckpoint(checkpoint, checkpoint_);
   if (saved.ok()) {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -482,24 +506,84 @@ Status Trainer::Finish() {
   return result;
 }
 
-Result<TrainingStats> Trainer::RunInProcess(LearningRule* rule,
-                                            const std::atomic<bool>* interrupted) {
-  rule_ = rule;
-  if (!resumed_rule_state_.empty()) {
-    if (Status status = rule->RestoreState(resumed_rule_state_); !status.ok()) return status;
-  } else if (resumed_) {
-    spdlog::warn(
-        "trainer: the checkpoint holds no state of an in-process rule (a distributed run's); "
-        "the rule starts from its seed");
+std::vector<NamedRngState> Trainer::SaveActors() {
+  std::vector<NamedRngState> named;
+  if (!actors_.empty()) named.push_back({kNextActor, {next_actor_, 0, 0, 0}});
+  for (size_t k = 0; k < actors_.size(); ++k) {
+    for (NamedRngState& state : actors_[k]->SaveState()) {
+      state.name = InProcessActorId(k) + "/" + state.name;
+      named.push_back(std::move(state));
+    }
   }
-  SetPeers({.workers_alive = 1, .workers_seen = 1});
+  return named;
+}
+
+Status Trainer::RestoreActors() {
+  if (!resumed_) return Status::Ok();
+  if (resumed_actor_state_.empty()) {
+    spdlog::warn(
+        "trainer: the checkpoint holds no state of in-process actors (a distributed run's); "
+        "the actors start from their seeds");
+    return Status::Ok();
+  }
+  for (size_t k = 0; k < actors_.size(); ++k) {
+    const std::string prefix = InProcessActorId(k) + "/";
+    std::vector<NamedRngState> own;
+    for (const NamedRngState& state : resumed_actor_state_) {
+      if (state.name.rfind(prefix, 0) == 0) {
+        own.push_back({state.name.substr(prefix.size()), state.state});
+      }
+    }
+    if (own.empty()) {
+      return Status::InvalidArgument("resume: " + checkpoint_ + " holds no state of actor " +
+                                     InProcessActorId(k) +
+                                     "; required as many --workers as the "
+                                     "run had");
+    }
+    if (Status status = actors_[k]->RestoreState(own); !status.ok()) return status;
+  }
+  for (const NamedRngState& state : resumed_actor_state_) {
+    if (state.name != kNextActor) continue;
+    if (state.state[0] >= actors_.size()) {
+      return Status::InvalidArgument("resume: " + checkpoint_ + " says actor " +
+                                     std::to_string(state.state[0]) + " is next; required one of " +
+                                     std::to_string(actors_.size()) + " actors");
+    }
+    next_actor_ = static_cast<size_t>(state.state[0]);
+  }
+  return Status::Ok();
+}
+
+Result<TrainingStats> Trainer::RunInProcess(std::span<LearningRule* const> actors,
+                                            const std::atomic<bool>* interrupted) {
+  if (actors.empty()) return Status::InvalidArgument("workers: required at least one, got 0");
+  actors_.assign(actors.begin(), actors.end());
+  const int count = static_cast<int>(actors.size());
+  SetPeers({.workers_alive = count, .workers_seen = count});
   Start();
-  RolloutGradient update;
-  const std::string worker = "in-process";
+  const bool synchronous = options_.algorithm == Algorithm::kA2c;
+  A2cStep step(std::chrono::milliseconds(0));
+  RolloutGradient push, mean;
+  std::vector<std::string> contributors;
+  next_actor_ = 0;
+  if (Status status = RestoreActors(); !status.ok()) {
+    actors_.clear();
+    return status;
+  }
   while (!(interrupted != nullptr && interrupted->load())) {
-    const int64_t version = server_->CopyWeights(rule->weights_buffer());
-    rule->ComputeGradient(&update);
-    const ApplyResult applied = Apply(update, version, worker);
+    const size_t k = next_actor_;
+    next_actor_ = (k + 1) % actors.size();
+    const int64_t version = server_->CopyWeights(actors[k]->weights_buffer());
+    actors[k]->ComputePush(&push);
+    ApplyResult applied;
+    if (synchronous) {
+      step.Add(InProcessActorId(k), push, version, Clock::now());
+      if (k + 1 < actors.size()) continue;
+      const int64_t oldest = step.Take(&mean, &contributors);
+      applied = Apply(mean, oldest, "");
+    } else {
+      applied = Apply(push, version, InProcessActorId(k));
+    }
     if (!applied.accepted() && refused_in_a_row_ == 1) {
       // In one process nothing is stale: only a diverged (non-finite) gradient lands here.
       // Said once per run of refusals: the cannot-learn rule ends a long one.
@@ -509,7 +593,7 @@ Result<TrainingStats> Trainer::RunInProcess(LearningRule* rule,
   }
   Stop("interrupted");
   const Status finished = Finish();
-  rule_ = nullptr;
+  actors_.clear();
   TrainingStats final_stats = stats();
   if (!finished.ok() && final_stats.checkpoint_error.empty()) return finished;
   return final_stats;

@@ -1,5 +1,12 @@
 // Trainer: one training run around a ParameterServer, the same in-process and distributed.
 //
+// The learning loop is one: workers (or in-process actors) make pushes with the run's
+// learning rule (common/learning_rule.h) from the weights they hold, and every push, or
+// every a2c step's mean of pushes, is one update. The two modes differ only in where
+// pushes are made and how they travel: the learner service (learner/learner_service.h)
+// takes them off the wire and calls Apply(); RunInProcess() makes them with actors in this
+// process and calls Apply() the same way.
+//
 // It owns the parameter server and everything a run does besides computing gradients:
 //   - Apply(): hands a gradient to the server and keeps what the metrics report about it
 //     (losses, entropy, gradient norm, steps per worker);
@@ -7,12 +14,11 @@
 //     stochastic policy, one line of metrics.jsonl and the progress line; the stop criteria
 //     (solved, max-steps, max-seconds); a checkpoint every checkpoint_interval_seconds;
 //   - Stop() and Finish(): the last check, the final checkpoint and report.json.
-// The exact check scores a snapshot of the server's state. In-process it runs on the owner
+// The exact check scores a snapshot of the server's state every
+// TrainOptions::updates_per_check() updates, in both modes. In-process it runs on the owner
 // thread, so that a seed gives the same run; the service scores it on a thread of its own
-// (TrainerOptions::checks_on_own_thread), so that updates go on meanwhile.
-// `taxi train --in-process` runs RunInProcess() with a LearningRule; the learner service
-// (learner/learner_service.h) calls Apply() for every gradient a worker sends and
-// Periodic() between frames. The files live in the run folder (learner/run_folder.h).
+// (TrainerOptions::checks_on_own_thread), so that updates go on meanwhile. The files live
+// in the run folder (learner/run_folder.h).
 //
 // Thread safety: one thread (the owner) calls everything except stats() and
 // MetricsHistory(), which any thread may call at any time (the dashboard does).
@@ -28,6 +34,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <span>
 #include <string>
 #include <string_view>
 #include <thread>
@@ -46,6 +53,8 @@
 namespace taxirl {
 
 enum class ResumeMode { kFresh, kContinue };
+// kKeep: <run>/config already holds the run's options (the learner started with it).
+enum class ConfigFile { kWrite, kKeep };
 
 struct TrainerOptions {
   // The run folder. Empty: no folder; then only TrainOptions::checkpoint and `metrics`, if
@@ -54,9 +63,10 @@ struct TrainerOptions {
   // kContinue: restore the run from its checkpoint when the file exists (and append to its
   // metrics); kFresh: a folder that already holds a run is an error.
   ResumeMode resume = ResumeMode::kFresh;
-  // The effective options in the `--config` format, written to <run>/config and into the
-  // metrics header; empty: the config file is left as it is.
+  // The effective options in the `--config` format, for the metrics header and, with
+  // ConfigFile::kWrite, <run>/config; empty: none.
   std::string config_text;
+  ConfigFile config_file = ConfigFile::kWrite;
   // The metrics file; empty: <run>/metrics.jsonl, or none without a run folder.
   std::string metrics;
   // Seconds between checkpoints while training (one is always written at the end); 0: only
@@ -64,9 +74,6 @@ struct TrainerOptions {
   double checkpoint_interval_seconds = 60.0;
   // Seconds between progress lines on stderr (at exact checks); 0: none.
   double progress_seconds = 1.0;
-  // Updates between exact checks; 0: TrainOptions::eval_interval. The service divides it
-  // by the rollouts a push carries, so a check comes after as many env steps as in-process.
-  int64_t updates_per_check = 0;
   // When > 0, the exact checks may take at most this share of the run's time (beyond a
   // first 20 ms): a check that would exceed it waits, however fast the updates come. The
   // service sets it; in-process training keeps its checks on the update count alone, so
@@ -91,6 +98,9 @@ struct TrainerOptions {
 
 // The stop reason of a run that cannot learn (every gradient refused).
 inline constexpr char kCannotLearn[] = "cannot-learn";
+
+// The name of in-process actor k: the id `taxi train` gives worker k ("worker-0").
+std::string InProcessActorId(size_t k);
 
 // What the process around the trainer knows about its peers (the service's workers).
 struct PeerCounters {
@@ -149,10 +159,17 @@ class Trainer {
   // is returned as the error and kept in stats().checkpoint_error.
   Status Finish();
 
-  // The in-process loop: copy the weights into the rule, one gradient, Apply(), Periodic(),
-  // until a stop criterion holds or *interrupted becomes true; then Stop() and Finish().
-  // On a resumed run the rule continues from the checkpoint's rule state.
-  Result<TrainingStats> RunInProcess(LearningRule* rule, const std::atomic<bool>* interrupted);
+  // The in-process mode. Actor k stands for worker k of a distributed run: it is made as
+  // that worker's rule is, MakeLearningRule(options, Rng::DeriveSeed(options.seed, k)),
+  // and its pushes are counted as InProcessActorId(k)'s. The actors take turns: for a3c and
+  // vpg each in turn copies the newest weights, makes one push and has it applied, as a
+  // worker with no push in flight does (so no push is ever stale); for a2c every actor
+  // makes its push from the same weights and the step applies their mean, as the service
+  // does. Periodic() after every update, until a stop criterion holds or *interrupted
+  // becomes true; then Stop() and Finish(). A resumed run's actors continue from the
+  // checkpoint's actor state.
+  Result<TrainingStats> RunInProcess(std::span<LearningRule* const> actors,
+                                     const std::atomic<bool>* interrupted);
 
   // Thread-safe snapshots: the stats now, and every line written to metrics.jsonl so far
   // (the header, resumes and checks, as JSON text without the newline).
@@ -198,6 +215,10 @@ class Trainer {
   // causes.
   bool CannotLearn(Clock::time_point now, std::string* why) const;
   Status WriteCheckpoint();
+  // Restores every actor's state from the resumed checkpoint, if it holds one.
+  Status RestoreActors();
+  // The actors' states, each named under its actor's id.
+  std::vector<NamedRngState> SaveActors();
   double SecondsAt(Clock::time_point at) const;  // requires mutex_
 
   const TrainOptions options_;
@@ -205,8 +226,9 @@ class Trainer {
   std::string checkpoint_;
   std::unique_ptr<ParameterServer> server_;
   std::unique_ptr<ActorCriticNet> eval_net_;
-  LearningRule* rule_ = nullptr;  // the in-process rule, for its state in checkpoints
-  std::vector<NamedRngState> resumed_rule_state_;
+  std::vector<LearningRule*> actors_;  // the in-process actors, for their state in checkpoints
+  size_t next_actor_ = 0;              // whose turn it is: a resumed run goes on with it
+  std::vector<NamedRngState> resumed_actor_state_;
   bool resumed_ = false;
   std::ofstream metrics_;
   std::string metrics_path_;

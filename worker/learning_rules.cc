@@ -1,9 +1,11 @@
 #include "worker/learning_rules.h"
 
 #include <bit>
+#include <span>
 #include <string>
 
 #include "worker/actor_critic.h"
+#include "worker/rollout_sum.h"
 #include "worker/vpg.h"
 
 namespace taxirl {
@@ -48,16 +50,23 @@ Result<std::vector<std::array<uint64_t, 4>>> FindStreams(const std::vector<Named
   return streams;
 }
 
+// The rollouts of one push, summed: `Rule` is ActorCritic or Vpg.
+template <typename Rule>
+void SumPush(Rule* rule, int rollouts, RolloutGradient* scratch, RolloutGradient* out) {
+  const Eigen::VectorXf& weights = *rule->weights_buffer();
+  SumRollouts(
+      [rule](std::span<const float> w, RolloutGradient* one) { rule->ComputeGradient(w, one); },
+      std::span<const float>(weights.data(), weights.size()), rollouts, scratch, out);
+}
+
 class ActorCriticRule final : public LearningRule {
  public:
-  explicit ActorCriticRule(const TrainOptions& options)
-      : rule_(ActorCriticOptionsFrom(options), options.network_shape(), options.game,
-              options.seed) {}
+  ActorCriticRule(const TrainOptions& options, uint64_t seed)
+      : rule_(ActorCriticOptionsFrom(options), options.network_shape(), options.game, seed),
+        rollouts_(options.rollouts_summed_per_push()) {}
 
   Eigen::VectorXf* weights_buffer() override { return rule_.weights_buffer(); }
-  void ComputeGradient(RolloutGradient* out) override {
-    rule_.ComputeGradient(*rule_.weights_buffer(), out);
-  }
+  void ComputePush(RolloutGradient* out) override { SumPush(&rule_, rollouts_, &scratch_, out); }
 
   std::vector<NamedRngState> SaveState() override {
     std::vector<NamedRngState> state = NameStreams(rule_.rng_states());
@@ -88,17 +97,18 @@ class ActorCriticRule final : public LearningRule {
 
  private:
   ActorCritic rule_;
+  int rollouts_;
+  RolloutGradient scratch_;
 };
 
 class VpgRule final : public LearningRule {
  public:
-  explicit VpgRule(const TrainOptions& options)
-      : rule_(VpgOptionsFrom(options), options.network_shape(), options.game, options.seed) {}
+  VpgRule(const TrainOptions& options, uint64_t seed)
+      : rule_(VpgOptionsFrom(options), options.network_shape(), options.game, seed),
+        rollouts_(options.rollouts_summed_per_push()) {}
 
   Eigen::VectorXf* weights_buffer() override { return rule_.weights_buffer(); }
-  void ComputeGradient(RolloutGradient* out) override {
-    rule_.ComputeGradient(*rule_.weights_buffer(), out);
-  }
+  void ComputePush(RolloutGradient* out) override { SumPush(&rule_, rollouts_, &scratch_, out); }
   std::vector<NamedRngState> SaveState() override { return NameStreams(rule_.rng_states()); }
   Status RestoreState(const std::vector<NamedRngState>& state) override {
     auto streams = FindStreams(state, 1);
@@ -108,13 +118,15 @@ class VpgRule final : public LearningRule {
 
  private:
   Vpg rule_;
+  int rollouts_;
+  RolloutGradient scratch_;
 };
 
 }  // namespace
 
-std::unique_ptr<LearningRule> MakeLearningRule(const TrainOptions& options) {
-  if (options.algorithm == Algorithm::kVpg) return std::make_unique<VpgRule>(options);
-  return std::make_unique<ActorCriticRule>(options);
+std::unique_ptr<LearningRule> MakeLearningRule(const TrainOptions& options, uint64_t seed) {
+  if (options.algorithm == Algorithm::kVpg) return std::make_unique<VpgRule>(options, seed);
+  return std::make_unique<ActorCriticRule>(options, seed);
 }
 
 }  // namespace taxirl

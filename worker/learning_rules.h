@@ -1,7 +1,9 @@
-// The worker's learning rules behind common/learning_rule.h, for the in-process trainer
-// (`taxi train --in-process`, learner/trainer.h): a3c and a2c (ActorCritic), vpg (Vpg).
+// The learning rules behind common/learning_rule.h: a3c and a2c (worker/actor_critic.h),
+// vpg (worker/vpg.h). The worker service makes its pushes with one; the in-process trainer
+// (`taxi train --in-process`, learner/trainer.h) with one per actor.
 #pragma once
 
+#include <cstdint>
 #include <memory>
 
 #include "common/learning_rule.h"
@@ -9,7 +11,8 @@
 
 namespace taxirl {
 
-// The rule options.algorithm names, seeded with options.seed. `options` must be valid.
-std::unique_ptr<LearningRule> MakeLearningRule(const TrainOptions& options);
+// The rule options.algorithm names, its streams seeded with `seed` (a worker's own seed:
+// worker k of a run has Rng::DeriveSeed(options.seed, k)). `options` must be valid.
+std::unique_ptr<LearningRule> MakeLearningRule(const TrainOptions& options, uint64_t seed);
 
 }  // namespace taxirl

@@ -1,4 +1,4 @@
-// More work per push (issue 10): several rollouts from the same weights, summed.
+// More work per push: several rollouts from the same weights, summed.
 //
 // A3C's gradient is a sum over the steps of a rollout (SPEC 5), so the sum of R rollouts
 // computed from one weight version is the gradient R pushes would carry if no update came
@@ -19,8 +19,9 @@ namespace taxirl {
 // writes the gradient and this rollout's counters into *out.
 using RolloutRule = std::function<void(std::span<const float> weights, RolloutGradient* out)>;
 
-// Runs `rule` `rollouts` (>= 1) times from `weights` and writes the sum into *out;
-// *scratch holds one rollout at a time (its buffers are reused across calls).
+// Runs `rule` `rollouts` (>= 1) times from `weights` and writes the sum into *out, with
+// the mean of the rollouts' losses (a loss a rule does not report stays NaN); *scratch
+// holds one rollout at a time (its buffers are reused across calls).
 void SumRollouts(const RolloutRule& rule, std::span<const float> weights, int rollouts,
                  RolloutGradient* scratch, RolloutGradient* out);
 

@@ -4,11 +4,11 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <thread>
 
 #include "common/cli.h"
-#include "worker/actor_critic.h"
-#include "worker/vpg.h"
+#include "worker/learning_rules.h"
 
 namespace taxirl {
 namespace {
@@ -34,11 +34,6 @@ Status WorkerOptions::Validate() const {
   if (!(give_up_seconds >= 0)) {
     return Status::InvalidArgument("give-up-after: required >= 0 seconds (0: never)");
   }
-  if (pushes_in_flight < 0 || pushes_in_flight > kMaxPushesInFlight) {
-    return Status::InvalidArgument("pushes-in-flight: required 0-" +
-                                   std::to_string(kMaxPushesInFlight) + ", got " +
-                                   std::to_string(pushes_in_flight));
-  }
   return Status::Ok();
 }
 
@@ -62,11 +57,6 @@ void AddWorkerOptions(CLI::App* app, WorkerOptions* options) {
   app->add_option("--give-up-after", options->give_up_seconds,
                   "Exit after the learner has been unreachable this many seconds (0: never)")
       ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
-  app->add_option("--pushes-in-flight", options->pushes_in_flight,
-                  "Pushes awaiting their answer while the next rollout is computed (a3c, vpg; "
-                  "0: wait for each)")
-      ->check(CLI::Range(0, kMaxPushesInFlight))
       ->capture_default_str();
 }
 
@@ -179,20 +169,7 @@ Status WorkerService::Register(const wire::RegisterReply& reply) {
   heartbeat_liveness_ = reply.heartbeat_liveness();
   // The same run after a reconnect keeps its rule, so its random streams go on.
   const bool same = train_ && *shape == shape_ && train_->algorithm == train.algorithm;
-  if (!same) {
-    if (train.algorithm == Algorithm::kVpg) {
-      auto vpg = std::make_shared<Vpg>(VpgOptionsFrom(train), *shape, *game, options_.seed);
-      rule_ = [vpg](std::span<const float> w, RolloutGradient* out) {
-        vpg->ComputeGradient(w, out);
-      };
-    } else {
-      auto actor_critic = std::make_shared<ActorCritic>(ActorCriticOptionsFrom(train), *shape,
-                                                        *game, options_.seed);
-      rule_ = [actor_critic](std::span<const float> w, RolloutGradient* out) {
-        actor_critic->ComputeGradient(w, out);
-      };
-    }
-  }
+  if (!same) rule_ = MakeLearningRule(train, options_.seed);
   auto frame_limit = FrameLimitBytes(*shape);
   if (!frame_limit.ok()) return frame_limit.status();
   frame_limit_ = *frame_limit;
@@ -202,7 +179,8 @@ Status WorkerService::Register(const wire::RegisterReply& reply) {
 }
 
 Status WorkerService::TakeWeights(const wire::WeightsReply& reply) {
-  if (Status status = DecodeWeights(reply, shape_.num_parameters(), &weights_); !status.ok()) {
+  if (Status status = DecodeWeights(reply, shape_.num_parameters(), rule_->weights_buffer());
+      !status.ok()) {
     return status;
   }
   version_ = reply.version();
@@ -210,9 +188,8 @@ Status WorkerService::TakeWeights(const wire::WeightsReply& reply) {
   return Status::Ok();
 }
 
-void WorkerService::Rollout() {
-  SumRollouts(rule_, std::span<const float>(weights_.data(), weights_.size()),
-              train_->rollouts_summed_per_push(), &scratch_, &gradient_);
+void WorkerService::ComputePush() {
+  rule_->ComputePush(&gradient_);
   computed_from_ = version_;
 }
 
@@ -318,6 +295,14 @@ Status WorkerService::Push() {
   push->mutable_counters()->set_env_steps(gradient_.env_steps);
   push->mutable_counters()->set_episodes(gradient_.episodes_finished);
   push->mutable_counters()->set_sum_of_returns(gradient_.episode_return_sum);
+  // The losses a rule does not report are NaN, and left out.
+  if (std::isfinite(gradient_.policy_loss)) {
+    push->mutable_counters()->set_policy_loss(gradient_.policy_loss);
+  }
+  if (std::isfinite(gradient_.value_loss)) {
+    push->mutable_counters()->set_value_loss(gradient_.value_loss);
+  }
+  if (std::isfinite(gradient_.entropy)) push->mutable_counters()->set_entropy(gradient_.entropy);
   stats_.env_steps += gradient_.env_steps;
   stats_.episodes += gradient_.episodes_finished;
   if (Status status = Send(&out_); !status.ok()) return status;
@@ -344,8 +329,8 @@ Result<WorkerStats> WorkerService::Run(const std::atomic<bool>* interrupted) {
     } else {
       // a2c's synchronous step waits for every answer; a3c and vpg compute ahead.
       const size_t window =
-          train_->algorithm == Algorithm::kA2c ? 0 : static_cast<size_t>(options_.pushes_in_flight);
-      Rollout();  // from the newest weights held, while up to `window` pushes are in flight
+          train_->algorithm == Algorithm::kA2c ? 0 : static_cast<size_t>(train_->pushes_in_flight);
+      ComputePush();  // from the newest weights held, while up to `window` are in flight
       // Room for this push: the answers beyond the window are waited for.
       wait = TakeAnswers(window == 0 ? 0 : window - 1, interrupted);
       if (wait.ok() && *wait == Wait::kNothing) {

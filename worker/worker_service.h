@@ -1,20 +1,22 @@
-// WorkerService: one A3C worker on the wire (SPEC 6), what taxi-worker runs.
+// WorkerService: one worker on the wire (SPEC 6), what taxi-worker runs.
 //
-// It registers with the learner, takes the game, the network shape and the learning rule
-// from the reply, pulls the weights, and then loops: roll out with the rule
-// (worker/actor_critic.h for a3c and a2c, worker/vpg.h for vpg) from the weights it has,
-// rollouts_summed_per_push() times summed (worker/rollout_sum.h), push the gradient tagged with the
-// version it was computed from and the version it holds, and take the fresh weights that
-// follow the acknowledgement when the learner sends them. With pushes in flight (a3c and
-// vpg) the worker computes its next rollouts while up to that many pushes await their
-// acknowledgement, so a push is computed from weights up to that many round trips older,
-// and its version says so (the learner counts and bounds the staleness); answers that
-// have come are taken between rollouts without waiting. Liveness follows the Paranoid
-// Pirate pattern: the worker sends a heartbeat when it has sent nothing for a heartbeat interval,
-// takes any frame from the learner as a sign of life, and when the learner has been silent for
-// heartbeat_interval * liveness it drops the connection, waits (back-off doubling from
-// kInitialReconnectDelay to kMaxReconnectDelay), reconnects and registers again. It
-// returns when the learner says training is over (Stop) or when interrupted.
+// It registers with the learner, takes the game, the network shape and the run's options
+// from the reply, pulls the weights, and then loops: make a push with the run's learning
+// rule (worker/learning_rules.h: the rollouts of one push, summed) from the weights it
+// holds, send it tagged with the version it was computed from and the version it holds,
+// and take the fresh weights that follow the acknowledgement when the learner sends them.
+// With pushes in flight (TrainOptions::pushes_in_flight; a3c and vpg) the worker computes
+// its next push while up to that many await their acknowledgement, so a push is computed
+// from weights up to that many round trips older, and its version says so (the learner
+// counts and bounds the staleness); answers that have come are taken between pushes
+// without waiting. With none, a push is computed, sent and answered before the next: the
+// sequence of updates an in-process actor makes (learner/trainer.h). Liveness follows the
+// Paranoid Pirate pattern: the worker sends a heartbeat when it has sent nothing for a
+// heartbeat interval, takes any frame from the learner as a sign of life, and when the
+// learner has been silent for heartbeat_interval * liveness it drops the connection, waits
+// (back-off doubling from kInitialReconnectDelay to kMaxReconnectDelay), reconnects and
+// registers again. It returns when the learner says training is over (Stop) or when
+// interrupted.
 //
 // Thread safety: one thread calls Run(); the object is not shared.
 #pragma once
@@ -27,19 +29,18 @@
 #include <deque>
 #include <memory>
 #include <optional>
-#include <span>
 #include <string>
 
 #include "common/actor_critic_net.h"
 #include "common/frame_limits.h"
 #include "common/heartbeat.h"
+#include "common/learning_rule.h"
 #include "common/log_limiter.h"
 #include "common/status.h"
 #include "common/train_options.h"
 #include "common/transport.h"
 #include "common/wire_codec.h"
 #include "proto/taxirl.pb.h"
-#include "worker/rollout_sum.h"
 
 namespace taxirl {
 
@@ -47,9 +48,6 @@ namespace taxirl {
 // twice as late, never later than the maximum.
 inline constexpr std::chrono::milliseconds kInitialReconnectDelay{100};
 inline constexpr std::chrono::milliseconds kMaxReconnectDelay{3200};
-
-// Pushes awaiting their acknowledgement while the next rollout is computed, at most.
-inline constexpr int kMaxPushesInFlight = 8;
 
 struct WorkerOptions {
   std::string connect = "tcp://127.0.0.1:5555";  // the learner's endpoint
@@ -63,16 +61,12 @@ struct WorkerOptions {
   std::string curve_server_key;
   // Give up after the learner has been unreachable this long (0: retry for ever).
   double give_up_seconds = 0.0;
-  // Pushes that may await their Ack while the next rollout is computed (a3c and vpg;
-  // a2c's synchronous step always waits). 0: one rollout, one round trip, as in the
-  // paper; each more hides one more round trip and adds about one version of staleness.
-  int pushes_in_flight = 2;
 
   Status Validate() const;
 };
 
-// Adds --connect, --id, --seed, --gradient-encoding, --curve-key, --curve-server-key,
-// --give-up-after and --pushes-in-flight.
+// Adds --connect, --id, --seed, --gradient-encoding, --curve-key, --curve-server-key and
+// --give-up-after.
 void AddWorkerOptions(CLI::App* app, WorkerOptions* options);
 
 struct WorkerStats {
@@ -128,8 +122,8 @@ class WorkerService {
   Status Push();
   Status Register(const wire::RegisterReply& reply);
   Status TakeWeights(const wire::WeightsReply& reply);
-  // Computes the next push's gradient from weights_ into gradient_.
-  void Rollout();
+  // Computes the next push from the weights held into gradient_.
+  void ComputePush();
   // Drops the connection and reconnects after the back-off; false when giving up.
   Result<bool> Reconnect(const std::atomic<bool>* interrupted);
 
@@ -142,12 +136,10 @@ class WorkerService {
   NetworkShape shape_;
   std::chrono::milliseconds heartbeat_interval_ = kDefaultHeartbeatInterval;
   int heartbeat_liveness_ = kDefaultHeartbeatLiveness;
-  RolloutRule rule_;
-
-  Eigen::VectorXf weights_;
-  uint64_t version_ = 0;      // of weights_
+  // The run's rule; the weights it acts with are in its weights_buffer().
+  std::unique_ptr<LearningRule> rule_;
+  uint64_t version_ = 0;      // of the rule's weights
   RolloutGradient gradient_;  // the next push's, computed from computed_from_
-  RolloutGradient scratch_;
   uint64_t computed_from_ = 0;
   std::deque<uint64_t> in_flight_;  // the versions the unanswered pushes were computed from
   wire::Envelope in_;

@@ -1,8 +1,10 @@
-// taxi sweep: one in-process training run per seed, each in its own run folder, then the
-// results table (markdown and CSV, learner/sweep_table.h) and the overlaid curves.
+// taxi sweep: one in-process training run per seed (deploy/cli/in_process.h), each in its
+// own run folder, then the results table (markdown and CSV, learner/sweep_table.h) and the
+// overlaid curves.
 #include <charconv>
 #include <chrono>
 #include <iostream>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -11,11 +13,11 @@
 #include "common/train_flags.h"
 #include "common/train_options.h"
 #include "deploy/cli/commands.h"
+#include "deploy/cli/in_process.h"
 #include "learner/learning_curves.h"
 #include "learner/run_folder.h"
 #include "learner/sweep_table.h"
 #include "learner/trainer.h"
-#include "worker/learning_rules.h"
 
 namespace taxirl::commands {
 namespace {
@@ -39,18 +41,17 @@ Result<std::vector<uint64_t>> ParseSeeds(const std::string& text) {
   return seeds;
 }
 
-Result<SweepRun> TrainSeed(TrainOptions options, uint64_t seed, const std::string& dir,
+Result<SweepRun> TrainSeed(TrainOptions options, int workers, uint64_t seed, const std::string& dir,
                            const std::atomic<bool>* interrupted) {
   options.seed = seed;
   TrainerOptions trainer_options;
   trainer_options.run_dir = dir + "/seed" + std::to_string(seed);
   trainer_options.progress_seconds = 0;
   trainer_options.description = {
-      .program = "taxi sweep", .mode = "in process", .launched_workers = 1};
+      .program = "taxi sweep", .mode = "in process", .launched_workers = workers};
   auto trainer = Trainer::Create(options, trainer_options);
   if (!trainer.ok()) return trainer.status();
-  const auto rule = MakeLearningRule(options);
-  auto stats = (*trainer)->RunInProcess(rule.get(), interrupted);
+  auto stats = in_process::Train(trainer->get(), workers, interrupted);
   if (!stats.ok()) return stats.status();
   return SweepRun{seed, trainer_options.run_dir, *stats};
 }
@@ -61,13 +62,21 @@ int Sweep(int argc, const char* const* argv) {
   CLI::App app("Train one in-process run per seed; write a results table and the curves.", argv[0]);
   bool quiet = false;
   std::string seeds_text = "1-10", out;
+  int workers = 2;
   TrainOptions options;
   cli::AddStandardOptions(&app, &quiet);
   AddTrainOptions(&app, &options);
   app.add_option("--seeds", seeds_text, "Seeds to run: A-B or A")->capture_default_str();
+  app.add_option("--workers", workers, "Actors of each run, taking turns in this process, 1 to 256")
+      ->check(CLI::Range(1, 256))
+      ->capture_default_str();
   app.add_option("--out", out,
                  "Folder of the sweep (default: runs/sweep-<algorithm>-<game>-<UTC time>)");
   if (auto exit_code = cli::Parse(&app, argc, argv)) return *exit_code;
+  if (std::optional<std::string> refused = in_process::RefusedOption(app)) {
+    std::cerr << argv[0] << ": error: " << *refused << "\n";
+    return cli::kExitUsage;
+  }
   auto seeds = ParseSeeds(seeds_text);
   for (const Status& status : {seeds.status(), options.Validate()}) {
     if (!status.ok()) {
@@ -91,7 +100,7 @@ int Sweep(int argc, const char* const* argv) {
   std::vector<SweepRun> runs;
   std::vector<RunCurve> curves;
   for (const uint64_t seed : *seeds) {
-    auto run = TrainSeed(options, seed, *dir, interrupted);
+    auto run = TrainSeed(options, workers, seed, *dir, interrupted);
     if (!run.ok()) {
       std::cerr << argv[0] << ": error: seed " << seed << ": " << run.status().message() << "\n";
       return cli::kExitFailure;

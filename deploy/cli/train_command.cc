@@ -1,9 +1,9 @@
 // taxi train: trains the actor-critic (a3c, a2c) or VPG policy of SPEC 5.
 //
-// --in-process runs the learning rule and the parameter server in this process, one after
-// the other, without sockets: for teaching and for testing the math alone. Without it,
-// training is distributed over a learner and worker processes (issue 5). Either way the
-// run writes its folder (learner/run_folder.h) and the same report (learner/trainer.h).
+// Training is distributed over a learner and --workers worker processes; --in-process runs
+// the same algorithm with as many actors taking turns in this process, without sockets
+// (deploy/cli/in_process.h). Either way the run writes its folder (learner/run_folder.h)
+// and the same report (learner/trainer.h).
 
 #include <chrono>
 #include <iostream>
@@ -17,11 +17,11 @@
 #include "common/train_flags.h"
 #include "common/train_options.h"
 #include "deploy/cli/commands.h"
+#include "deploy/cli/in_process.h"
 #include "deploy/cli/launcher.h"
 #include "learner/run_folder.h"
 #include "learner/trainer.h"
 #include "learner/training_report.h"
-#include "worker/learning_rules.h"
 
 namespace taxirl::commands {
 namespace {
@@ -44,15 +44,15 @@ std::vector<std::string> WithResumedConfig(int argc, const char* const* argv) {
   return args;
 }
 
-int TrainInProcess(const TrainOptions& options, const TrainerOptions& trainer_options, bool json) {
+int TrainInProcess(const TrainOptions& options, const TrainerOptions& trainer_options, int workers,
+                   bool json) {
   std::atomic<bool>* const interrupted = InstallStopSignalHandlers();
   auto trainer = Trainer::Create(options, trainer_options);
   if (!trainer.ok()) {
     std::cerr << "taxi train: error: " << trainer.status().message() << "\n";
     return cli::kExitFailure;
   }
-  const auto rule = MakeLearningRule(options);
-  auto stats = (*trainer)->RunInProcess(rule.get(), interrupted);
+  auto stats = in_process::Train(trainer->get(), workers, interrupted);
   if (!stats.ok()) {
     std::cerr << "taxi train: error: " << stats.status().message() << "\n";
     return cli::kExitFailure;
@@ -82,8 +82,10 @@ void AddTrainFlags(CLI::App* app, TrainFlags* flags) {
   std::optional<cli::HelpGroup> group;
   group.emplace(app, cli::kServiceGroup);
   app->add_flag("--in-process", flags->in_process,
-                "Run the learning rule and the optimiser in this process, without sockets");
-  app->add_option("--workers", flags->workers, "Worker processes (distributed training), 1 to 256")
+                "Run the same algorithm in this process, without sockets: the workers are "
+                "actors taking turns");
+  app->add_option("--workers", flags->workers,
+                  "Workers, 1 to 256: processes, or with --in-process actors in this process")
       ->check(CLI::Range(1, 256))
       ->capture_default_str();
   app->add_option("--http", flags->launch.http,
@@ -114,18 +116,13 @@ void AddTrainFlags(CLI::App* app, TrainFlags* flags) {
 }
 
 // The checks of the parsed options that CLI11 cannot make; an exit status when one fails.
-std::optional<int> CheckFlags(const char* program, const TrainFlags& flags,
+std::optional<int> CheckFlags(const char* program, const CLI::App& app, const TrainFlags& flags,
                               const TrainOptions& options) {
-  if (flags.in_process && !flags.launch.http.empty()) {
-    std::cerr << program << ": error: --http: the dashboard is served by the learner; required "
-              << "distributed training, got --in-process\n";
-    return cli::kExitUsage;
-  }
-  if (flags.in_process && flags.launch.cannot_learn_seconds > 0) {
-    std::cerr << program << ": error: --cannot-learn-seconds: in one process every refused "
-              << "gradient is the run's own and 200 in a row stop it; required distributed "
-              << "training, got --in-process\n";
-    return cli::kExitUsage;
+  if (flags.in_process) {
+    if (std::optional<std::string> refused = in_process::RefusedOption(app)) {
+      std::cerr << program << ": error: " << *refused << "\n";
+      return cli::kExitUsage;
+    }
   }
   if (Status status = options.Validate(); !status.ok()) {
     std::cerr << program << ": error: " << status.message() << "\n";
@@ -166,7 +163,7 @@ int Train(int argc, const char* const* argv) {
   if (auto exit_code = cli::Parse(&app, static_cast<int>(args.size()), arg_pointers.data())) {
     return *exit_code;
   }
-  if (auto exit_code = CheckFlags(argv[0], flags, options)) return *exit_code;
+  if (auto exit_code = CheckFlags(argv[0], app, flags, options)) return *exit_code;
   cli::PrintEffectiveOptions(app, flags.quiet);
   const Result<std::string> run_dir = RunFolder(flags, options);
   if (!run_dir.ok()) {
@@ -186,10 +183,10 @@ int Train(int argc, const char* const* argv) {
   TrainerOptions trainer_options;
   trainer_options.run_dir = *run_dir;
   trainer_options.resume = resume_mode;
-  trainer_options.config_text = RunConfigText(cli::EffectiveOptions(app));
+  trainer_options.config_text = in_process::RunConfig(app);
   trainer_options.description = {
-      .program = "taxi train", .mode = "in process", .launched_workers = 1};
-  return TrainInProcess(options, trainer_options, flags.json);
+      .program = "taxi train", .mode = "in process", .launched_workers = flags.workers};
+  return TrainInProcess(options, trainer_options, flags.workers, flags.json);
 }
 
 }  // namespace taxirl::commands

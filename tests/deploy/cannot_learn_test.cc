@@ -127,7 +127,7 @@ TEST_F(CannotLearnTest, TaxiTrainPassesCannotLearnSecondsToTheLearner) {
   const ProgramResult in_process = Train({"--in-process", "--cannot-learn-seconds", "2"});
   EXPECT_EQ(in_process.exit_code, 2) << in_process.err;
   EXPECT_THAT(in_process.err, HasSubstr("--cannot-learn-seconds"));
-  EXPECT_THAT(in_process.err, HasSubstr("required distributed training"));
+  EXPECT_THAT(in_process.err, HasSubstr("applies to distributed training only"));
 
   const ProgramResult negative = Train({"--workers", "1", "--cannot-learn-seconds", "-1"});
   EXPECT_EQ(negative.exit_code, 2) << negative.err;

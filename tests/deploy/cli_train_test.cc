@@ -221,4 +221,72 @@ TEST_F(CliTrainTest, BadOptionsExitWithUsageStatusAndSayWhatIsAccepted) {
   EXPECT_THAT(r.err, HasSubstr("got 0"));
 }
 
+// An option only the service can use is refused in one process, before anything is
+// written, with exit 2 and the option named; an in-process run's config lists only options
+// the run used, its workers (the actors) among them.
+TEST_F(CliTrainTest, InProcessRefusesDistributedOnlyOptionsAndItsConfigListsOnlyWhatItUsed) {
+  const std::vector<std::pair<std::string, std::string>> distributed_only = {
+      {"--pushes-in-flight", "1"}, {"--max-weights-lag", "1"},
+      {"--http", "127.0.0.1:0"},   {"--pin", "off"},
+      {"--worker-nice", "3"},      {"--cannot-learn-seconds", "5"},
+      {"--http-public", ""}};
+  for (const auto& [option, value] : distributed_only) {
+    std::vector<std::string> args = {"--in-process", "--run-dir", Folder("refused"), option};
+    if (!value.empty()) args.push_back(value);
+    const ProgramResult r = Train(args);
+    EXPECT_EQ(r.exit_code, 2) << option << ": " << r.err;
+    EXPECT_THAT(r.err, HasSubstr(option + ": applies to distributed training only"));
+    EXPECT_FALSE(std::filesystem::exists(Folder("refused"))) << option;
+  }
+
+  const std::string run = Folder("used");
+  const ProgramResult r =
+      Train({"--in-process", "--workers", "3", "--rollouts-per-push", "4", "--game", "classic",
+             "--hidden", "16", "--max-steps", "3000", "--run-dir", run, "--json", "--quiet"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(Json(r)["workers"], 3);
+  std::ifstream config(run + "/config");
+  std::vector<std::string> keys;
+  for (std::string line; std::getline(config, line);) {
+    keys.push_back(line.substr(0, line.find_first_of(" =")));
+    if (keys.back() == "workers") {
+      EXPECT_EQ(line, "workers=3");
+    }
+    if (keys.back() == "rollouts-per-push") {
+      EXPECT_EQ(line, "rollouts-per-push=4");
+    }
+  }
+  EXPECT_THAT(keys, ::testing::Contains("workers"));
+  EXPECT_THAT(keys, ::testing::Contains("rollouts-per-push"));
+  for (const auto& [option, value] : distributed_only) {
+    EXPECT_THAT(keys, Not(::testing::Contains(option.substr(2)))) << "in the config: " << option;
+  }
+}
+
+// Over the service every metrics line has the losses and entropy, for every rule, and the
+// header lists the run's options, as in one process.
+TEST_F(CliTrainTest, DistributedMetricsHaveTheLossesAndTheOptions) {
+  for (const char* algorithm : {"a3c", "a2c", "vpg"}) {
+    SCOPED_TRACE(algorithm);
+    const std::string run = Folder(std::string("distributed-") + algorithm);
+    const ProgramResult r =
+        Train({"--algo", algorithm, "--workers", "2", "--game", "classic", "--hidden", "16",
+               "--max-steps", "20000", "--stop-when-solved", "no", "--run-dir", run, "--quiet"});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    std::ifstream metrics(run + "/metrics.jsonl");
+    std::vector<nlohmann::json> lines;
+    for (std::string line; std::getline(metrics, line);)
+      lines.push_back(nlohmann::json::parse(line));
+    ASSERT_GE(lines.size(), 2u);
+    EXPECT_EQ(lines[0]["options"]["algo"], algorithm) << lines[0].dump();
+    EXPECT_EQ(lines[0]["options"]["workers"], "2") << lines[0].dump();
+    for (size_t k = 1; k < lines.size(); ++k) {
+      for (const char* key : {"policy_loss", "value_loss", "entropy", "gradient_norm"}) {
+        EXPECT_TRUE(lines[k][key].is_number())
+            << key << " in line " << k << ": " << lines[k].dump();
+      }
+    }
+  }
+}
+
 }  // namespace

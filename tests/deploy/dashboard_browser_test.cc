@@ -336,7 +336,7 @@ TEST_F(DashboardTest, NonLoopbackNeedsTheFlagAndCurveAndInProcessHasNoDashboard)
   EXPECT_THAT(r.err, HasSubstr("--http: required ADDRESS:PORT"));
   r = RunProgram({kTaxi, "train", "--in-process", "--http", "127.0.0.1:0"});
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_THAT(r.err, HasSubstr("--http: the dashboard is served by the learner"));
+  EXPECT_THAT(r.err, HasSubstr("--http: applies to distributed training only"));
 }
 
 }  // namespace

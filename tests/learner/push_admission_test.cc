@@ -14,7 +14,6 @@
 #include "learner/parameter_server.h"
 #include "tests/testing/plausible_gradient.h"
 #include "worker/learning_rules.h"
-#include "worker/rollout_sum.h"
 
 namespace taxirl {
 namespace {
@@ -129,14 +128,11 @@ TEST(PushAdmissionTest, TheMedianFollowsAGraduallyGrowingNorm) {
 
 // --- The policy head's structure (row 2) ---
 
-// One push's gradient as a taxi-worker makes it: `rollouts` rollouts of `rule` from the
-// same weights, summed in float (worker/rollout_sum.h).
-RolloutGradient WorkerPush(LearningRule* rule, int rollouts) {
-  RolloutGradient push, scratch;
-  const RolloutRule one = [rule](std::span<const float>, RolloutGradient* out) {
-    rule->ComputeGradient(out);
-  };
-  SumRollouts(one, {}, rollouts, &scratch, &push);
+// One push's gradient as a taxi-worker makes it: the rule's rollouts_summed_per_push()
+// rollouts from the same weights, summed in float (worker/rollout_sum.h).
+RolloutGradient WorkerPush(LearningRule* rule) {
+  RolloutGradient push;
+  rule->ComputePush(&push);
   return push;
 }
 
@@ -214,10 +210,10 @@ TEST(PolicyHeadTest, RealGradientsOfEveryRulePassThroughBothEncodings) {
     const NetworkShape shape = options.network_shape();
     PushAdmission admission(PushLimits::For(options, c.rollouts), rule, shape);
     ParameterServer server(ParameterServerOptions::From(options));
-    std::unique_ptr<LearningRule> learning_rule = MakeLearningRule(options);
+    std::unique_ptr<LearningRule> learning_rule = MakeLearningRule(options, options.seed);
     for (int i = 0; i < c.pushes; ++i) {
       const int64_t version = server.CopyWeights(learning_rule->weights_buffer());
-      const RolloutGradient push = WorkerPush(learning_rule.get(), c.rollouts);
+      const RolloutGradient push = WorkerPush(learning_rule.get());
       for (GradientEncoding encoding :
            {GradientEncoding::kDense, GradientEncoding::kSparseWhenSmaller}) {
         wire::GradientPush wire_push;
@@ -242,7 +238,7 @@ TEST(PolicyHeadTest, RealGradientsOfEveryRulePassThroughBothEncodings) {
         weights.segment(shape.weight_offset(last) + k * inputs, inputs) *= confidence;
         weights[shape.bias_offset(last) + k] *= confidence;
       }
-      const RolloutGradient push = WorkerPush(learning_rule.get(), c.rollouts);
+      const RolloutGradient push = WorkerPush(learning_rule.get());
       const std::span<const float> values(push.gradient.data(), push.gradient.size());
       const Status status = admission.CheckPolicyHead(values, StableNorm(values));
       EXPECT_TRUE(status.ok()) << "x" << confidence << ": " << status.message();
@@ -267,11 +263,11 @@ TEST(PolicyHeadTest, AllOnesAndPerturbedHeadsAreRefusedAndCounted) {
   options.seed = 3;
   const NetworkShape shape = options.network_shape();
   PushAdmission admission(PushLimits::For(options, 1), {}, shape);
-  std::unique_ptr<LearningRule> rule = MakeLearningRule(options);
+  std::unique_ptr<LearningRule> rule = MakeLearningRule(options, options.seed);
   ActorCriticNet net(shape, 1);
   net.Initialize(options.seed);
   *rule->weights_buffer() = net.parameters();
-  const RolloutGradient real = WorkerPush(rule.get(), 16);
+  const RolloutGradient real = WorkerPush(rule.get());
   auto check = [&](const Eigen::VectorXf& gradient) {
     const std::span<const float> values(gradient.data(), gradient.size());
     return admission.CheckPolicyHead(values, StableNorm(values));

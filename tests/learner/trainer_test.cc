@@ -9,10 +9,12 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
 
+#include "common/random.h"
 #include "worker/learning_rules.h"
 
 namespace taxirl {
@@ -29,6 +31,19 @@ TrainOptions Tiny(Algorithm algorithm, int64_t max_steps) {
   // Stops only at max-steps, so that a split run and a whole one do the same updates.
   options.stop_when_solved = StopWhenSolved::kNo;
   return options;
+}
+
+// Runs `trainer` in process with `count` actors, made as `taxi train --in-process --workers
+// count` makes them (deploy/cli/in_process.h).
+Result<TrainingStats> RunActors(Trainer* trainer, int count = 2) {
+  std::vector<std::unique_ptr<LearningRule>> rules;
+  std::vector<LearningRule*> actors;
+  for (int k = 0; k < count; ++k) {
+    rules.push_back(
+        MakeLearningRule(trainer->options(), Rng::DeriveSeed(trainer->options().seed, k)));
+    actors.push_back(rules.back().get());
+  }
+  return trainer->RunInProcess(actors, nullptr);
 }
 
 class TrainerTest : public ::testing::Test {
@@ -55,8 +70,7 @@ class TrainerTest : public ::testing::Test {
     auto trainer = Trainer::Create(options, trainer_options);
     EXPECT_TRUE(trainer.ok()) << trainer.status().message();
     if (!trainer.ok()) return {};
-    const auto rule = MakeLearningRule(options);
-    auto stats = (*trainer)->RunInProcess(rule.get(), nullptr);
+    auto stats = RunActors(trainer->get());
     EXPECT_TRUE(stats.ok()) << stats.status().message();
     Eigen::VectorXf weights;
     (*trainer)->server().CopyWeights(&weights);
@@ -107,6 +121,7 @@ TEST_F(TrainerTest, RunFolderHoldsConfigCheckpointMetricsAndReport) {
 
   const std::vector<nlohmann::json> lines = ReadLines(run / "metrics.jsonl");
   ASSERT_GE(lines.size(), 3u);
+  std::set<std::string> actors_seen;
   EXPECT_EQ(lines[0]["event"], "start");
   EXPECT_EQ(lines[0]["algorithm"], "a3c");
   EXPECT_EQ(lines[0]["options"]["seed"], "7");
@@ -121,15 +136,20 @@ TEST_F(TrainerTest, RunFolderHoldsConfigCheckpointMetricsAndReport) {
           "malformed_frames", "registrations_refused", "refused_handshakes"}) {
       EXPECT_TRUE(check[key].is_number()) << key << " in line " << k << ": " << check.dump();
     }
-    EXPECT_TRUE(check["worker_steps_per_second"].contains("in-process"));
+    for (const auto& [worker, rate] : check["worker_steps_per_second"].items()) {
+      actors_seen.insert(worker);
+    }
     // Greedy and stochastic scores are two policies: both at most the optimum.
     EXPECT_LE(check["stochastic_score"].get<double>(),
               report["optimal_score"].get<double>() + 1e-9);
   }
+  // Each in-process actor's steps are counted under the id of the worker it stands for.
+  EXPECT_EQ(actors_seen, (std::set<std::string>{"worker-0", "worker-1"}));
 }
 
 TEST_F(TrainerTest, SampledReturnIsNullBeforeAnyEpisodeEnded) {
   TrainOptions options = Tiny(Algorithm::kA3c, 20);
+  options.rollouts_per_push = 1;
   options.eval_interval = 1;  // a check after the first 20-step rollout: no episode ended yet
   options.game.time_limit = 200;
   Train(options, InFolder("run"));
@@ -162,11 +182,21 @@ TEST_F(TrainerTest, FreshRunRefusesAFolderThatHoldsARun) {
       << again.status().message();
 }
 
+TEST_F(TrainerTest, ResumeRefusesACheckpointOfAnotherAlgorithmNamingBoth) {
+  Train(Tiny(Algorithm::kA3c, 500), InFolder("a3c"));
+  auto resumed =
+      Trainer::Create(Tiny(Algorithm::kVpg, 1000), InFolder("a3c", ResumeMode::kContinue));
+  ASSERT_FALSE(resumed.ok());
+  EXPECT_NE(resumed.status().message().find("trained with --algo a3c"), std::string::npos)
+      << resumed.status().message();
+  EXPECT_NE(resumed.status().message().find("the run's algorithm, vpg"), std::string::npos)
+      << resumed.status().message();
+}
+
 TEST_F(TrainerTest, MetricsHistoryIsTheFileLineForLine) {
   auto trainer = Trainer::Create(Tiny(Algorithm::kA3c, 1500), InFolder("run"));
   ASSERT_TRUE(trainer.ok());
-  const auto rule = MakeLearningRule((*trainer)->options());
-  ASSERT_TRUE((*trainer)->RunInProcess(rule.get(), nullptr).ok());
+  ASSERT_TRUE(RunActors(trainer->get()).ok());
   const std::vector<std::string> history = (*trainer)->MetricsHistory();
   std::ifstream in(folder_ / "run" / "metrics.jsonl");
   std::vector<std::string> file;
@@ -183,8 +213,7 @@ TEST_F(TrainerTest, ARunWhoseEveryUpdateIsRefusedStopsAsCannotLearn) {
   trainer_options.cannot_learn_refusals = 50;
   auto trainer = Trainer::Create(options, trainer_options);
   ASSERT_TRUE(trainer.ok()) << trainer.status().message();
-  const auto rule = MakeLearningRule(options);
-  auto stats = (*trainer)->RunInProcess(rule.get(), nullptr);
+  auto stats = RunActors(trainer->get());
   ASSERT_TRUE(stats.ok()) << stats.status().message();
   EXPECT_EQ(stats->stop_reason, kCannotLearn);
   EXPECT_NE(stats->stop_detail.find("50 gradients were all refused"), std::string::npos)
@@ -201,8 +230,7 @@ TEST_F(TrainerTest, ARunThatLearnsIsNeverStoppedAsCannotLearn) {
   trainer_options.cannot_learn_refusals = 1;  // one refusal would stop it
   auto trainer = Trainer::Create(options, trainer_options);
   ASSERT_TRUE(trainer.ok()) << trainer.status().message();
-  const auto rule = MakeLearningRule(options);
-  auto stats = (*trainer)->RunInProcess(rule.get(), nullptr);
+  auto stats = RunActors(trainer->get());
   ASSERT_TRUE(stats.ok());
   EXPECT_EQ(stats->stop_reason, "max-steps");
   EXPECT_EQ(stats->rejected_invalid, 0);
@@ -215,8 +243,7 @@ TEST_F(TrainerTest, AMetricsWriteThatFailsIsReportedAndTheRunGoesOn) {
   trainer_options.metrics = "/dev/full";  // every write: ENOSPC
   auto trainer = Trainer::Create(Tiny(Algorithm::kA3c, 500), trainer_options);
   ASSERT_TRUE(trainer.ok()) << trainer.status().message();
-  const auto rule = MakeLearningRule(Tiny(Algorithm::kA3c, 500));
-  auto stats = (*trainer)->RunInProcess(rule.get(), nullptr);
+  auto stats = RunActors(trainer->get());
   ASSERT_TRUE(stats.ok()) << stats.status().message();
   EXPECT_EQ(stats->stop_reason, "max-steps");
   EXPECT_GT(stats->evaluations, 1);
@@ -239,8 +266,7 @@ TEST_F(TrainerTest, ChecksOnTheirOwnThreadReportAndKeepTheStateTheyScored) {
   trainer_options.checks_on_own_thread = true;
   auto trainer = Trainer::Create(options, trainer_options);
   ASSERT_TRUE(trainer.ok()) << trainer.status().message();
-  const auto rule = MakeLearningRule(options);
-  auto stats = (*trainer)->RunInProcess(rule.get(), nullptr);
+  auto stats = RunActors(trainer->get());
   ASSERT_TRUE(stats.ok()) << stats.status().message();
   ASSERT_EQ(stats->stop_reason, "solved");
 
@@ -248,7 +274,7 @@ TEST_F(TrainerTest, ChecksOnTheirOwnThreadReportAndKeepTheStateTheyScored) {
   ASSERT_GE(lines.size(), 2u);
   for (size_t k = 2; k < lines.size(); ++k) {
     EXPECT_GE(lines[k]["updates"].get<int64_t>(),
-              lines[k - 1]["updates"].get<int64_t>() + options.eval_interval)
+              lines[k - 1]["updates"].get<int64_t>() + options.updates_per_check())
         << "line " << k;
     EXPECT_FALSE(lines[k - 1]["solved"].get<bool>()) << "a check after the solved one, line " << k;
   }

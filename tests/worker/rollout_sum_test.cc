@@ -38,13 +38,21 @@ void ExpectSumOfSingles(const RolloutRule& summed_rule, const RolloutRule& singl
 
   RolloutGradient expected, one;
   expected.gradient.setZero(weights.size());
+  double policy_loss = 0.0, value_loss = 0.0, entropy = 0.0;
   for (int r = 0; r < rollouts; ++r) {
     single_rule(view, &one);
     expected.gradient += one.gradient;
     expected.env_steps += one.env_steps;
     expected.episodes_finished += one.episodes_finished;
     expected.episode_return_sum += one.episode_return_sum;
+    policy_loss += one.policy_loss;
+    value_loss += one.value_loss;
+    entropy += one.entropy;
   }
+  // The losses of a push are its rollouts' mean.
+  EXPECT_NEAR(summed.policy_loss, policy_loss / rollouts, 1e-9 * (1 + std::abs(policy_loss)));
+  EXPECT_NEAR(summed.value_loss, value_loss / rollouts, 1e-9 * (1 + std::abs(value_loss)));
+  EXPECT_NEAR(summed.entropy, entropy / rollouts, 1e-9 * (1 + std::abs(entropy)));
   EXPECT_EQ(summed.env_steps, expected.env_steps);
   EXPECT_EQ(summed.episodes_finished, expected.episodes_finished);
   EXPECT_NEAR(summed.episode_return_sum, expected.episode_return_sum, 1e-9);

@@ -7,14 +7,19 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <optional>
 #include <thread>
 
+#include "common/random.h"
 #include "common/wire_codec.h"
 #include "learner/learner_service.h"
+#include "learner/trainer.h"
 #include "tests/testing/fake_network.h"
+#include "worker/learning_rules.h"
 
 namespace taxirl {
 namespace {
@@ -22,18 +27,19 @@ namespace {
 using std::chrono::milliseconds;
 constexpr milliseconds kDeadline{5000};
 
-WorkerOptions Worker(int pushes_in_flight) {
+WorkerOptions Worker() {
   WorkerOptions options;
   options.id = "w";
-  options.pushes_in_flight = pushes_in_flight;
   return options;
 }
 
-TrainOptions SmallClassic() {
+// The run's options, which the learner sends the worker: its pushes in flight among them.
+TrainOptions SmallClassic(int pushes_in_flight = 0) {
   TrainOptions options;
   options.game.game = Game::kClassic;
   options.hidden = {16};
   options.max_steps = 0;
+  options.pushes_in_flight = pushes_in_flight;
   return options;
 }
 
@@ -140,8 +146,8 @@ class ScriptedLearner {
 TEST(WorkerServiceTest, OverlappedPushCarriesTheVersionItWasComputedFromAndOneIsInFlight) {
   FakeNetwork network;
   ScriptedLearner learner(&network);
-  const TrainOptions options = SmallClassic();
-  WorkerThread worker(&network, Worker(1));
+  const TrainOptions options = SmallClassic(1);
+  WorkerThread worker(&network, Worker());
   learner.Welcome(options);
 
   auto first = learner.Next();
@@ -186,8 +192,8 @@ TEST(WorkerServiceTest, OverlappedPushCarriesTheVersionItWasComputedFromAndOneIs
 TEST(WorkerServiceTest, TwoPushesInFlightCarryTheVersionsTheyWereComputedFrom) {
   FakeNetwork network;
   ScriptedLearner learner(&network);
-  const TrainOptions options = SmallClassic();
-  WorkerThread worker(&network, Worker(2));
+  const TrainOptions options = SmallClassic(2);
+  WorkerThread worker(&network, Worker());
   learner.Welcome(options);
 
   for (int k = 0; k < 2; ++k) {
@@ -232,7 +238,7 @@ TEST(WorkerServiceTest, WithoutOverlapEachPushIsComputedFromTheWeightsItHolds) {
   FakeNetwork network;
   ScriptedLearner learner(&network);
   const TrainOptions options = SmallClassic();
-  WorkerThread worker(&network, Worker(0));
+  WorkerThread worker(&network, Worker());
   learner.Welcome(options);
   ASSERT_TRUE(learner.Next());
   learner.SendAck(wire::Ack::VERDICT_APPLIED, 4, /*weights_follow=*/true);
@@ -264,7 +270,7 @@ TEST(WorkerServiceTest, APushSumsA3cRolloutsAndHoldsOneVpgBatch) {
     options.algorithm = c.algorithm;
     options.rollouts_per_push = c.algorithm == Algorithm::kA3c ? 3 : 16;
     options.vpg_episodes = 4;
-    WorkerThread worker(&network, Worker(0));
+    WorkerThread worker(&network, Worker());
     learner.Welcome(options);
     auto push = learner.Next();
     ASSERT_TRUE(push && push->has_gradient_push());
@@ -288,7 +294,7 @@ TEST(WorkerServiceTest, OverlappedPushesAreRejectedWhenTooStaleAndCountedOnBothS
   for (int pushes_in_flight : {1, 0}) {
     FakeNetwork network;
     network.set_faults({.delay = milliseconds(20)});
-    TrainOptions options = SmallClassic();
+    TrainOptions options = SmallClassic(pushes_in_flight);
     options.max_staleness = 0;
     options.max_steps = 2000;
     options.stop_when_solved = StopWhenSolved::kNo;
@@ -297,7 +303,7 @@ TEST(WorkerServiceTest, OverlappedPushesAreRejectedWhenTooStaleAndCountedOnBothS
     learner_options.drain = milliseconds(50);
     auto learner = LearnerService::Create(options, learner_options, network.Bind());
     ASSERT_TRUE(learner.ok()) << learner.status().message();
-    WorkerThread worker(&network, Worker(pushes_in_flight));
+    WorkerThread worker(&network, Worker());
     bool done = false;
     const auto end = std::chrono::steady_clock::now() + kDeadline;
     while (!done && std::chrono::steady_clock::now() < end) {
@@ -319,6 +325,70 @@ TEST(WorkerServiceTest, OverlappedPushesAreRejectedWhenTooStaleAndCountedOnBothS
     } else {
       EXPECT_EQ(learned.rejected_stale, 0);
       EXPECT_GT(learned.updates, 0);
+    }
+  }
+}
+
+// One learning loop: over the service, one worker that waits for each answer (no push in
+// flight) with staleness 0 takes the same updates from the same rollouts as the in-process
+// run of the same seed with one actor: the same updates and env steps, and the same weights
+// at the end, for every rule.
+TEST(WorkerServiceTest, OneWorkerOverTheServiceMakesTheUpdatesOfTheInProcessRun) {
+  for (Algorithm algorithm : {Algorithm::kA3c, Algorithm::kA2c, Algorithm::kVpg}) {
+    SCOPED_TRACE(AlgorithmName(algorithm));
+    TrainOptions options = SmallClassic(0);
+    options.algorithm = algorithm;
+    options.seed = 5;
+    options.rollouts_per_push = 4;
+    options.max_staleness = 0;
+    options.max_steps = 3000;
+    options.stop_when_solved = StopWhenSolved::kNo;
+
+    FakeNetwork network;
+    LearnerOptions learner_options;
+    learner_options.bind = "fake://learner";
+    learner_options.drain = milliseconds(50);
+    auto learner = LearnerService::Create(options, learner_options, network.Bind());
+    ASSERT_TRUE(learner.ok()) << learner.status().message();
+    WorkerOptions worker_options = Worker();
+    worker_options.seed = Rng::DeriveSeed(options.seed, 0);  // as taxi train seeds worker 0
+    WorkerThread worker(&network, worker_options);
+    bool done = false;
+    const auto end = std::chrono::steady_clock::now() + kDeadline;
+    while (!done && std::chrono::steady_clock::now() < end) {
+      auto served = (*learner)->Serve(milliseconds(1));
+      ASSERT_TRUE(served.ok());
+      done = *served;
+    }
+    ASSERT_TRUE(done);
+    ASSERT_TRUE((*learner)->Finish("test").ok());
+    ASSERT_TRUE(worker.Join());
+    const TrainingCounters distributed = (*learner)->server().counters();
+    Eigen::VectorXf distributed_weights;
+    (*learner)->server().CopyWeights(&distributed_weights);
+
+    TrainerOptions in_process_options;
+    in_process_options.progress_seconds = 0;
+    auto trainer = Trainer::Create(options, in_process_options);
+    ASSERT_TRUE(trainer.ok()) << trainer.status().message();
+    const std::unique_ptr<LearningRule> actor =
+        MakeLearningRule(options, Rng::DeriveSeed(options.seed, 0));
+    LearningRule* const actors[] = {actor.get()};
+    auto stats = (*trainer)->RunInProcess(actors, nullptr);
+    ASSERT_TRUE(stats.ok()) << stats.status().message();
+    Eigen::VectorXf in_process_weights;
+    (*trainer)->server().CopyWeights(&in_process_weights);
+
+    EXPECT_GT(distributed.updates, 2);
+    EXPECT_EQ(distributed.rejected_stale, 0);
+    EXPECT_EQ(stats->updates, distributed.updates);
+    EXPECT_EQ(stats->env_steps, distributed.env_steps);
+    EXPECT_EQ(stats->episodes, distributed.episodes);
+    ASSERT_EQ(in_process_weights.size(), distributed_weights.size());
+    for (int64_t i = 0; i < in_process_weights.size(); ++i) {
+      ASSERT_NEAR(in_process_weights[i], distributed_weights[i],
+                  1e-5f * std::max(1.0f, std::abs(distributed_weights[i])))
+          << "parameter " << i;
     }
   }
 }
