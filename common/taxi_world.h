@@ -1,6 +1,6 @@
 // Taxi World: the rules of the game, its state encoding and a Gymnasium-style simulator.
 //
-// Two games share one set of rules (../shared/SPEC.md sections 1-2):
+// Two games share one set of rules (SPEC 1-2):
 //   - classic: one passenger, state for state the Taxi-v3 of Gymnasium (500 states);
 //   - three passengers: the game of the course note, 1500 states.
 // Rainy roads and the reward settings apply to both.

@@ -1,6 +1,7 @@
 """taxirl for Python: Taxi World (SPEC 1-3) with Gymnasium's API, a vector environment, the
 full model, the tabular solvers and the exact score of a policy (SPEC 4). The C++ engine
-does the work (the extension module taxirl._taxirl).
+does the work (the extension module taxirl._taxirl). "SPEC N" is section N of docs/SPEC.md,
+the project's specification, in the taxirl source repository.
 
     import taxirl
     env = taxirl.make("three")

@@ -120,6 +120,7 @@ def make(game: str, rainy: Rainy = None, step_reward: float = -1.0, delivery_rew
     obs_type: "index" (an int, the default), "onehot" or "features" (int8 0/1 arrays, SPEC 3).
     render_mode: None or "ansi" (render() returns the text) or "human" (printed).
     Raises ValueError for a bad option, with the library's message.
+    SPEC N is section N of docs/SPEC.md, the project's specification.
     """
     return TaxiEnv(make_config(game, rainy, step_reward, delivery_reward, illegal_reward,
                                time_limit), obs_type, render_mode)

@@ -88,6 +88,7 @@ def score(policy: Any, game: Optional[str] = None, rainy: Rainy = None, step_rew
     gamma: the discount of Q*, which decides which actions are optimal.
     Returns the keys of the JSON report: ``game``, ``gamma``, ``score``, ``optimal_score``,
     ``gap``, ``optimal_action_share``, ``solved`` (gap < 0.01).
+    SPEC N is section N of docs/SPEC.md, the project's specification.
     """
     array = np.asarray(policy)
     if game is None:
