@@ -14,7 +14,7 @@ foreach(source ${TAXIRL_BENCH_SOURCES})
   target_link_libraries(${name} PRIVATE ${TAXIRL_BENCH_LIBRARIES} benchmark::benchmark)
 endforeach()
 
-# Issue 10's service benchmarks: plain programs (their own main), driven by the scripts
+# The service benchmarks: plain programs (their own main), driven by the scripts
 # beside them (bench/service_bench.py) and smoke-tested by CTest.
 add_executable(learner_load learner_load.cc)
 target_link_libraries(learner_load PRIVATE ${TAXIRL_BENCH_LIBRARIES})

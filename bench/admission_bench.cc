@@ -1,6 +1,6 @@
 // What the learner's push checks (learner/push_admission.h) cost per push, next to what a
 // push costs anyway (decoding it): the counters, the norm and outlier rule, and the
-// policy head's structure (issue 11 row 2), on a real a3c push of the default network
+// policy head's structure, on a real a3c push of the default network
 // (16 rollouts summed) and of a wide one.
 #include <benchmark/benchmark.h>
 

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The dashboard's cost (issue 12): env steps per second of ONE learner run with two
+# The dashboard's cost: env steps per second of ONE learner run with two
 # workers, in alternating windows with nobody polling the dashboard and with a poller
 # fetching what the open page fetches every second (/api/stats, /api/workers,
 # /api/policy, /api/curve) plus /metrics, and the page itself every 10 s.

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# End to end (issues 5 and 10): seconds and env steps until solved, steps/s, the share of
+# End to end: seconds and env steps until solved, steps/s, the share of
 # time workers wait on the learner, and the CPU the run cost, for each game, worker count
 # and rollouts per push, over seeds; "0 workers" is `taxi train --in-process`.
 #

@@ -1,7 +1,7 @@
-// Taxi World step speed (issue 2): random-action steps per second, resets included, one
+// Taxi World step speed: random-action steps per second, resets included, one
 // thread, for each game; and in the same run the limit, a loop that only looks up a
 // precomputed next-state/reward/done table (from TabularModel) with the same random
-// streams. The limit the issue names is the dry games'; the rainy table loops are given
+// streams. The target is set against the dry games' table loop; the rainy ones are given
 // for comparison. items_per_second is environment steps per second.
 //
 //   build/bench/env_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true

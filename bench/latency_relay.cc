@@ -1,5 +1,5 @@
-// latency_relay: a user-space TCP relay that adds delay and loss-like stalls (issue 10,
-// benchmark 4). This kernel has no netem qdisc, so bench/service_bench.py puts this relay
+// latency_relay: a user-space TCP relay that adds delay and loss-like stalls, for the latency
+// benchmark. This kernel has no netem qdisc, so bench/service_bench.py puts this relay
 // between the learner's and the workers' network namespaces instead.
 //
 //   latency_relay --listen 0.0.0.0:5555 --connect 10.77.0.1:5555 --one-way-ms 1
@@ -407,7 +407,7 @@ class Relay {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app("latency_relay: a TCP relay that delays each chunk (issue 10, benchmark 4)",
+  CLI::App app("latency_relay: a TCP relay that delays each chunk (the latency benchmark)",
                "latency_relay");
   std::string listen, connect, stats;
   double one_way_ms = 0, loss = 0, stall_ms = 200;

@@ -1,4 +1,4 @@
-// learner_load: the learner-capacity benchmark of issue 10 (benchmark 2).
+// learner_load: the learner-capacity benchmark.
 //
 // For each client count K (default 1, 2, 4, 8, 16, 32) it starts a real taxi-learner process
 // with the default options, registers K DEALER sockets of this process with it, and replays
@@ -17,7 +17,7 @@
 // encoding it and of decoding a weights reply (the inputs of the scaling model,
 // bench/scaling_model.py).
 //
-// Targets (issue 10): learner CPU per push <= 10 us; learner pushes/s >= 80% of the bare
+// Targets: learner CPU per push <= 10 us; learner pushes/s >= 80% of the bare
 // server's at every K.
 //
 // The learner runs with --stop-when-solved no --max-steps 0 and, unless told otherwise,
@@ -714,7 +714,7 @@ int Main(const Settings& settings) {
   }
 
   std::ostringstream json;
-  json << "{\"benchmark\":\"learner_capacity\",\"issue\":10,\n"
+  json << "{\"benchmark\":\"learner_capacity\",\n"
        << "  \"machine\":{\"cpus\":" << std::thread::hardware_concurrency() << ",\"cpu_model\":\""
        << JsonEscape(CpuModel()) << "\",\"load_before\":\"" << load_before << "\",\"load_after\":\""
        << LoadAverage() << "\"},\n"
@@ -757,8 +757,7 @@ int Main(const Settings& settings) {
 
 int main(int argc, char** argv) {
   using taxirl::bench::Settings;
-  CLI::App app("learner_load: learner capacity against a bare ZeroMQ server (issue 10)",
-               "learner_load");
+  CLI::App app("learner_load: learner capacity against a bare ZeroMQ server", "learner_load");
   Settings settings;
   std::string bare_endpoint;
   size_t reply_bytes = 0;

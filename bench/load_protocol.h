@@ -1,6 +1,6 @@
 // What the learner-capacity load generator (bench/learner_load.cc) says and hears: the one
 // place in bench/ that knows proto/taxirl.proto's messages, so that a change of the protocol
-// (issue 10) is adapted here and nowhere else.
+// is adapted here and nowhere else.
 //
 // The pushes are real: RecordRealPushes() runs the worker's own learning rule
 // (worker/actor_critic.h) on the given options, as a fresh worker would from the initial

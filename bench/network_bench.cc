@@ -1,4 +1,4 @@
-// The actor-critic network and in-process training, measured (issue 4).
+// The actor-critic network and in-process training, measured.
 //
 //   BM_Update:        forward, loss gradient, backward, clip and RMSProp step for a batch of
 //                     20 states, with the FLOP rate of the matrix work against the peak;
@@ -27,7 +27,7 @@ namespace {
 constexpr double kPeakFlops = 64.0 * 2.6e9;
 constexpr int kBatch = 20;
 
-// Body 0: 128x128, the shape the issue's targets name; body 1: TrainOptions' default.
+// Body 0: 128x128, the shape the update targets are set for; body 1: TrainOptions' default.
 NetworkShape ClassicShape(Encoding encoding, int body = 0) {
   NetworkShape shape;
   shape.game = Game::kClassic;

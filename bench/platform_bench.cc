@@ -1,4 +1,4 @@
-// What the machine charges for the operations a push costs besides its arithmetic (issue 10):
+// What the machine charges for the operations a push costs besides its arithmetic:
 // a system call, and a wake-up of a blocked thread in this process or in another process, on
 // the same processor or on the other one. A ZeroMQ round trip is a dozen system calls and
 // three to six wake-ups on each side, so these figures bound what any learner built on it can

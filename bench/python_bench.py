@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Steps per second of taxirl from Python (issue 13), in CPU time and wall time.
+"""Steps per second of taxirl from Python, in CPU time and wall time.
 
     PYTHONPATH=build/python /usr/bin/python3 bench/python_bench.py [--env-bench build/bench/env_bench]
 

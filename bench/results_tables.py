@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Markdown tables for bench/RESULTS.md from the JSON of issue 10's and 11's benchmarks.
+"""Markdown tables for bench/RESULTS.md from the JSON of the service benchmarks.
 
   results_tables.py [--load F] [--model F] [--latency F] [--curve F] [--platform F] [--e2e F...]
 

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The scaling model of issue 10 (benchmark 3), from the benchmarks' own JSON.
+"""The scaling model of the service, from the benchmarks' own JSON.
 
   scaling_model.py --capacity load.json [--real scaling.json] [--out model.json]
                    [--svg bench/scaling.svg]
@@ -20,7 +20,7 @@ a visit to the learner (one server, demand S). Exact mean-value analysis of that
 network (Lazowska et al., "Quantitative System Performance", ch. 6) gives the pushes per
 second X(N) of N workers; speed-up(N) = X(N) / X(1); steps/s = X * steps per push.
   today      the worker waits for its Ack:       Z = R c + o + L
-  pipelined  the next rollout is computed while the push is in flight (issue 10):
+  pipelined  the next rollout is computed while the push is in flight:
              Z = max(R c + o, L) (the wire hides behind the compute when shorter); the
              learner's visit is still added to the cycle, so the model is conservative: a
              truly overlapped cycle is max(R c + o, L + S + queueing)
@@ -119,7 +119,7 @@ def draw(svg, model, real):
     script = f"""
 set terminal {terminal}
 set output '{svg}'
-set title 'taxirl A3C: speed-up against workers (issue 10, benchmark 3)'
+set title 'taxirl A3C: speed-up against workers (scaling model)'
 set xlabel 'workers (each on a core of its own; the learner on its own)'
 set ylabel 'env steps/s relative to 1 worker'
 set logscale x 2
@@ -181,7 +181,7 @@ def main():
             x = mva(16, mid * 1e-6, think * 1e-6)
             lo, hi = (lo, mid) if x[-1] / x[0] < 12 else (mid, hi)
         s_needed = round(lo, 3)
-    model = {"benchmark": "scaling_model", "issue": 10, "inputs": p, "curves": curves,
+    model = {"benchmark": "scaling_model", "inputs": p, "curves": curves,
              "speedup_at_16_today": speedup_at(curves[0], 16),
              "speedup_at_16_pipelined_R1": speedup_at(curves[1], 16),
              "target_12x_at_16_met_today": speedup_at(curves[0], 16) >= 12,

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Real-process service benchmarks of issue 10 (benchmarks 3 and 4) and issue 11 (CURVE).
+"""Real-process service benchmarks: scaling, latency and the cost of CURVE.
 
   service_bench.py scaling --build build [--workers 1,2,4] [--seconds 6] [--repeats 3]
       N real taxi-worker processes and one taxi-learner on a private ipc:// endpoint (as
@@ -207,7 +207,7 @@ def cmd_scaling(args):
                         "median_learner_cpu_us_per_update":
                             median_of(group, "learner_cpu_us_per_update"),
                         "median_worker_cpu_us_per_push": median_of(group, "worker_cpu_us_per_push")})
-    return {"benchmark": "scaling_real", "issue": 10, "game": args.game,
+    return {"benchmark": "scaling_real", "game": args.game,
             "seconds_per_run": args.seconds, "runs": rows, "summary": summary}
 
 
@@ -305,7 +305,7 @@ def cmd_latency(args):
                             median_env_steps=median_of(group, "env_steps"),
                             median_rejected_stale=median_of(group, "rejected_stale"),
                             median_worker_waiting_share=median_of(group, "worker_waiting_share")))
-    return {"benchmark": "latency", "issue": 10, "game": args.game, "workers": 2,
+    return {"benchmark": "latency", "game": args.game, "workers": 2,
             "stall_ms": args.stall_ms, "learner_insecure_flag": bool(insecure),
             "runs": rows, "summary": summary}
 
@@ -366,7 +366,7 @@ def cmd_curve(args):
         if off["median_seconds"] and on["median_seconds"]:
             entry["seconds_on_over_off"] = round(on["median_seconds"] / off["median_seconds"], 3)
         summary.append(entry)
-    return {"benchmark": "curve_cost", "issue": 11, "workers": 2, "transport": "tcp://127.0.0.1",
+    return {"benchmark": "curve_cost", "workers": 2, "transport": "tcp://127.0.0.1",
             "runs": rows, "summary": summary}
 
 

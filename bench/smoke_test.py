@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""CTest smoke test of issue 10's benchmark instruments (no timing asserts, no root).
+"""CTest smoke test of the service benchmark instruments (no timing asserts, no root).
 
   smoke_test.py --build BUILD_DIR
 

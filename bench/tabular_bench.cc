@@ -1,6 +1,6 @@
-// Tabular solvers (issue 3): value iteration against a bare loop over the same arrays,
+// Tabular solvers: value iteration against a bare loop over the same arrays,
 // policy iteration, Q-learning until solved (exact checks included), and exact scoring.
-// Numbers and the command that made them: bench/RESULTS.md, "Tabular solvers (issue 3)".
+// Numbers and the command that made them: bench/RESULTS.md, "Tabular solvers".
 #include <benchmark/benchmark.h>
 
 #include <algorithm>

@@ -1,9 +1,9 @@
-// Learner throughput against the bare transport (issue 5), and gradient sizes on the wire.
+// Learner throughput against the bare transport, and gradient sizes on the wire.
 //
 //   BM_BareZmqRoundTrip/E:   a raw ZeroMQ DEALER -> ROUTER echo of one frame the size of
 //                            a gradient push of the default network, between two processes;
 //   BM_LearnerPushesApplied/E: a real LearnerService (taxi-learner's code, default options:
-//                            three passengers, features 22 -> 128 -> 128 -> 7) in another
+//                            three passengers, the default network) in another
 //                            process; this process pushes dense gradients of that size and
 //                            waits for each Ack, which carries the fresh weights back;
 //   E = 0: ipc://, 1: tcp://127.0.0.1. Items per second = round trips (pushes applied) per
