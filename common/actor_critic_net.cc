@@ -246,8 +246,8 @@ int GreedyAction(const float* logits, ActionMask mask) {
     if (TiesWithBest(logits[a], best)) return a;
     if (first_allowed < 0) first_allowed = a;
   }
-  // NaN logits tie with nothing (diverged weights: issue 11 row 15 read past the actions
-  // here); the first allowed action keeps the caller going, and its scores say the rest.
+  // NaN logits (diverged weights) tie with nothing, so the loop can end without an action;
+  // the first allowed action keeps the caller in range, and its scores say the rest.
   return first_allowed;
 }
 
@@ -315,9 +315,9 @@ NetworkPolicies ComputePolicies(ActorCriticNet* net, Masking masking) {
 }
 
 double ClipGlobalNorm(Eigen::VectorXf* gradient, double max_norm) {
-  // The float sum of squares is the fast path; it overflows at values near 1e19 and
-  // underflows below 1e-19 (issue 11 row 5: the norm became inf and the gradient was
-  // scaled to zero), and then the sum is taken again in double, where neither can happen.
+  // The float sum of squares is the fast path; it overflows at values near 1e19 (an inf
+  // norm would scale the gradient to zero) and underflows below 1e-19, and then the sum is
+  // taken again in double, where neither can happen.
   double norm = std::sqrt(static_cast<double>(gradient->squaredNorm()));
   if (!std::isfinite(norm) || norm == 0.0) norm = std::sqrt(gradient->cast<double>().squaredNorm());
   if (max_norm > 0.0 && norm > max_norm) {

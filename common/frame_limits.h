@@ -1,5 +1,4 @@
-// How large a frame the learner accepts, derived from the run's network (issue 11 rows 6
-// and 13).
+// How large a frame the learner accepts, derived from the run's network.
 //
 // The largest message a legitimate peer sends is a dense GradientPush of the run's network:
 // the sparse encoding is used only when it is smaller, and the counters are a fixed handful

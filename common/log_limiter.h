@@ -1,8 +1,8 @@
-// LogLimiter: log lines about what the other side sent at most `burst` per period (issue 11
-// row 8: a flood of registrations wrote 40,000 lines in 10 s on the learner; row 15: a worker
-// whose every gradient was refused wrote one line per push, 100,000 in 30 s). A real fleet's
-// few lines all show; in a flood the first `burst` of each period are logged, and the next
-// one logged says how many were left out since, so nothing is hidden, only counted.
+// LogLimiter: log lines about what the other side sent at most `burst` per period. Unlimited,
+// a flood of registrations writes tens of thousands of lines in seconds, and so does a worker
+// whose every gradient is refused (a line per push). A real fleet's few lines all show; in a
+// flood the first `burst` of each period are logged, and the next one logged says how many
+// were left out since, so nothing is hidden, only counted.
 //
 // Time comes from the caller. Thread safety: not thread-safe; one owner.
 #pragma once

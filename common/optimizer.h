@@ -62,9 +62,9 @@ class Optimizer {
 enum class ScheduleKind { kConstant, kLinear };
 std::string_view ScheduleName(ScheduleKind kind);  // "constant", "linear"
 
-// The one default learning rate of the project: twice the A3C peers' 7e-4, 25% fewer
-// steps to solved over 5 seeds of 5 (bench/RESULTS.md, issue 4). TrainOptions and the
-// parameter server take it from here.
+// The one default learning rate of the project: twice the 7e-4 usual for A3C on small
+// tasks, it needs about 25% fewer env steps to solved, 5 seeds of 5 (bench/RESULTS.md,
+// "Network and in-process training"). TrainOptions and the parameter server take it from here.
 inline constexpr double kDefaultLearningRate = 1.4e-3;
 
 // The learning rate as a function of the environment steps taken so far.

@@ -1,4 +1,4 @@
-// Process resource limits a long-running service adjusts at start (issue 11 row 7).
+// Process resource limits a long-running service adjusts at start.
 //
 // Every idle TCP connection a peer opens costs the learner a file descriptor; with the
 // usual soft limit of 1024, about a thousand of them made every checkpoint write fail

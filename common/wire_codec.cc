@@ -9,8 +9,8 @@ namespace {
 
 bool AllFinite(const float* values, int64_t n) {
   // A float is NaN or infinite when its exponent bits are all ones. An OR over integers has
-  // no order to keep, so the compiler vectorises it; a float sum (the old x * 0 trick) is
-  // one serial chain of adds, about 4 cycles a value.
+  // no order to keep, so the compiler vectorises it; a float sum (x * 0 is NaN exactly when
+  // x is not finite) is one serial chain of adds, about 4 cycles a value.
   constexpr uint32_t kExponent = 0x7f800000u;
   uint32_t non_finite = 0;
   for (int64_t i = 0; i < n; ++i) {

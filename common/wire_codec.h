@@ -1,5 +1,5 @@
 // The wire codec: the one place that turns proto/taxirl.proto messages into taxirl types
-// and Eigen blocks and back (STYLE habit 5).
+// and Eigen blocks and back.
 //
 // Everything that comes off the wire is checked here before anyone uses it: a frame must
 // parse, carry our protocol version and a body; a game and a shape must be valid and
@@ -25,11 +25,9 @@
 
 namespace taxirl {
 
-// Envelope.protocol_version of this build. Bump on a change an older peer would misread.
-// 2 (issue 10): weights travel as their own WeightsReply frame after an Ack
-// (Ack.weights_follow), pushes say which version the worker holds, rollouts_per_push.
-// 3 (issue 9): GameConfig and NetworkShape from proto/shared.proto (the checkpoint's field
-// numbers), masking as the shared enum.
+// Envelope.protocol_version of this build. A frame of another version is refused
+// (DecodeEnvelope), so bump it on any change of the messages that a peer built from an
+// older proto/taxirl.proto would misread.
 inline constexpr uint32_t kProtocolVersion = 3;
 
 // Stamps kProtocolVersion into *envelope and serializes it into *frame (reusing its

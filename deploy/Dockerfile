@@ -1,4 +1,4 @@
-# One image for the learner and the workers (issue 6). Build from the repository root:
+# One image for the learner and the workers. Build from the repository root:
 #
 #   docker build -f deploy/Dockerfile -t taxirl:latest .
 #   docker build -f deploy/Dockerfile --build-arg BASE_IMAGE=local/debian:bookworm-slim ...

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Measures the deploy numbers of issue 6 (bench/RESULTS.md): the runtime image's size, cold
+# Measures the deploy numbers of bench/RESULTS.md: the runtime image's size, cold
 # start (from `docker-compose up` to the first gradient applied) and the steps/s of one fixed
 # run under docker-compose with 2 workers against the same run as plain processes, with the
 # same binaries (copied out of the image) and the same TAXIRL_* environment. Rounds

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The real container test (issue 6): makes the local base image, builds the taxirl image,
+# The real container test: makes the local base image, builds the taxirl image,
 # runs `docker-compose up` with a learner and 2 workers on the classic game, scales to 3
 # workers mid-run and sees the learner count them, waits for the learner's report (solved),
 # checks that CURVE is on (workers train with keys, the health check passes, a client with
@@ -136,8 +136,8 @@ log "image $image: $((size / 1000000)) MB"
 # learner checks every eval-interval / rollouts-per-push = 1,600,000 / 16 of them: about a
 # minute on a quiet machine, minutes on a loaded one), so the run lasts long enough to add a
 # worker and ask the learner for its count; the learner stops at the first solved check.
-# (300000 gave 18,750 pushes, 9 s: the learner could finish before the health check, and
-# the scale-up's `compose up` started it again.)
+# With a much shorter interval the learner can finish before the health check, and the
+# scale-up's `compose up` then starts it again.
 use_env TAXIRL_GAME=classic TAXIRL_SEED=7 TAXIRL_JSON=true TAXIRL_EVAL_INTERVAL=1600000 \
   TAXIRL_MAX_SECONDS=900
 timeout 120 "${compose[@]}" down -v -t 5 > /dev/null 2>&1 || true

@@ -18,7 +18,7 @@ packages=(
   packages+=(python3-pytest docker-compose yamllint python3-kubernetes)
 # The dashboard's tests: a real browser and Prometheus's own checker (promtool).
 [ "${TAXIRL_DEPS:-all}" = build ] || packages+=(chromium prometheus)
-# The fuzz targets of tests/ci-stages.sh (issue 11): clang and its libFuzzer.
+# The fuzz targets of tests/ci-stages.sh: clang and its libFuzzer.
 [ "${TAXIRL_DEPS:-all}" = build ] || packages+=(clang-16 libfuzzer-16-dev)
 
 missing=()

@@ -53,8 +53,9 @@ struct BellmanModel {
 };
 
 // How the sweeps' gathers run: AVX-512 gather instructions, or scalar loads (which the
-// compiler unrolls). Gathers won on the Intel Xeon the solvers were tuned on and lose ~20% on
-// AMD EPYC (bench/RESULTS.md, "Value iteration's gather kernel"), so the CPU picks at run time.
+// compiler unrolls). Gathers win on the Intel Xeon the solvers were tuned on and are about 1.5x
+// slower on AMD EPYC (bench/RESULTS.md, "Value iteration's gather kernel"), so the CPU picks at
+// run time.
 enum class GatherKernel { kScalar, kAvx512 };
 std::string_view GatherKernelName(GatherKernel kernel);  // "scalar", "avx512"
 // Whether this build and this CPU can run `kernel` (kAvx512 needs an AVX-512 build).

@@ -121,9 +121,9 @@ ExactScorer::ExactScorer(const GameConfig& config, double gamma)
       scale = std::max(scale, std::abs(v));
       finite = finite && std::isfinite(v);
     }
-    // Rewards near the largest double (issue 11 row 15: --step-reward 1e308) overflow the
-    // values, which then never converge: 1,000,000 sweeps, seconds in which the learner
-    // answered nobody. The scores are not finite either way, and say so.
+    // Rewards near the largest double (--step-reward 1e308) overflow the values, which then
+    // never converge: without this stop, 1,000,000 sweeps, seconds in which the learner
+    // answers nobody. The scores are not finite either way, and say so.
     if (!finite) break;
     if (change < kQTolerance * scale) break;
     sweeps += SweepUntilConverged(bellman_, gamma_, kQTolerance * scale, 1000, &values, &scratch,

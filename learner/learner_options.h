@@ -46,7 +46,7 @@ struct LearnerOptions {
   // neither freeze nor slow the updates.
   std::chrono::milliseconds a2c_step_deadline{1000};
   // The most workers registered at once; a registration beyond it is refused (a peer
-  // cannot grow the worker table without bound: issue 11 row 8). 1 to kMaxWorkersLimit.
+  // cannot grow the worker table without bound). 1 to kMaxWorkersLimit.
   int max_workers = 64;
   static constexpr int kMaxWorkersLimit = 4096;
   // A run that cannot learn stops ("cannot-learn", exit non-zero): when pushes keep coming

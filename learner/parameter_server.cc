@@ -83,8 +83,8 @@ ApplyResult ParameterServer::Apply(const RolloutGradient& update, int64_t comput
     result.reason = "gradient: required finite values, got NaN or inf";
     ++counters_.rejected_invalid;
   } else {
-    // Only an accepted push's counters count: a refused one may claim anything (issue 11
-    // row 4: a stale push's 1e308 return made every later checkpoint fail).
+    // Only an accepted push's counters count: a refused one may claim anything (a stale
+    // push's 1e308 return, added, would make every later checkpoint fail).
     counters_.env_steps += update.env_steps;
     counters_.episodes += update.episodes_finished;
     counters_.episode_return_sum += update.episode_return_sum;

@@ -1,5 +1,5 @@
 // PushAdmission: the learner's rules for what one worker's gradient push may claim and
-// carry, so that no peer can stop, stall or poison a run (SPEC 6, issue 11 rows 2-5).
+// carry, so that no peer can stop, stall or poison a run (SPEC 6).
 //
 // Three checks, all before anything of the push is used:
 //   - Counters (CheckCounters): the env steps, episodes and sum of returns a push reports
@@ -21,8 +21,8 @@
 //     sum_t h_i(t) g_k(t), so for every hidden unit i the gradients of its weights into
 //     the kNumActions logits sum to zero, and so do those of the logits' biases. A real
 //     gradient of a3c, a2c or vpg holds this to float rounding whatever its norm; an
-//     injected one (issue 11 row 2: 2,000 all-ones pushes destroyed a solved model, and
-//     their norm is a real gradient's) does not. It is a filter against gradients not
+//     injected one does not (2,000 all-ones pushes of a real gradient's norm, applied,
+//     destroy a solved model). It is a filter against gradients not
 //     computed by a rule, not a proof that one was: the hidden layers and the value head
 //     have no such identity.
 //

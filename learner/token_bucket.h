@@ -1,6 +1,6 @@
 // TokenBucket: at most `rate` events per second on average, `burst` at once. The learner
-// takes one token per registration of a new worker id (issue 11 row 8: 20,000 fake
-// registrations slowed the real worker 6.3x), so a flood is refused cheaply while a real
+// takes one token per registration of a new worker id (unchecked, 20,000 fake registrations
+// slow a real worker 6.3x), so a flood is refused cheaply while a real
 // fleet starting together (up to `burst`) gets in at once.
 //
 // Time comes from the caller, so tests drive it. Thread safety: not thread-safe; one

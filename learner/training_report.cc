@@ -23,8 +23,8 @@ int ReportedWorkers(const RunDescription& run, const TrainingStats& stats) {
 }
 
 std::string Fixed(double value, int digits) {
-  // Rewards near the double's range overflow the exact score (issue 11 row 15): "inf" and
-  // "1e+308" rather than "-nan" or a 309-digit number.
+  // Rewards near the double's range overflow the exact score: "inf" and "1e+308" rather
+  // than "-nan" or a 309-digit number.
   if (std::isnan(value)) return "undefined";
   if (!(std::abs(value) < 1e15)) return RoundedNumber(value);
   char buffer[48];

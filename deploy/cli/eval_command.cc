@@ -151,9 +151,10 @@ void WriteText(const EvalFlags& flags, const ScoredPolicy& scored, const PolicyS
   }
 }
 
-// Issue 11 row 15: a diverged network (its outputs overflow: NaN probabilities) or rewards
-// near the largest double (an infinite optimum) gave "score -nan" and exit 0. The scores
-// are still printed; this says why they mean nothing. Empty when every score is finite.
+// A diverged network (its outputs overflow: NaN probabilities) or rewards near the largest
+// double (an infinite optimum) make the scores NaN or infinite, which must not pass for a
+// result. The scores are still printed; this says why they mean nothing. Empty when every
+// score is finite.
 std::string NonFiniteScores(const PolicyScores& scores) {
   auto finite = [](const PolicyScore& score) {
     return std::isfinite(score.score) && std::isfinite(score.gap);
