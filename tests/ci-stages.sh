@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The sanitizer and fuzzing stages of issue 11, which tests/run.sh runs when CI=true: the
+# The sanitizer and fuzzing stages, which tests/run.sh runs when CI=true: the
 # whole suite under ASan+UBSan, the service tests under TSan (CMakePresets.json), and each
 # libFuzzer target of tests/fuzz for FUZZ_SECONDS (default 45) on its seed corpus. Prints
 # each stage's time, and per fuzz target its executions, executions per second and

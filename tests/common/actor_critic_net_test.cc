@@ -278,8 +278,8 @@ TEST(ComputePoliciesTest, GreedyIsAllowedAndRowsSumToOne) {
   }
 }
 
-// Issue 11 row 5: the float sum of squares overflowed at 1e30, the factor became 0 and a
-// zeroed gradient was applied. In double the norm is right and the result has the limit.
+// At 1e30 the float sum of squares overflows; taken alone, it would make the factor 0 and
+// zero the gradient. In double the norm is right and the result has the limit.
 TEST(ClipGlobalNormTest, HugeValuesAreClippedToTheLimitNotZeroed) {
   Eigen::VectorXf g = Eigen::VectorXf::Constant(10'000, 1e30f);
   EXPECT_NEAR(ClipGlobalNorm(&g, 40.0), 1e32, 1e32 * 1e-6);

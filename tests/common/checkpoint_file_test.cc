@@ -1,4 +1,4 @@
-// The file side of checkpoints (common/checkpoint_file.cc, issue 11 rows 12, 17, 19):
+// The file side of checkpoints (common/checkpoint_file.cc):
 // faults injected through FaultFileSystem, and the real file system's special files.
 #include <fcntl.h>
 #include <gmock/gmock.h>

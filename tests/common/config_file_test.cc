@@ -1,6 +1,6 @@
-// The strict --config check (common/config_file.h) and its use by cli::Parse: issue 11
-// row 14 (a misspelt key or random bytes were silently ignored) and row 16 (a 310-digit
-// number in a message).
+// The strict --config check (common/config_file.h) and its use by cli::Parse: a misspelt key
+// or random bytes are errors naming the file and the line, and a message never prints a
+// 310-digit number.
 #include "common/config_file.h"
 
 #include <gmock/gmock.h>

@@ -1,4 +1,4 @@
-// Secure by default (issue 11 row 1): which endpoints may be bound without CURVE, and the
+// Secure by default: which endpoints may be bound without CURVE, and the
 // one loader of key files.
 #include "common/curve_setup.h"
 

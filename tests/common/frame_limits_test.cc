@@ -1,4 +1,4 @@
-// The frame limit derived from the network (issue 11 rows 6 and 13): a small multiple of a
+// The frame limit derived from the network: a small multiple of a
 // real push, never below what a real push of any encoding needs, and a network whose push
 // cannot be one message refused with a message that says what to change.
 #include "common/frame_limits.h"
@@ -50,7 +50,7 @@ TEST(FrameLimits, TheLimitIsAFewRealPushesOfTheDefaultNetwork) {
     // kFrameLimitFactor real pushes, give or take the worker id and varints.
     EXPECT_GE(*limit, kFrameLimitFactor * real);
     EXPECT_LE(*limit, kFrameLimitFactor * real + 4 * 1024) << shape.Describe();
-    // Far below the 64 MiB of before (~2,400 real messages, issue 11 row 6).
+    // Far below the transport's default of 64 MiB (~2,400 real messages).
     EXPECT_LT(*limit, 8 << 20) << shape.Describe();
   }
 }
@@ -65,7 +65,7 @@ TEST(FrameLimits, ATinyNetworkStillTakesEveryControlMessage) {
   EXPECT_EQ(*limit, kMinFrameLimitBytes);
 }
 
-// Row 13: every gradient of --hidden 4096,4096 exceeded the frame limit and was dropped.
+// Every gradient of --hidden 4096,4096 would exceed the frame limit and be dropped.
 TEST(FrameLimits, ANetworkTooLargeForOneMessageIsRefusedWithWhatToChange) {
   TrainOptions options;
   options.game.game = Game::kClassic;

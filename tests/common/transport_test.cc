@@ -290,7 +290,7 @@ TEST(ZmqTransport, PlainPeersHaveNoKey) {
   EXPECT_EQ(got->peer_key, "");
 }
 
-// Issue 11 row 6: a frame over the limit is refused before it is read (the sender's
+// A frame over the limit is refused before it is read (the sender's
 // connection is dropped); one at the limit passes, and the server goes on serving.
 TEST(ZmqTransport, FrameOverTheLimitIsDroppedAndOneWithinItArrives) {
   ZmqServerOptions options;
@@ -375,7 +375,7 @@ TEST(ZmqTransport, SignalsDuringReceivesAreNotErrors) {
   EXPECT_EQ(received, kFrames);
 }
 
-// Issue 11 row 7: connections beyond the cap are closed as they come, the ones open stay.
+// Connections beyond the cap are closed as they come, the ones open stay.
 TEST(ZmqTransport, ConnectionsBeyondTheCapAreClosedAndTheFirstOnesKept) {
   ZmqServerOptions options;
   options.max_connections = 3;
@@ -499,7 +499,7 @@ TEST_F(CurveTransport, AllowedClientGetsInBothWays) {
   auto got = ReceiveOne(server.get());
   ASSERT_TRUE(got);
   EXPECT_EQ(got->payload, "secret hello");
-  // The connection's identity is the key it authenticated with (issue 11, identity).
+  // The connection's identity is the key it authenticated with.
   EXPECT_EQ(got->peer_key, allowed_keys_.public_key);
   ASSERT_TRUE(server->Send(got->peer, "secret reply").ok());
   EXPECT_EQ(ReceiveOne(client.get()), "secret reply");

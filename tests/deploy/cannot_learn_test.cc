@@ -1,7 +1,7 @@
-// Issue 11 row 15: `--learning-rate 1e30` or `--step-reward 1e308` made every gradient
-// refused, wrote ~15,700 warnings, learned nothing and ended with exit 0. Now the run
-// stops as cannot-learn: exit 1, a message that names the likely cause, a log of tens of
-// lines, in-process and distributed (taxi train launching a learner and a worker).
+// `--learning-rate 1e30` or `--step-reward 1e308` make every gradient refused, so nothing
+// can be learned. The run stops as cannot-learn: exit 1, a message that names the likely
+// cause, a log of tens of lines (not one warning per push), in-process and distributed
+// (taxi train launching a learner and a worker).
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <unistd.h>

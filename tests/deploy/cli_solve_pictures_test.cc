@@ -1,4 +1,4 @@
-// The note's pictures from `taxi solve` (issue 12): value iteration sweep by sweep, a run
+// The course note's pictures from `taxi solve`: value iteration sweep by sweep, a run
 // stopped at --max-iterations that reports V_k, and the Q table. The real binary, as a
 // user runs it.
 #include <gmock/gmock.h>

@@ -1,4 +1,4 @@
-// The learner's live dashboard during a real run (issue 12): a taxi-learner with two
+// The learner's live dashboard during a real run: a taxi-learner with two
 // workers on loopback, its HTTP endpoints read with an HTTP client, /metrics checked by
 // Prometheus's promtool, and the page loaded in headless Chromium twice: the curve, the
 // workers table and the grid are in the DOM, the curve grows, the console stays silent,
@@ -180,7 +180,7 @@ TEST_F(DashboardTest, EndpointsServeTheRunAndMetricsPassPromtool) {
       << learner_->Stderr();
 
   EXPECT_EQ(Get(port, "/healthz"), "ok\n");
-  // What the learner turned away (issue 11), as /api/stats gives it to the page.
+  // What the learner turned away, as /api/stats gives it to the page.
   const nlohmann::json stats = GetJson(port, "/api/stats");
   for (const char* key :
        {"rejected_stale", "rejected_invalid", "rejected_outlier", "rejected_implausible",

@@ -254,7 +254,7 @@ TEST_F(DistributedTest, LearnerAndTwoWorkersSolveClassic) {
   EXPECT_GT(JsonNumber(a->out(), "applied"), 0);
 }
 
-// Issue 11 rows 1 and 11: with CURVE on, as the deployments run it, a worker trains to
+// With CURVE on, as the deployments run it, a worker trains to
 // solved, the health check (taxi status with the status key on the list) answers, and a
 // client with a key of its own is refused.
 TEST_F(DistributedTest, WithCurveOnAWorkerSolvesTheHealthCheckPassesAndStrangersAreRefused) {
@@ -388,7 +388,7 @@ TEST_F(DistributedTest, MalformedFramesFromAnUnknownPeerAreCountedAndTrainingSti
     ASSERT_TRUE(reply && reply->has_error());
     ++malformed;
   }
-  {  // 8 MiB of noise, far over the limit (issue 11 row 6): dropped unread, never answered
+  {  // 8 MiB of noise, far over the limit: dropped unread, never answered
     zmq::socket_t flooder(context, zmq::socket_type::dealer);
     flooder.set(zmq::sockopt::linger, 0);
     flooder.set(zmq::sockopt::rcvtimeo, 500);

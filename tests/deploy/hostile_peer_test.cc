@@ -1,11 +1,11 @@
-// Issue 11's attacks against the built programs: a real taxi-learner on tcp://127.0.0.1
-// (a port the OS picks) and a real taxi-worker, with a hostile client of the test's own
-// next to them: a plain cppzmq DEALER that builds proto/taxirl.proto messages by hand (not
-// the worker's code). It tries rows 10 (taking the real worker's id, every 2 ms), 3 (a push
-// claiming 20,000,000 env steps) and 5 (a flood of 1e17 gradients); the test asserts
-// that each attack is refused, that the learner's counters say so, and that the real worker
-// still trains the classic game to solved. A second test floods a solved run with row 2's
-// all-ones gradients (and row 5's 1e17 ones before any real gradient came).
+// Attacks against the built programs: a real taxi-learner on tcp://127.0.0.1 (a port the OS
+// picks) and a real taxi-worker, with a hostile client of the test's own next to them: a
+// plain cppzmq DEALER that builds proto/taxirl.proto messages by hand (not the worker's
+// code). It takes the real worker's id (every 2 ms), pushes a claim of 20,000,000 env steps
+// and floods 1e17 gradients; the test asserts that each attack is refused, that the
+// learner's counters say so, and that the real worker still trains the classic game to
+// solved. A second test floods a solved run with all-ones gradients (and 1e17 ones before
+// any real gradient came).
 //
 // Every process is owned by a BackgroundProcess, killed and reaped also when the test fails;
 // waits are polls with a deadline.
@@ -262,7 +262,7 @@ TEST_F(HostilePeerProcessTest,
       seconds(60), &stats));
   const int64_t attacks_began = stats->updates();
 
-  // Row 10: the real worker's id, from this connection, every 2 ms.
+  // The real worker's id, from this connection, every 2 ms.
   std::optional<wire::Envelope> reply;
   int busy = 0;
   for (int i = 0; i < 200; ++i) {
@@ -284,7 +284,7 @@ TEST_F(HostilePeerProcessTest,
   reply = hostile.Next();
   ASSERT_TRUE(reply && reply->has_register_reply());
 
-  // Row 3: one push claiming 20,000,000 env steps.
+  // One push claiming 20,000,000 env steps.
   stats = Stats(&hostile);
   ASSERT_TRUE(stats);
   hostile.Send(HostileClient::Push("hostile", stats->version(), num_parameters, 0.0f, 20'000'000));
@@ -293,7 +293,7 @@ TEST_F(HostilePeerProcessTest,
   EXPECT_EQ(ack->verdict(), wire::Ack::VERDICT_INVALID);
   EXPECT_NE(ack->reason().find("env steps"), std::string::npos) << ack->reason();
 
-  // Row 5: 2,000 gradients of 1e17 (clipped to norm 40 and applied, they kept a run from
+  // 2,000 gradients of 1e17 (clipped to norm 40 and applied, they would keep a run from
   // ever solving), each from the version the last answer named.
   uint64_t version = ack->version();
   int applied = 0, outliers = 0;
@@ -333,11 +333,11 @@ TEST_F(HostilePeerProcessTest,
       << "the real worker kept its id: " << worker->Stdout();
 }
 
-// Row 2: 2,000 valid pushes of an all-ones gradient took a solved classic model (7.93) to
+// 2,000 valid pushes of an all-ones gradient, applied, take a solved classic model (7.93) to
 // -200. Their norm is a real gradient's, so the norm rule lets them by; the policy head's
-// structure does not (learner/push_admission.h). Row 5's 1e17 gradients, pushed before the
-// real worker's first one (no norm history yet: the outlier rule cannot apply), fail the
-// same way.
+// structure does not (learner/push_admission.h). 1e17 gradients, pushed before the real
+// worker's first one (no norm history yet: the outlier rule cannot apply), fail the same
+// way.
 TEST_F(HostilePeerProcessTest, AFloodOfAllOnesGradientsIsRefusedAndTheSolvedModelStaysSolved) {
   BackgroundProcess* learner = nullptr;
   const std::string endpoint = StartLearner(&learner);
@@ -367,7 +367,7 @@ TEST_F(HostilePeerProcessTest, AFloodOfAllOnesGradientsIsRefusedAndTheSolvedMode
     }
     return applied;
   };
-  EXPECT_EQ(flood(1e17f, 100), 0) << "row 5 before any real gradient";
+  EXPECT_EQ(flood(1e17f, 100), 0) << "1e17 gradients before any real gradient";
   EXPECT_EQ(implausible, 100);
 
   BackgroundProcess* worker = StartRealWorker(endpoint);
@@ -377,7 +377,7 @@ TEST_F(HostilePeerProcessTest, AFloodOfAllOnesGradientsIsRefusedAndTheSolvedMode
       << learner->Stderr();
   const double solved_score = stats->score();
 
-  EXPECT_EQ(flood(1.0f, 2000), 0) << "row 2 on a solved model";
+  EXPECT_EQ(flood(1.0f, 2000), 0) << "all-ones gradients on a solved model";
   EXPECT_EQ(implausible, 2100);
   stats = Stats(&hostile);
   ASSERT_TRUE(stats);
@@ -395,10 +395,10 @@ TEST_F(HostilePeerProcessTest, AFloodOfAllOnesGradientsIsRefusedAndTheSolvedMode
   EXPECT_EQ(testutil::JsonNumber(json->Stdout(), "rejected_implausible"), 2100) << json->Stdout();
   EXPECT_GE(testutil::JsonNumber(json->Stdout(), "rejected_invalid"), 2100);
 
-  // The model is solved at an exact check after the flood, the run training on (before,
-  // row 2's flood left it at -200, unrecovered 9 s later). Not necessarily the very next
-  // check: the real worker's own updates move a freshly solved policy across the bar and
-  // back, flood or not.
+  // The model is solved at an exact check after the flood, the run training on (had the
+  // flood been applied, it would sit at -200, unrecovered 9 s later). Not necessarily the
+  // very next check: the real worker's own updates move a freshly solved policy across the
+  // bar and back, flood or not.
   const int64_t checks_after_flood = stats->evaluations();
   const int64_t updates_after_flood = stats->updates();
   ASSERT_TRUE(StatsUntil(
@@ -429,10 +429,10 @@ TEST_F(HostilePeerProcessTest, AFloodOfAllOnesGradientsIsRefusedAndTheSolvedMode
       << "every real gradient passed: " << worker->Stdout();
 }
 
-// Row 4: two stale pushes claiming an episode return of 1e308 had their counters added
-// before the stale check, and every later checkpoint failed ("counters ... inf"). Row 8:
-// 20,000 registrations of new ids grew the worker table without bound and slowed the real
-// worker 6.3x. Both fail now, next to a real worker that trains to solved.
+// Two stale pushes claiming an episode return of 1e308 would, counted before the stale
+// check, make every later checkpoint fail ("counters ... inf"). 20,000 registrations of new
+// ids, unchecked, would grow the worker table without bound and slow the real worker 6.3x.
+// Both fail, next to a real worker that trains to solved.
 TEST_F(HostilePeerProcessTest, StaleHugeReturnsAndARegistrationFloodFailAndTheRealWorkerSolves) {
   BackgroundProcess* learner = nullptr;
   const std::string endpoint = StartLearner(&learner);
@@ -442,8 +442,8 @@ TEST_F(HostilePeerProcessTest, StaleHugeReturnsAndARegistrationFloodFailAndTheRe
   const int64_t num_parameters = RegisterHostile(&hostile, "hostile");
   ASSERT_GT(num_parameters, 0);
 
-  // Row 4, once the learner is well past max_staleness (16) versions; then the same claim
-  // from the current version.
+  // Huge returns from stale versions, once the learner is well past max_staleness (16)
+  // versions; then the same claim from the current version.
   std::optional<wire::StatsReply> stats;
   ASSERT_TRUE(StatsUntil(
       &hostile, [&](const wire::StatsReply& s) { return s.version() > 40; }, seconds(60), &stats))
@@ -460,7 +460,7 @@ TEST_F(HostilePeerProcessTest, StaleHugeReturnsAndARegistrationFloodFailAndTheRe
     EXPECT_NE(ack->reason().find("sum of returns"), std::string::npos) << ack->reason();
   }
 
-  // Row 8: 2,000 registrations of new ids, all sent before any answer is read.
+  // 2,000 registrations of new ids, all sent before any answer is read.
   constexpr int kFakes = 2000;
   for (int i = 0; i < kFakes; ++i) {
     hostile.Send(HostileClient::Register("fake-" + std::to_string(i)));
@@ -506,9 +506,9 @@ TEST_F(HostilePeerProcessTest, StaleHugeReturnsAndARegistrationFloodFailAndTheRe
   EXPECT_TRUE(worker->ExitsCleanly(seconds(10))) << worker->Stderr();
 }
 
-// Row 9: an a2c run joined by a peer that registers and only heartbeats waited for it at
-// every synchronous step: the updates froze, then, with the step's deadline, crawled at one
-// a deadline. The peer is now left out once, and not waited for again until it pushes.
+// An a2c run joined by a peer that registers and only heartbeats must not wait for it at
+// every synchronous step (the updates would crawl at one a deadline): the peer is left out
+// once, and not waited for again until it pushes.
 TEST_F(HostilePeerProcessTest, AnA2cPeerThatOnlyHeartbeatsIsWaitedForOnceNotAtEveryStep) {
   BackgroundProcess* learner = nullptr;
   // At one update per deadline, the 200 updates below would take 400 s.

@@ -1,6 +1,6 @@
-// What the programs refuse at start, tried as a user or an attacker would (issue 11 rows 1,
-// 12, 14, 16, 19): each case is the real program, and each must fail at once with a clear
-// message and the SPEC 7 exit status, never abort, hang or go on silently.
+// What the programs refuse at start, tried as a user or an attacker would: each case is the
+// real program, and each must fail at once with a clear message and the SPEC 7 exit
+// status, never abort, hang or go on silently.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <sys/stat.h>
@@ -52,7 +52,7 @@ class StartChecksTest : public ::testing::Test {
   fs::path dir_;
 };
 
-// Row 1: a plain bind to every interface was silently accepted.
+// A plain bind to every interface must not be accepted silently.
 TEST_F(StartChecksTest, APlainNetworkBindIsRefusedWithHowToTurnCurveOn) {
   for (const char* bind : {"tcp://0.0.0.0:0", "tcp://*:0"}) {
     const ProgramResult result = Learner({"--bind", bind});
@@ -63,7 +63,7 @@ TEST_F(StartChecksTest, APlainNetworkBindIsRefusedWithHowToTurnCurveOn) {
   }
 }
 
-// Row 19: an existing checkpoint was overwritten without a word.
+// An existing checkpoint must not be overwritten without a word.
 TEST_F(StartChecksTest, AnExistingCheckpointIsNotOverwrittenWithoutResumeOrForce) {
   const fs::path checkpoint = dir_ / "run.ckpt";
   std::ofstream(checkpoint) << "an earlier run's work";
@@ -76,7 +76,7 @@ TEST_F(StartChecksTest, AnExistingCheckpointIsNotOverwrittenWithoutResumeOrForce
   EXPECT_EQ(ReadText(checkpoint), "an earlier run's work");
 }
 
-// Row 19: an unwritable checkpoint folder was reported only after the whole run.
+// An unwritable checkpoint folder must be reported before the run, not after it.
 TEST_F(StartChecksTest, AnUnwritableCheckpointFolderIsReportedAtTheStart) {
   for (const std::string& path :
        {std::string("/proc/self/run.ckpt"), (dir_ / "no/such/folder/run.ckpt").string()}) {
@@ -86,7 +86,7 @@ TEST_F(StartChecksTest, AnUnwritableCheckpointFolderIsReportedAtTheStart) {
   }
 }
 
-// Row 12: /dev/zero aborted with std::bad_alloc, a FIFO hung forever.
+// Read naively, /dev/zero aborts with std::bad_alloc and a FIFO hangs forever.
 TEST_F(StartChecksTest, EvalRefusesDevicesFifosAndFoldersWithoutAbortOrHang) {
   const fs::path fifo = dir_ / "fifo.ckpt";
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
@@ -103,7 +103,7 @@ TEST_F(StartChecksTest, EvalRefusesDevicesFifosAndFoldersWithoutAbortOrHang) {
   EXPECT_THAT(resumed.err, Not(HasSubstr("bad_alloc")));
 }
 
-// Row 14: a misspelt key, random bytes and TAXIRL_HIDDEN=,, were silently ignored.
+// A misspelt key, random bytes and TAXIRL_HIDDEN=,, must not be ignored silently.
 TEST_F(StartChecksTest, BadConfigFilesAndVariablesAreUsageErrors) {
   const fs::path misspelt = dir_ / "misspelt.ini";
   std::ofstream(misspelt) << "game = classic\ngammma = 0.5\n";
@@ -128,7 +128,7 @@ TEST_F(StartChecksTest, BadConfigFilesAndVariablesAreUsageErrors) {
   EXPECT_THAT(result.err, HasSubstr("warning: TAXIRL_GAMMMA is not an option"));
 }
 
-// Row 16: --workers 10000 forked until it failed; -1 printed a 310-digit number.
+// --workers 10000 must not fork until it fails, nor -1 print a 310-digit number.
 TEST_F(StartChecksTest, WorkersOutsideTheStatedRangeAreRefusedReadably) {
   for (const char* workers : {"10000", "-1", "0"}) {
     const ProgramResult result = RunProgram({kTaxiBinary, "train", "--quiet", "--workers", workers},

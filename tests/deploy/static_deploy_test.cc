@@ -1,4 +1,4 @@
-// Static checks of deploy/ (issue 6), without Docker: the compose file, the Kubernetes
+// Static checks of deploy/, without Docker: the compose file, the Kubernetes
 // manifests and the Dockerfile are checked by the tools the project installs
 // (deploy/install-deps.sh: docker-compose, yamllint, python3-kubernetes), and the compose
 // topology runs as plain processes with exactly the environment the compose file sets.
@@ -292,7 +292,7 @@ std::string ComposeUnescape(std::string text) {
 const fs::path kCompose = kSource / "deploy/docker-compose.yml";
 const fs::path kK8s = kSource / "deploy/k8s";
 const fs::path kDockerfile = kSource / "deploy/Dockerfile";
-// CURVE is on in every deployment (issue 11): the health check is a client with the status
+// CURVE is on in every deployment: the health check is a client with the status
 // key, which the learner's list lets in.
 constexpr char kKeysFolder[] = "/etc/taxirl/keys";
 const std::vector<std::string> kHealthCommand = {"taxi",
@@ -770,8 +770,8 @@ TEST(Dockerfile, TwoStagesOnABaseImageArgumentAndANonRootRuntime) {
   }
 }
 
-// The project has the service programs once their sources exist (issue 5); before that
-// the tests that run them have nothing to run.
+// Whether the service programs' sources are in the tree; without them the tests that run
+// them have nothing to run.
 bool ServiceProgramsExist() {
   return fs::exists(kSource / "learner/main.cc") && fs::exists(kSource / "worker/main.cc");
 }

@@ -1,7 +1,8 @@
-// The transport's defences against a hostile peer (issue 11 rows 6, 7, 11 and 13, and
-// identity with CURVE), each tried against the real programs on loopback with a client of
-// the test's own that speaks the wire protocol. Every process is a BackgroundProcess (killed
-// and reaped by its destructor); waits poll with a deadline.
+// The transport's defences against a hostile peer (frame size, connection count, refused
+// handshakes, a network too large for one message, and identity with CURVE), each tried
+// against the real programs on loopback with a client of the test's own that speaks the wire
+// protocol. Every process is a BackgroundProcess (killed and reaped by its destructor); waits
+// poll with a deadline.
 #include <arpa/inet.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -126,8 +127,8 @@ class TransportDefencesTest : public ::testing::Test {
   std::vector<std::unique_ptr<BackgroundProcess>> processes_;
 };
 
-// Row 13: with --hidden 4096,4096 every gradient exceeded the frame limit and was dropped
-// with the connection; the run ended with exit 0 and no word why.
+// With --hidden 4096,4096 every gradient would exceed the frame limit and be dropped with
+// the connection, and the run would end with exit 0 and no word why: it is refused at start.
 TEST_F(TransportDefencesTest, ANetworkTooLargeForOneMessageIsRefusedAtStart) {
   for (std::vector<std::string> argv :
        {std::vector<std::string>{kLearner, "--bind", "tcp://127.0.0.1:*"},
@@ -151,8 +152,8 @@ int64_t PeakResidentBytes(pid_t pid) {
   return -1;
 }
 
-// Row 6: 48 frames of 60 MB on 8 connections took the learner from 10 MB to 1.85 GB. Now
-// the limit is a few real messages: each frame is refused from its header, unread.
+// 48 frames of 60 MB on 8 connections, read, would take the learner from 10 MB to 1.85 GB.
+// The limit is a few real messages: each frame is refused from its header, unread.
 TEST_F(TransportDefencesTest, HugeFramesAreRefusedUnreadAndTheLearnerStaysSmall) {
   const std::string endpoint = "ipc://" + (dir_ / "learner.sock").string();
   BackgroundProcess* learner = Start({kLearner, "--bind", endpoint, "--quiet", "--json",
@@ -201,9 +202,8 @@ TEST_F(TransportDefencesTest, HugeFramesAreRefusedUnreadAndTheLearnerStaysSmall)
   EXPECT_FALSE(learner->Exited());
 }
 
-// Identity with CURVE: another allowed key cannot take a live worker's id (row 10 with
-// CURVE on), and a key not on the list is refused, counted in the stats and logged
-// rate-limited (rows 1 and 11).
+// Identity with CURVE: another allowed key cannot take a live worker's id, and a key not on
+// the list is refused, counted in the stats and logged rate-limited.
 TEST_F(TransportDefencesTest, WithCurveAnotherKeyCannotTakeAWorkersIdAndStrangersAreCounted) {
   const std::string keys = (dir_ / "keys").string();
   for (const char* name : {"learner", "worker", "hostile", "stranger"}) {
@@ -301,7 +301,7 @@ TEST_F(TransportDefencesTest, WithCurveAnotherKeyCannotTakeAWorkersIdAndStranger
   EXPECT_LT(lines, refused_handshakes) << learner->Stderr();
 }
 
-// Row 7: 1,100 idle TCP connections exhausted the descriptors and every checkpoint failed.
+// Uncapped, 1,100 idle TCP connections exhaust the descriptors and every checkpoint fails.
 // Here the learner runs with a limit of 256 it cannot raise, and 400 idle connections come
 // while it trains: the excess is closed as it comes, and every checkpoint is written.
 TEST_F(TransportDefencesTest, IdleConnectionsCannotMakeACheckpointFail) {

@@ -1,4 +1,4 @@
-# libFuzzer targets (issue 11), built only with -DTAXIRL_FUZZ=ON and clang (the `fuzz`
+# libFuzzer targets, built only with -DTAXIRL_FUZZ=ON and clang (the `fuzz`
 # preset of CMakePresets.json). tests/ci-stages.sh runs each for a bounded time on its seed
 # corpus in tests/fuzz/corpus/<name>/.
 foreach(name wire_fuzz checkpoint_fuzz config_file_fuzz)

@@ -1,4 +1,4 @@
-// libFuzzer target: one frame from a peer through the learner's receive path (issue 11):
+// libFuzzer target: one frame from a peer through the learner's receive path:
 // the envelope, then every message kind through the codec's checks, against the default
 // classic network. Nothing may crash, abort or read out of bounds (ASan+UBSan build).
 #include <cstddef>

@@ -212,8 +212,8 @@ TEST(ExactScorerTest, TimeLimitBoundsTheScoreOfALoopingPolicy) {
   EXPECT_GE(score.score, -500.0);
 }
 
-// Issue 11 row 15: with a step reward of 1e308 the values overflow; value iteration ran
-// to its cap of 1,000,000 sweeps (1.8 s on classic) before saying so.
+// With a step reward of 1e308 the values overflow; value iteration must say so at once, not
+// after its cap of 1,000,000 sweeps (1.8 s on classic).
 TEST(ExactScorerTest, RewardsThatOverflowGiveANonFiniteOptimumAtOnce) {
   GameConfig config;
   config.game = Game::kClassic;

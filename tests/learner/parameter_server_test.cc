@@ -78,7 +78,7 @@ TEST(ParameterServerTest, RejectsStaleWrongSizeAndNonFiniteGradients) {
   EXPECT_EQ(counters.updates, 4);
   EXPECT_EQ(counters.rejected_stale, 2);
   EXPECT_EQ(counters.rejected_invalid, 2);
-  // A refused push's counters are not added: they could claim anything (issue 11 row 4).
+  // A refused push's counters are not added: they could claim anything.
   EXPECT_EQ(counters.env_steps, 20 * 4);
   EXPECT_EQ(server.version(), 4);
 }

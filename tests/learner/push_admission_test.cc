@@ -1,5 +1,5 @@
 // The learner's push rules (learner/push_admission.h) on their own: the counters a push
-// may claim (issue 11 rows 3, 4) and the gradients it may carry (rows 2, 5).
+// may claim and the gradients it may carry.
 #include "learner/push_admission.h"
 
 #include <gmock/gmock.h>
@@ -40,8 +40,8 @@ TEST(PushAdmissionTest, RealCountersAreAccepted) {
   EXPECT_TRUE(admission.CheckCounters(13, 2, -200.0).ok());
 }
 
-// Row 3: one push claiming 20,000,000 env steps stopped the run as "max-steps".
-// Row 4: a return of 1e308 made every later checkpoint fail.
+// Counted, one push claiming 20,000,000 env steps would stop the run as "max-steps", and a
+// return of 1e308 would make every later checkpoint fail.
 TEST(PushAdmissionTest, ImpossibleCountersAreRefusedWithTheBound) {
   PushAdmission admission(PushLimits::For(TrainOptions{}, 1), {}, TrainOptions{}.network_shape());
   Status status = admission.CheckCounters(20'000'000, 0, 0.0);
@@ -70,7 +70,7 @@ TEST(StableNormTest, MatchesTheNaiveNormAndNeverOverflows) {
   }
   // A float sum (the fast path) against a double one: within float resolution.
   EXPECT_NEAR(StableNorm(values), std::sqrt(naive), 1e-5 * std::sqrt(naive));
-  // Row 5: with 1e30 the float norm overflowed and the gradient was zeroed and applied.
+  // At 1e30 a float norm overflows; the gradient would be zeroed and applied.
   std::vector<float> huge(30'000, 1e30f);
   EXPECT_NEAR(StableNorm(huge), 1e30 * std::sqrt(30'000.0), 1e-6 * 1e30 * std::sqrt(30'000.0));
   std::vector<float> tiny(4, 1e-40f);  // denormal: the squares would underflow to 0
@@ -90,8 +90,8 @@ std::vector<float> GradientOfNorm(double norm, size_t size, Rng* rng) {
   return gradient;
 }
 
-// Row 2: 2,000 all-ones gradients destroyed a solved model; row 5: 1e17 gradients, clipped
-// to norm 40 and applied, kept the run from ever solving.
+// Applied, 2,000 all-ones gradients destroy a solved model, and 1e17 gradients, clipped to
+// norm 40, keep the run from ever solving.
 TEST(PushAdmissionTest, NormOutliersAreRefusedAfterTheWarmup) {
   const GradientRule rule{.window = 32, .warmup = 8, .outlier_multiple = 10.0};
   PushAdmission admission(PushLimits::For(TrainOptions{}, 1), rule, TrainOptions{}.network_shape());
@@ -127,7 +127,7 @@ TEST(PushAdmissionTest, TheMedianFollowsAGraduallyGrowingNorm) {
   EXPECT_EQ(admission.outliers(), 0);
 }
 
-// --- The policy head's structure (row 2) ---
+// --- The policy head's structure ---
 
 // One push's gradient as a taxi-worker makes it: `rollouts` rollouts of `rule` from the
 // same weights, summed in float (worker/rollout_sum.h).
