@@ -184,8 +184,8 @@ TrainResult TrainUntilSolved(const TrainOptions& options) {
 }
 
 // The step budgets are three times or more the most steps the default recipe needed on
-// the 5 seeds checked by hand (bench/RESULTS.md, issue 4): A3C classic 73k-89k, A2C classic
-// 144k-184k, A3C three passengers 87k-106k.
+// the 5 seeds checked by hand (bench/RESULTS.md, "Network and in-process training"): A3C
+// classic 73k-89k, A2C classic 144k-184k, A3C three passengers 87k-106k.
 TEST(ActorCriticLearningTest, A3cSolvesClassicWithTheDefaults) {
   TrainOptions options;
   options.game.game = Game::kClassic;

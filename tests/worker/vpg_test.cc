@@ -73,7 +73,7 @@ TEST(VpgTest, WithoutBaselineTheValueHeadGetsNoGradient) {
 }
 
 // With the defaults, seed 1 solved classic at 313k steps; seeds 2-5 at 320k, 464k, 358k
-// and 342k (bench/RESULTS.md, issue 4).
+// and 342k (bench/RESULTS.md, "Network and in-process training").
 TEST(VpgLearningTest, WithBaselineSolvesClassic) {
   TrainOptions options;
   options.algorithm = Algorithm::kVpg;
