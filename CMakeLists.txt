@@ -41,7 +41,7 @@ find_package(CLI11 2.1 REQUIRED)
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(PkgConfig REQUIRED)
 
-# Every library includes its headers by folder: "common/taxi_world.h".
+# Every library includes its headers by folder: "common/game/taxi_world.h".
 set(TAXIRL_SOURCE_ROOT ${CMAKE_CURRENT_SOURCE_DIR})
 
 add_subdirectory(proto)

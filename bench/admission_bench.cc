@@ -1,4 +1,4 @@
-// What the learner's push checks (learner/push_admission.h) cost per push, next to what a
+// What the learner's push checks (learner/service/push_admission.h) cost per push, next to what a
 // push costs anyway (decoding it): the counters, the norm and outlier rule, and the
 // policy head's structure, on a real a3c push of the default network
 // (16 rollouts summed) and of a wide one.
@@ -6,9 +6,9 @@
 
 #include <span>
 
-#include "common/wire_codec.h"
-#include "learner/push_admission.h"
-#include "worker/learning_rules.h"
+#include "common/wire/wire_codec.h"
+#include "learner/service/push_admission.h"
+#include "worker/rules/learning_rules.h"
 
 namespace taxirl {
 namespace {

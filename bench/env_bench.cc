@@ -10,9 +10,9 @@
 #include <cstdint>
 #include <vector>
 
-#include "common/random.h"
-#include "common/tabular_model.h"
-#include "common/taxi_world.h"
+#include "common/base/random.h"
+#include "common/game/tabular_model.h"
+#include "common/game/taxi_world.h"
 
 namespace taxirl {
 namespace {

@@ -3,8 +3,8 @@
 // is adapted here and nowhere else.
 //
 // The pushes are real: RecordRealPushes() runs the worker's own learning rule
-// (worker/actor_critic.h) on the given options, as a fresh worker would from the initial
-// weights, and encodes each rollout exactly as taxi-worker does (common/wire_codec.h). The
+// (worker/rules/actor_critic.h) on the given options, as a fresh worker would from the initial
+// weights, and encodes each rollout exactly as taxi-worker does (common/wire/wire_codec.h). The
 // load generator then replays them, changing only the worker id and the weight version.
 //
 // Thread safety: free functions and plain values; a RecordedPush is used by one thread.
@@ -16,12 +16,12 @@
 #include <string_view>
 #include <vector>
 
-#include "common/actor_critic_net.h"
-#include "common/train_options.h"
-#include "common/wire_codec.h"
+#include "common/net/actor_critic_net.h"
+#include "common/training/train_options.h"
+#include "common/wire/wire_codec.h"
 #include "proto/taxirl.pb.h"
-#include "worker/actor_critic.h"
-#include "worker/rollout_sum.h"
+#include "worker/rules/actor_critic.h"
+#include "worker/rules/rollout_sum.h"
 
 namespace taxirl::bench {
 
@@ -32,7 +32,7 @@ struct RecordedPush {
 };
 
 // `count` consecutive pushes of the rule `options` describes (a3c: rollouts_per_push
-// rollouts of t_max steps of one environment, summed by worker/rollout_sum.h), from the
+// rollouts of t_max steps of one environment, summed by worker/rules/rollout_sum.h), from the
 // initial weights of `seed`, encoded as taxi-worker encodes them.
 inline std::vector<RecordedPush> RecordRealPushes(const TrainOptions& options, int count,
                                                   uint64_t seed, GradientEncoding encoding) {

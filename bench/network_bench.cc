@@ -14,11 +14,11 @@
 #include <string>
 #include <vector>
 
-#include "common/actor_critic_net.h"
-#include "common/optimizer.h"
-#include "common/train_options.h"
-#include "learner/parameter_server.h"
-#include "worker/actor_critic.h"
+#include "common/net/actor_critic_net.h"
+#include "common/net/optimizer.h"
+#include "common/training/train_options.h"
+#include "learner/training/parameter_server.h"
+#include "worker/rules/actor_critic.h"
 
 namespace taxirl {
 namespace {

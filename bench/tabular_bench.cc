@@ -9,11 +9,11 @@
 #include <string>
 #include <vector>
 
-#include "learner/bellman_model.h"
-#include "learner/exact_score.h"
-#include "learner/policy_iteration.h"
-#include "learner/td_control.h"
-#include "learner/value_iteration.h"
+#include "learner/tabular/bellman_model.h"
+#include "learner/tabular/exact_score.h"
+#include "learner/tabular/policy_iteration.h"
+#include "learner/tabular/td_control.h"
+#include "learner/tabular/value_iteration.h"
 
 namespace taxirl {
 namespace {

@@ -25,11 +25,11 @@
 #include <string>
 #include <zmq.hpp>
 
-#include "common/train_options.h"
-#include "common/transport.h"
-#include "common/wire_codec.h"
-#include "learner/learner_service.h"
-#include "worker/actor_critic.h"
+#include "common/training/train_options.h"
+#include "common/wire/transport.h"
+#include "common/wire/wire_codec.h"
+#include "learner/service/learner_service.h"
+#include "worker/rules/actor_critic.h"
 
 namespace taxirl {
 namespace {
@@ -151,7 +151,7 @@ void BM_LearnerPushesApplied(benchmark::State& state) {
   out.mutable_register_()->set_worker_id("bench");
   if (!call(wire::Envelope::kRegisterReply)) return state.SkipWithError("register");
   const NetworkShape shape = options.network_shape();
-  // A real rollout's gradient: the learner refuses made-up ones (learner/push_admission.h).
+  // A real rollout's gradient: the learner refuses made-up ones (learner/service/push_admission.h).
   ActorCritic rule(ActorCriticOptionsFrom(options), shape, options.game, 1);
   ActorCriticNet net(shape, 1);
   net.Initialize(1);

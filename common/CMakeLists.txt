@@ -1,7 +1,7 @@
 # taxirl_common: what the learner and the worker both use: Taxi World, the tabular model,
 # the network and optimiser math, codecs, checkpoint files, config, and the one transport
 # seam behind which ZeroMQ lives. The environment and the math never include ZeroMQ.
-file(GLOB TAXIRL_COMMON_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
+file(GLOB_RECURSE TAXIRL_COMMON_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
 add_library(taxirl_common STATIC ${TAXIRL_COMMON_SOURCES})
 target_include_directories(taxirl_common PUBLIC ${TAXIRL_SOURCE_ROOT})
 target_link_libraries(taxirl_common PUBLIC

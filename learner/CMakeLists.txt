@@ -1,6 +1,6 @@
 # taxirl_learner: the learner's logic; main.cc is the thin taxi-learner program.
-file(GLOB SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
-list(FILTER SOURCES EXCLUDE REGEX ".*/main\\.cc$")
+file(GLOB_RECURSE SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
+list(FILTER SOURCES EXCLUDE REGEX "^${CMAKE_CURRENT_SOURCE_DIR}/main\\.cc$")
 if(SOURCES)
   add_library(taxirl_learner STATIC ${SOURCES})
   target_link_libraries(taxirl_learner PUBLIC taxirl_common nlohmann_json::nlohmann_json)
@@ -22,10 +22,10 @@ set(TAXIRL_ASSETS_HEADER ${CMAKE_CURRENT_BINARY_DIR}/generated/learner/dashboard
 add_custom_command(
   OUTPUT ${TAXIRL_ASSETS_HEADER}
   COMMAND ${CMAKE_COMMAND}
-          "-DASSETS=DashboardPage=${CMAKE_CURRENT_SOURCE_DIR}/dashboard_page.html\;ChartJs=${TAXIRL_CHART_JS}"
-          -DOUTPUT=${TAXIRL_ASSETS_HEADER} -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_assets.cmake
-  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/dashboard_page.html ${TAXIRL_CHART_JS}
-          ${CMAKE_CURRENT_SOURCE_DIR}/embed_assets.cmake
+          "-DASSETS=DashboardPage=${CMAKE_CURRENT_SOURCE_DIR}/presentation/dashboard_page.html\;ChartJs=${TAXIRL_CHART_JS}"
+          -DOUTPUT=${TAXIRL_ASSETS_HEADER} -P ${CMAKE_CURRENT_SOURCE_DIR}/presentation/embed_assets.cmake
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/presentation/dashboard_page.html ${TAXIRL_CHART_JS}
+          ${CMAKE_CURRENT_SOURCE_DIR}/presentation/embed_assets.cmake
   COMMENT "Embedding the dashboard page and Chart.js")
 target_sources(taxirl_learner PRIVATE ${TAXIRL_ASSETS_HEADER})
 target_include_directories(taxirl_learner PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)

@@ -16,19 +16,19 @@
 #include <string>
 #include <string_view>
 
-#include "common/checkpoint.h"
-#include "common/cli.h"
-#include "common/curve_setup.h"
-#include "common/frame_limits.h"
-#include "common/process_limits.h"
-#include "common/processor_affinity.h"
-#include "common/stop_signal.h"
-#include "common/train_flags.h"
-#include "common/transport.h"
-#include "learner/dashboard.h"
-#include "learner/learner_service.h"
-#include "learner/run_folder.h"
-#include "learner/training_report.h"
+#include "common/cli/cli.h"
+#include "common/cli/train_flags.h"
+#include "common/files/checkpoint.h"
+#include "common/process/process_limits.h"
+#include "common/process/processor_affinity.h"
+#include "common/process/stop_signal.h"
+#include "common/wire/curve_setup.h"
+#include "common/wire/frame_limits.h"
+#include "common/wire/transport.h"
+#include "learner/presentation/dashboard.h"
+#include "learner/service/learner_service.h"
+#include "learner/training/run_folder.h"
+#include "learner/training/training_report.h"
 
 namespace taxirl {
 namespace {
@@ -133,7 +133,7 @@ Result<std::string> RunFolderConfig(const CLI::App& app, LearnerOptions* learner
 }
 
 // Connections cost descriptors; a checkpoint write must never be the one that fails: the
-// limit is raised where it can be, and connections are capped below it (issue 11 row 7).
+// limit is raised where it can be, and connections are capped below it.
 std::optional<int> LimitConnections(ZmqServerOptions* transport_options) {
   Result<uint64_t> open_files = RaiseOpenFileLimit(kWantedOpenFiles);
   if (!open_files.ok()) {
@@ -245,7 +245,7 @@ int main(int argc, char** argv) {
   if (auto exit_code = cli::Parse(&app, argc, argv)) return *exit_code;
   DashboardOptions dashboard_options;
   if (auto exit_code = CheckFlags(flags, &dashboard_options)) return *exit_code;
-  // Every gradient is one message: a network whose push cannot be one is refused (row 13).
+  // Every gradient is one message: a network whose push cannot be one is refused.
   const Result<int64_t> frame_limit = FrameLimitBytes(flags.train.network_shape());
   if (!frame_limit.ok()) return Fail(frame_limit.status().message(), cli::kExitUsage);
   // Before ZeroMQ or the dashboard start a thread, so that every thread follows.
@@ -266,7 +266,8 @@ int main(int argc, char** argv) {
   ZmqServerOptions transport_options;
   transport_options.io_threads = IoThreads(flags.io_threads);
   if (auto exit_code = LimitConnections(&transport_options)) return *exit_code;
-  // Frames a few times the run's largest push are refused before they are read (row 6).
+  // Frames a few times the run's largest push are refused before they are read, so that
+  // a peer cannot make the learner hold a huge message.
   transport_options.max_message_bytes = *frame_limit;
   if (auto exit_code = SecureTransport(flags, &transport_options)) return *exit_code;
   if (auto exit_code = PrepareCheckpoint(flags)) return *exit_code;

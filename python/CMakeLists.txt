@@ -17,18 +17,18 @@ find_package(pybind11 2.10 CONFIG REQUIRED)
 # themselves, which stay non-PIC for the programs' speed and would bring ZeroMQ, protobuf
 # and spdlog into the module.
 add_library(taxirl_engine_pic STATIC
-  ${TAXIRL_SOURCE_ROOT}/common/format.cc
-  ${TAXIRL_SOURCE_ROOT}/common/observation.cc
-  ${TAXIRL_SOURCE_ROOT}/common/render.cc
-  ${TAXIRL_SOURCE_ROOT}/common/status.cc
-  ${TAXIRL_SOURCE_ROOT}/common/tabular_model.cc
-  ${TAXIRL_SOURCE_ROOT}/common/taxi_world.cc
-  ${TAXIRL_SOURCE_ROOT}/learner/bellman_model.cc
-  ${TAXIRL_SOURCE_ROOT}/learner/exact_score.cc
-  ${TAXIRL_SOURCE_ROOT}/learner/option_checks.cc
-  ${TAXIRL_SOURCE_ROOT}/learner/policy_evaluation.cc
-  ${TAXIRL_SOURCE_ROOT}/learner/policy_iteration.cc
-  ${TAXIRL_SOURCE_ROOT}/learner/value_iteration.cc
+  ${TAXIRL_SOURCE_ROOT}/common/base/format.cc
+  ${TAXIRL_SOURCE_ROOT}/common/game/observation.cc
+  ${TAXIRL_SOURCE_ROOT}/common/game/render.cc
+  ${TAXIRL_SOURCE_ROOT}/common/base/status.cc
+  ${TAXIRL_SOURCE_ROOT}/common/game/tabular_model.cc
+  ${TAXIRL_SOURCE_ROOT}/common/game/taxi_world.cc
+  ${TAXIRL_SOURCE_ROOT}/learner/tabular/bellman_model.cc
+  ${TAXIRL_SOURCE_ROOT}/learner/tabular/exact_score.cc
+  ${TAXIRL_SOURCE_ROOT}/learner/tabular/option_checks.cc
+  ${TAXIRL_SOURCE_ROOT}/learner/tabular/policy_evaluation.cc
+  ${TAXIRL_SOURCE_ROOT}/learner/tabular/policy_iteration.cc
+  ${TAXIRL_SOURCE_ROOT}/learner/tabular/value_iteration.cc
   src/vector_env.cc)
 set_target_properties(taxirl_engine_pic PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_include_directories(taxirl_engine_pic PUBLIC ${TAXIRL_SOURCE_ROOT})

@@ -1,4 +1,4 @@
-# Every tests/<folder>/<name>_test.cc is one test executable, registered with CTest; the
+# Every tests/<folders>/<name>_test.cc is one test executable, registered with CTest; the
 # folders mirror the source tree. Tests that start processes find the programs through
 # TAXIRL_BINARY_DIR.
 include(GoogleTest)
@@ -14,7 +14,8 @@ foreach(library taxirl_learner taxirl_worker)
   endif()
 endforeach()
 
-file(GLOB TAXIRL_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/*_test.cc)
+file(GLOB_RECURSE TAXIRL_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc)
+list(FILTER TAXIRL_TEST_SOURCES EXCLUDE REGEX "^${CMAKE_CURRENT_SOURCE_DIR}/(testing|fuzz)/")
 foreach(source ${TAXIRL_TEST_SOURCES})
   get_filename_component(name ${source} NAME_WE)
   add_executable(${name} ${source})

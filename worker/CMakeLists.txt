@@ -1,6 +1,6 @@
 # taxirl_worker: the worker's logic; main.cc is the thin taxi-worker program.
-file(GLOB SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
-list(FILTER SOURCES EXCLUDE REGEX ".*/main\\.cc$")
+file(GLOB_RECURSE SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
+list(FILTER SOURCES EXCLUDE REGEX "^${CMAKE_CURRENT_SOURCE_DIR}/main\\.cc$")
 if(SOURCES)
   add_library(taxirl_worker STATIC ${SOURCES})
   target_link_libraries(taxirl_worker PUBLIC taxirl_common)

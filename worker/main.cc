@@ -11,12 +11,12 @@
 #include <string>
 #include <string_view>
 
-#include "common/cli.h"
-#include "common/curve_setup.h"
-#include "common/process_priority.h"
-#include "common/processor_affinity.h"
-#include "common/stop_signal.h"
-#include "common/transport.h"
+#include "common/cli/cli.h"
+#include "common/process/process_priority.h"
+#include "common/process/processor_affinity.h"
+#include "common/process/stop_signal.h"
+#include "common/wire/curve_setup.h"
+#include "common/wire/transport.h"
 #include "worker/worker_service.h"
 
 namespace taxirl {

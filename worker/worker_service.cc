@@ -7,8 +7,8 @@
 #include <cmath>
 #include <thread>
 
-#include "common/cli.h"
-#include "worker/learning_rules.h"
+#include "common/cli/cli.h"
+#include "worker/rules/learning_rules.h"
 
 namespace taxirl {
 namespace {

@@ -2,7 +2,7 @@
 //
 // It registers with the learner, takes the game, the network shape and the run's options
 // from the reply, pulls the weights, and then loops: make a push with the run's learning
-// rule (worker/learning_rules.h: the rollouts of one push, summed) from the weights it
+// rule (worker/rules/learning_rules.h: the rollouts of one push, summed) from the weights it
 // holds, send it tagged with the version it was computed from and the version it holds,
 // and take the fresh weights that follow the acknowledgement when the learner sends them.
 // With pushes in flight (TrainOptions::pushes_in_flight; a3c and vpg) the worker computes
@@ -10,7 +10,7 @@
 // from weights up to that many round trips older, and its version says so (the learner
 // counts and bounds the staleness); answers that have come are taken between pushes
 // without waiting. With none, a push is computed, sent and answered before the next: the
-// sequence of updates an in-process actor makes (learner/trainer.h). Liveness follows the
+// sequence of updates an in-process actor makes (learner/training/trainer.h). Liveness follows the
 // Paranoid Pirate pattern: the worker sends a heartbeat when it has sent nothing for a
 // heartbeat interval, takes any frame from the learner as a sign of life, and when the
 // learner has been silent for heartbeat_interval * liveness it drops the connection, waits
@@ -31,15 +31,15 @@
 #include <optional>
 #include <string>
 
-#include "common/actor_critic_net.h"
-#include "common/frame_limits.h"
-#include "common/heartbeat.h"
-#include "common/learning_rule.h"
-#include "common/log_limiter.h"
-#include "common/status.h"
-#include "common/train_options.h"
-#include "common/transport.h"
-#include "common/wire_codec.h"
+#include "common/base/log_limiter.h"
+#include "common/base/status.h"
+#include "common/net/actor_critic_net.h"
+#include "common/training/learning_rule.h"
+#include "common/training/train_options.h"
+#include "common/wire/frame_limits.h"
+#include "common/wire/heartbeat.h"
+#include "common/wire/transport.h"
+#include "common/wire/wire_codec.h"
 #include "proto/taxirl.pb.h"
 
 namespace taxirl {
@@ -145,7 +145,7 @@ class WorkerService {
   wire::Envelope in_;
   wire::Envelope out_;
   std::string frame_;
-  // The learner's frame limit for shape_ (common/frame_limits.h): a larger message would be
+  // The learner's frame limit for shape_ (common/wire/frame_limits.h): a larger message would be
   // dropped with the connection, so it is an error here instead of a silent retry loop.
   int64_t frame_limit_ = kMaxFrameBytes;
   std::chrono::steady_clock::time_point last_sent_;

@@ -11,7 +11,7 @@
 #include <filesystem>
 #include <thread>
 
-#include "common/stop_signal.h"
+#include "common/process/stop_signal.h"
 
 namespace taxirl::launcher {
 namespace {

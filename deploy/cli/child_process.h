@@ -4,7 +4,7 @@
 //
 // A child dies with the process that started it (PR_SET_PDEATHSIG), however that process
 // ends, and starts with SIGINT and SIGTERM blocked until its own stop-signal handlers are
-// installed (common/stop_signal.h). Not thread-safe: one thread owns the children.
+// installed (common/process/stop_signal.h). Not thread-safe: one thread owns the children.
 #pragma once
 
 #include <sys/types.h>
@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "common/status.h"
+#include "common/base/status.h"
 
 namespace taxirl::launcher {
 

@@ -10,14 +10,14 @@
 #include <optional>
 #include <string>
 
-#include "common/checkpoint.h"
-#include "common/cli.h"
-#include "common/format.h"
-#include "common/taxi_world.h"
+#include "common/base/format.h"
+#include "common/cli/cli.h"
+#include "common/files/checkpoint.h"
+#include "common/game/taxi_world.h"
 #include "deploy/cli/commands.h"
 #include "deploy/cli/policy_source.h"
 #include "deploy/cli/scored_policy.h"
-#include "learner/exact_score.h"
+#include "learner/tabular/exact_score.h"
 
 namespace taxirl::commands {
 namespace {

@@ -3,10 +3,10 @@
 #include <set>
 #include <sstream>
 
-#include "common/cli.h"
-#include "common/random.h"
-#include "learner/run_folder.h"
-#include "worker/learning_rules.h"
+#include "common/base/random.h"
+#include "common/cli/cli.h"
+#include "learner/training/run_folder.h"
+#include "worker/rules/learning_rules.h"
 
 namespace taxirl::in_process {
 namespace {
@@ -18,8 +18,7 @@ const std::vector<std::pair<std::string, std::string>>& DistributedOnly() {
       {"max-weights-lag", "an actor always acts with the newest weights"},
       {"http", "the dashboard is served by the learner process"},
       {"http-public", "the dashboard is served by the learner process"},
-      {"cannot-learn-seconds",
-       "every refused gradient is the run's own, and 200 in a row stop it"},
+      {"cannot-learn-seconds", "every refused gradient is the run's own, and 200 in a row stop it"},
       {"pin", "there is one process"},
       {"worker-nice", "there are no worker processes"},
   };

@@ -1,7 +1,7 @@
 // The in-process mode of `taxi train` and `taxi sweep`: the run's actors, and the options
 // that only the service can use.
 //
-// In one process the run is the same algorithm as over the service (learner/trainer.h):
+// In one process the run is the same algorithm as over the service (learner/training/trainer.h):
 // actor k is made as worker k's rule is and takes its turn where worker k would push. What
 // only the service has (pushes in flight, the weights' lag, the dashboard, pinning and
 // priorities of processes, the cannot-learn clock) is refused here, with exit 2, and left
@@ -15,10 +15,10 @@
 #include <string>
 #include <vector>
 
-#include "common/learning_rule.h"
-#include "common/status.h"
-#include "common/train_options.h"
-#include "learner/trainer.h"
+#include "common/base/status.h"
+#include "common/training/learning_rule.h"
+#include "common/training/train_options.h"
+#include "learner/training/trainer.h"
 
 namespace taxirl::in_process {
 
@@ -29,7 +29,7 @@ std::vector<std::string> DistributedOnlyOptions(const CLI::App& app);
 // line, in a config file or the environment), or nothing.
 std::optional<std::string> RefusedOption(const CLI::App& app);
 
-// The run's config (learner/run_folder.h RunConfigText) without the distributed-only
+// The run's config (learner/training/run_folder.h RunConfigText) without the distributed-only
 // options: every option it lists is one the in-process run uses.
 std::string RunConfig(const CLI::App& app);
 

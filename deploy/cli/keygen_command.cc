@@ -3,8 +3,8 @@
 #include <filesystem>
 #include <iostream>
 
-#include "common/cli.h"
-#include "common/transport.h"
+#include "common/cli/cli.h"
+#include "common/wire/transport.h"
 #include "deploy/cli/commands.h"
 
 namespace taxirl::commands {

@@ -16,15 +16,15 @@
 #include <thread>
 #include <vector>
 
-#include "common/cli.h"
-#include "common/format.h"
-#include "common/processor_affinity.h"
-#include "common/random.h"
-#include "common/stop_signal.h"
-#include "common/train_flags.h"
+#include "common/base/format.h"
+#include "common/base/random.h"
+#include "common/cli/cli.h"
+#include "common/cli/train_flags.h"
+#include "common/process/processor_affinity.h"
+#include "common/process/stop_signal.h"
 #include "deploy/cli/child_process.h"
 #include "deploy/cli/progress_display.h"
-#include "learner/run_folder.h"
+#include "learner/training/run_folder.h"
 
 namespace taxirl::launcher {
 namespace {

@@ -7,13 +7,13 @@
 // returns, also after Ctrl-C or SIGTERM: the learner is asked to stop (SIGINT: it tells
 // the workers), stragglers get SIGTERM and then SIGKILL after a grace period, and each
 // child dies with the launcher (PR_SET_PDEATHSIG) if the launcher itself is killed.
-// Not thread-safe: it installs the SIGINT/SIGTERM handlers of common/stop_signal.h.
+// Not thread-safe: it installs the SIGINT/SIGTERM handlers of common/process/stop_signal.h.
 #pragma once
 
 #include <string>
 
-#include "common/train_options.h"
-#include "learner/trainer.h"
+#include "common/training/train_options.h"
+#include "learner/training/trainer.h"
 
 namespace taxirl::launcher {
 

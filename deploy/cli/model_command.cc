@@ -1,8 +1,8 @@
 // taxi model: prints the full model of a game, for use in other tools.
 #include <iostream>
 
-#include "common/cli.h"
-#include "common/tabular_model.h"
+#include "common/cli/cli.h"
+#include "common/game/tabular_model.h"
 #include "deploy/cli/commands.h"
 
 namespace taxirl::commands {

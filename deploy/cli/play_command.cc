@@ -15,10 +15,10 @@
 #include <string>
 #include <string_view>
 
-#include "common/cli.h"
-#include "common/format.h"
-#include "common/render.h"
-#include "common/taxi_world.h"
+#include "common/base/format.h"
+#include "common/cli/cli.h"
+#include "common/game/render.h"
+#include "common/game/taxi_world.h"
 #include "deploy/cli/commands.h"
 #include "deploy/cli/play_keys.h"
 #include "deploy/cli/play_screen.h"

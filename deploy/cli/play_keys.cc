@@ -1,6 +1,6 @@
 #include "deploy/cli/play_keys.h"
 
-#include "common/taxi_world.h"
+#include "common/game/taxi_world.h"
 
 namespace taxirl::commands {
 

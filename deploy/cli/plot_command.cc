@@ -1,11 +1,11 @@
-// taxi plot: learning curves of one or more runs (learner/learning_curves.h).
+// taxi plot: learning curves of one or more runs (learner/presentation/learning_curves.h).
 #include <iostream>
 #include <string>
 #include <vector>
 
-#include "common/cli.h"
+#include "common/cli/cli.h"
 #include "deploy/cli/commands.h"
-#include "learner/learning_curves.h"
+#include "learner/presentation/learning_curves.h"
 
 namespace taxirl::commands {
 

@@ -7,7 +7,7 @@
 #include <optional>
 #include <string>
 
-#include "common/taxi_world.h"
+#include "common/game/taxi_world.h"
 
 namespace taxirl::commands {
 

@@ -4,9 +4,9 @@
 
 #include <cstdio>
 
-#include "common/wire_codec.h"
-#include "learner/learner_service.h"
-#include "learner/training_report.h"
+#include "common/wire/wire_codec.h"
+#include "learner/service/learner_service.h"
+#include "learner/training/training_report.h"
 
 namespace taxirl::launcher {
 namespace {

@@ -13,7 +13,7 @@
 #include <memory>
 #include <string>
 
-#include "common/transport.h"
+#include "common/wire/transport.h"
 #include "proto/taxirl.pb.h"
 
 namespace taxirl::launcher {

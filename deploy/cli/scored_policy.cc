@@ -4,11 +4,11 @@
 #include <memory>
 #include <utility>
 
-#include "common/actor_critic_net.h"
-#include "common/checkpoint_network.h"
-#include "common/random.h"
-#include "learner/policy_csv.h"
-#include "learner/sampled_evaluation.h"
+#include "common/base/random.h"
+#include "common/files/checkpoint_network.h"
+#include "common/net/actor_critic_net.h"
+#include "learner/tabular/policy_csv.h"
+#include "learner/tabular/sampled_evaluation.h"
 
 namespace taxirl::commands {
 namespace {

@@ -1,6 +1,6 @@
 // What `taxi eval` scores: the greedy (and stochastic) policy of a checkpoint's network, or
 // a tabular policy from `taxi solve --out`, with the game it is scored on; and its exact
-// scores (learner/exact_score.h), with sampled mean returns beside them when asked.
+// scores (learner/tabular/exact_score.h), with sampled mean returns beside them when asked.
 #pragma once
 
 #include <cstdint>
@@ -8,10 +8,10 @@
 #include <string>
 #include <vector>
 
-#include "common/checkpoint.h"
-#include "common/status.h"
-#include "common/taxi_world.h"
-#include "learner/exact_score.h"
+#include "common/base/status.h"
+#include "common/files/checkpoint.h"
+#include "common/game/taxi_world.h"
+#include "learner/tabular/exact_score.h"
 
 namespace taxirl::commands {
 
@@ -28,7 +28,7 @@ struct ScoredPolicy {
 // The network of a checkpoint, its masked greedy and stochastic policies, on its game and
 // with its gamma. The checkpoint's own errors (missing, corrupt) as LoadCheckpoint.
 Result<ScoredPolicy> LoadCheckpointPolicy(const std::string& path);
-// A policy file (learner/policy_csv.h) on the game its rows say, dry. InvalidArgument for
+// A policy file (learner/tabular/policy_csv.h) on the game its rows say, dry. InvalidArgument for
 // a file that is not one.
 Result<ScoredPolicy> LoadPolicyFile(const std::string& path, double gamma);
 

@@ -6,11 +6,11 @@
 #include <string>
 #include <vector>
 
-#include "common/cli.h"
+#include "common/cli/cli.h"
 #include "deploy/cli/commands.h"
-#include "learner/policy_csv.h"
-#include "learner/solve_report.h"
-#include "learner/tabular_solve.h"
+#include "learner/tabular/policy_csv.h"
+#include "learner/tabular/solve_report.h"
+#include "learner/tabular/tabular_solve.h"
 
 namespace taxirl::commands {
 namespace {

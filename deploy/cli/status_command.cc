@@ -10,10 +10,10 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 
-#include "common/cli.h"
-#include "common/curve_setup.h"
-#include "common/transport.h"
-#include "common/wire_codec.h"
+#include "common/cli/cli.h"
+#include "common/wire/curve_setup.h"
+#include "common/wire/transport.h"
+#include "common/wire/wire_codec.h"
 #include "deploy/cli/commands.h"
 
 namespace taxirl::commands {

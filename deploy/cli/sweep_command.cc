@@ -1,6 +1,6 @@
 // taxi sweep: one in-process training run per seed (deploy/cli/in_process.h), each in its
-// own run folder, then the results table (markdown and CSV, learner/sweep_table.h) and the
-// overlaid curves.
+// own run folder, then the results table (markdown and CSV, learner/presentation/sweep_table.h) and
+// the overlaid curves.
 #include <charconv>
 #include <chrono>
 #include <iostream>
@@ -8,16 +8,16 @@
 #include <string>
 #include <vector>
 
-#include "common/cli.h"
-#include "common/stop_signal.h"
-#include "common/train_flags.h"
-#include "common/train_options.h"
+#include "common/cli/cli.h"
+#include "common/cli/train_flags.h"
+#include "common/process/stop_signal.h"
+#include "common/training/train_options.h"
 #include "deploy/cli/commands.h"
 #include "deploy/cli/in_process.h"
-#include "learner/learning_curves.h"
-#include "learner/run_folder.h"
-#include "learner/sweep_table.h"
-#include "learner/trainer.h"
+#include "learner/presentation/learning_curves.h"
+#include "learner/presentation/sweep_table.h"
+#include "learner/training/run_folder.h"
+#include "learner/training/trainer.h"
 
 namespace taxirl::commands {
 namespace {

@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "common/cli.h"
-#include "common/suggest.h"
+#include "common/cli/cli.h"
+#include "common/cli/suggest.h"
 #include "deploy/cli/commands.h"
 
 namespace {

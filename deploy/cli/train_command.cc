@@ -2,8 +2,8 @@
 //
 // Training is distributed over a learner and --workers worker processes; --in-process runs
 // the same algorithm with as many actors taking turns in this process, without sockets
-// (deploy/cli/in_process.h). Either way the run writes its folder (learner/run_folder.h)
-// and the same report (learner/trainer.h).
+// (deploy/cli/in_process.h). Either way the run writes its folder (learner/training/run_folder.h)
+// and the same report (learner/training/trainer.h).
 
 #include <chrono>
 #include <iostream>
@@ -11,17 +11,17 @@
 #include <string>
 #include <vector>
 
-#include "common/cli.h"
-#include "common/frame_limits.h"
-#include "common/stop_signal.h"
-#include "common/train_flags.h"
-#include "common/train_options.h"
+#include "common/cli/cli.h"
+#include "common/cli/train_flags.h"
+#include "common/process/stop_signal.h"
+#include "common/training/train_options.h"
+#include "common/wire/frame_limits.h"
 #include "deploy/cli/commands.h"
 #include "deploy/cli/in_process.h"
 #include "deploy/cli/launcher.h"
-#include "learner/run_folder.h"
-#include "learner/trainer.h"
-#include "learner/training_report.h"
+#include "learner/training/run_folder.h"
+#include "learner/training/trainer.h"
+#include "learner/training/training_report.h"
 
 namespace taxirl::commands {
 namespace {

@@ -14,11 +14,11 @@
 #include <thread>
 #include <vector>
 
-#include "common/actor_critic_net.h"
-#include "common/cli.h"
-#include "common/random.h"
-#include "common/render.h"
-#include "common/taxi_world.h"
+#include "common/base/random.h"
+#include "common/cli/cli.h"
+#include "common/game/render.h"
+#include "common/game/taxi_world.h"
+#include "common/net/actor_critic_net.h"
 #include "deploy/cli/commands.h"
 #include "deploy/cli/policy_source.h"
 #include "deploy/cli/raw_terminal.h"

@@ -2,11 +2,11 @@
 
 #include <memory>
 
-#include "common/actor_critic_net.h"
-#include "common/checkpoint.h"
-#include "common/checkpoint_network.h"
-#include "common/train_options.h"
-#include "learner/policy_csv.h"
+#include "common/files/checkpoint.h"
+#include "common/files/checkpoint_network.h"
+#include "common/net/actor_critic_net.h"
+#include "common/training/train_options.h"
+#include "learner/tabular/policy_csv.h"
 
 namespace taxirl::commands {
 

@@ -8,8 +8,8 @@
 #include <optional>
 #include <string>
 
-#include "common/status.h"
-#include "common/taxi_world.h"
+#include "common/base/status.h"
+#include "common/game/taxi_world.h"
 
 namespace taxirl::commands {
 

@@ -17,13 +17,13 @@
 #include <string>
 #include <vector>
 
-#include "common/render.h"
-#include "common/tabular_model.h"
-#include "common/taxi_world.h"
-#include "learner/bellman_model.h"
-#include "learner/exact_score.h"
-#include "learner/policy_iteration.h"
-#include "learner/value_iteration.h"
+#include "common/game/render.h"
+#include "common/game/tabular_model.h"
+#include "common/game/taxi_world.h"
+#include "learner/tabular/bellman_model.h"
+#include "learner/tabular/exact_score.h"
+#include "learner/tabular/policy_iteration.h"
+#include "learner/tabular/value_iteration.h"
 #include "python/src/vector_env.h"
 
 namespace py = pybind11;
@@ -465,7 +465,7 @@ class PyVectorEnv {
   py::dict info_;
 };
 
-// The full model of a game (common/tabular_model.h) as read-only numpy arrays.
+// The full model of a game (common/game/tabular_model.h) as read-only numpy arrays.
 struct Model {
   explicit Model(const GameConfig& config)
       : model(TabularModel::Build(config)), bellman(BellmanModel::Build(model)) {
@@ -606,7 +606,7 @@ void BindEnv(py::module_& m) {
            "step(action) -> (obs, reward, terminated, truncated, info), info = {'prob': p, "
            "'action_mask': int8[6]}. ValueError for an action outside [0, 6), TypeError for a "
            "non-integer, RuntimeError after the episode's end or close().")
-      .def("render", &Env::Render, "The terminal renderer's plain frame (common/render.h).")
+      .def("render", &Env::Render, "The terminal renderer's plain frame (common/game/render.h).")
       .def("close", &Env::Close, "Ends the environment; later calls raise RuntimeError.")
       .def_property_readonly("closed", &Env::closed)
       .def_property_readonly("state", &Env::state)

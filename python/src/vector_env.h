@@ -20,9 +20,9 @@
 #include <span>
 #include <vector>
 
-#include "common/observation.h"
-#include "common/status.h"
-#include "common/taxi_world.h"
+#include "common/base/status.h"
+#include "common/game/observation.h"
+#include "common/game/taxi_world.h"
 
 namespace taxirl::python {
 

@@ -62,7 +62,7 @@ class TaxiEnv(_taxirl.Env):
         return result
 
     def render(self) -> Optional[str]:
-        """The frame of the terminal renderer (common/render.h), plain text; printed and None
+        """The frame of the terminal renderer (common/game/render.h), plain text; printed and None
         in "human" mode."""
         frame = super().render()
         if self.render_mode == "human":

@@ -37,7 +37,7 @@ def _as_model(value: Any) -> Model:
 
 def value_iteration(model: Any, gamma: float = 0.99, tolerance: float = 1e-10,
                     max_iterations: int = 100_000) -> Dict[str, Any]:
-    """Value iteration (SPEC 5) by the C++ solver (learner/value_iteration.h).
+    """Value iteration (SPEC 5) by the C++ solver (learner/tabular/value_iteration.h).
 
     ``model``: a Model or an environment. Returns ``values`` (float64, num_states),
     ``policy`` (int64, greedy, ties to the lowest action), ``iterations``,
@@ -51,7 +51,7 @@ def value_iteration(model: Any, gamma: float = 0.99, tolerance: float = 1e-10,
 def policy_iteration(model: Any, gamma: float = 0.99, evaluation: str = "exact",
                      tolerance: float = 1e-10, max_iterations: int = 1000,
                      max_evaluation_sweeps: int = 1_000_000) -> Dict[str, Any]:
-    """Policy iteration (SPEC 5) by the C++ solver (learner/policy_iteration.h).
+    """Policy iteration (SPEC 5) by the C++ solver (learner/tabular/policy_iteration.h).
 
     evaluation: "exact" (a sparse linear solve) or "iterative" (sweeps to the tolerance).
     Returns value_iteration()'s keys and ``evaluation_sweeps``.
@@ -79,7 +79,7 @@ def _game_of(policy: np.ndarray) -> str:
 def score(policy: Any, game: Optional[str] = None, rainy: Rainy = None, step_reward: float = -1.0,
           delivery_reward: float = 20.0, illegal_reward: float = -10.0, time_limit: int = 200,
           gamma: float = 0.99) -> Dict[str, Any]:
-    """The exact score of a policy (SPEC 4), the numbers of ``taxi eval`` (learner/exact_score.h).
+    """The exact score of a policy (SPEC 4), the numbers of ``taxi eval`` (learner/tabular/exact_score.h).
 
     policy: one action per state (an integer array of num_states), or action probabilities
       (a float array num_states x 6, rows summing to 1). A Q-table scores as

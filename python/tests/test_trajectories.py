@@ -141,7 +141,7 @@ def test_render_is_the_terminal_renderers_frame(game, rainy, reference_program):
 
 
 def test_render_snapshot_of_a_start_state():
-    # The first snapshot of tests/common/render_test.cc: taxi at (2, 1), passenger at R, bound for G.
+    # The first snapshot of tests/common/game/render_test.cc: taxi at (2, 1), passenger at R, bound for G.
     env = taxirl.make("classic")
     env.reset(seed=0, options={"state": rules.encode(2, 1, 0, 1)})
     assert env.render() == ("+-------------------+\n"

@@ -11,8 +11,8 @@
 #include <iostream>
 #include <string>
 
-#include "common/render.h"
-#include "common/taxi_world.h"
+#include "common/game/render.h"
+#include "common/game/taxi_world.h"
 
 namespace {
 

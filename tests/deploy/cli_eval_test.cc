@@ -12,11 +12,11 @@
 #include <string>
 #include <vector>
 
-#include "common/actor_critic_net.h"
-#include "common/checkpoint.h"
-#include "common/render.h"
-#include "common/taxi_world.h"
-#include "learner/exact_score.h"
+#include "common/files/checkpoint.h"
+#include "common/game/render.h"
+#include "common/game/taxi_world.h"
+#include "common/net/actor_critic_net.h"
+#include "learner/tabular/exact_score.h"
 #include "tests/testing/json.h"
 #include "tests/testing/program.h"
 
@@ -352,7 +352,7 @@ TEST_F(CliEvalTest, WatchRunsSeveralStochasticEpisodesToTheirEnd) {
 
 // ---- a tabular policy and another rain ----------------------------------------------
 
-// Both programs score with learner/exact_score.h, but in their own process and after their
+// Both programs score with learner/tabular/exact_score.h, but in their own process and after their
 // own reading of the file; 1e-9 (absolute, on scores of size ~10-300) leaves room for a
 // different summation order and nothing else.
 constexpr double kSameScore = 1e-9;

@@ -26,7 +26,7 @@
 #include <variant>
 #include <vector>
 
-#include "common/tabular_model.h"
+#include "common/game/tabular_model.h"
 #include "tests/testing/program.h"
 
 namespace taxirl {

@@ -33,9 +33,9 @@
 #include <vector>
 #include <zmq.hpp>
 
-#include "common/random.h"
-#include "common/transport.h"
-#include "common/wire_codec.h"
+#include "common/base/random.h"
+#include "common/wire/transport.h"
+#include "common/wire/wire_codec.h"
 #include "tests/testing/json.h"
 
 namespace taxirl {

@@ -25,7 +25,7 @@
 #include <vector>
 #include <zmq.hpp>
 
-#include "common/wire_codec.h"
+#include "common/wire/wire_codec.h"
 #include "proto/taxirl.pb.h"
 #include "tests/testing/json.h"
 #include "tests/testing/process.h"
@@ -47,10 +47,10 @@ const std::string kLearner = kBinaryDir + "/learner/taxi-learner";
 const std::string kWorker = kBinaryDir + "/worker/taxi-worker";
 const std::string kTaxi = kBinaryDir + "/deploy/taxi";
 // The envelope's protocol version: the one constant taken from the project (its codec,
-// common/wire_codec.h); every message is built here, field by field.
+// common/wire/wire_codec.h); every message is built here, field by field.
 constexpr uint32_t kProtocol = kProtocolVersion;
 // The attacks start once the real worker's gradients have had this many updates: the
-// outlier rule (learner/push_admission.h) compares a norm with the median of the last
+// outlier rule (learner/service/push_admission.h) compares a norm with the median of the last
 // accepted ones, and needs GradientRule::warmup (16) of them first.
 constexpr int64_t kRealUpdatesFirst = 32;
 
@@ -335,7 +335,7 @@ TEST_F(HostilePeerProcessTest,
 
 // 2,000 valid pushes of an all-ones gradient, applied, take a solved classic model (7.93) to
 // -200. Their norm is a real gradient's, so the norm rule lets them by; the policy head's
-// structure does not (learner/push_admission.h). 1e17 gradients, pushed before the real
+// structure does not (learner/service/push_admission.h). 1e17 gradients, pushed before the real
 // worker's first one (no norm history yet: the outlier rule cannot apply), fail the same
 // way.
 TEST_F(HostilePeerProcessTest, AFloodOfAllOnesGradientsIsRefusedAndTheSolvedModelStaysSolved) {

@@ -1,9 +1,9 @@
-// The one list of every program's TAXIRL_* variables (common/program_variables.h) against
+// The one list of every program's TAXIRL_* variables (common/cli/program_variables.h) against
 // the programs themselves, and what it is for: `taxi status`, the containers' health
 // check, inherits the learner's variables and must not warn about each of them (it
 // printed one "is not an option of taxi status" line per variable), while a variable no
 // program reads is still a warning that names it.
-#include "common/program_variables.h"
+#include "common/cli/program_variables.h"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "common/cli_environment.h"
+#include "common/cli/cli_environment.h"
 #include "tests/testing/program.h"
 
 namespace taxirl {
@@ -70,7 +70,7 @@ TEST(ProgramVariablesTest, TheListHoldsEveryProgramsOptionsAndNothingElse) {
     for (const std::string& name : names) {
       EXPECT_TRUE(IsTaxirlVariable(cli::EnvironmentName(name)))
           << "--" << name << " of " << program[0] << " " << (program.size() > 1 ? program[1] : "")
-          << " is missing from common/program_variables.cc";
+          << " is missing from common/cli/program_variables.cc";
     }
     every.insert(names.begin(), names.end());
   }
@@ -92,7 +92,8 @@ TEST(ProgramVariablesTest, EveryVariableOfTheComposeExampleIsKnown) {
     if (line.rfind("TAXIRL_", 0) != 0) continue;
     ++variables;
     const std::string name = line.substr(0, line.find('='));
-    EXPECT_TRUE(IsTaxirlVariable(name)) << name << " is missing from common/program_variables.cc";
+    EXPECT_TRUE(IsTaxirlVariable(name))
+        << name << " is missing from common/cli/program_variables.cc";
   }
   EXPECT_GT(variables, 10);
 }

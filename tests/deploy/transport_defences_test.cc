@@ -24,9 +24,9 @@
 #include <vector>
 #include <zmq.hpp>
 
-#include "common/curve_keys.h"
-#include "common/transport.h"
-#include "common/wire_codec.h"
+#include "common/wire/curve_keys.h"
+#include "common/wire/transport.h"
+#include "common/wire/wire_codec.h"
 #include "tests/testing/json.h"
 #include "tests/testing/process.h"
 #include "tests/testing/program.h"

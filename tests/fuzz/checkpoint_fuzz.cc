@@ -8,8 +8,8 @@
 #include <span>
 #include <string>
 
-#include "common/checkpoint.h"
-#include "common/crc32c.h"
+#include "common/base/crc32c.h"
+#include "common/files/checkpoint.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace taxirl;

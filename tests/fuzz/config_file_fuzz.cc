@@ -7,7 +7,7 @@
 #include <string>
 #include <string_view>
 
-#include "common/config_file.h"
+#include "common/cli/config_file.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   static const std::set<std::string> kKnown = {"game",  "gamma",         "hidden",    "seed",

@@ -5,8 +5,8 @@
 #include <cstdint>
 #include <string_view>
 
-#include "common/train_options.h"
-#include "common/wire_codec.h"
+#include "common/training/train_options.h"
+#include "common/wire/wire_codec.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace taxirl;

@@ -11,7 +11,7 @@
 #include <optional>
 #include <set>
 
-#include "common/random.h"
+#include "common/base/random.h"
 
 namespace taxirl {
 

@@ -1,4 +1,4 @@
-// FakeNetwork: an in-memory network behind the transport seam (common/transport.h), with
+// FakeNetwork: an in-memory network behind the transport seam (common/wire/transport.h), with
 // fault switches (drop, corrupt, delay), so the learner's and the worker's logic are
 // tested without sockets. Test support only: it is not linked into any program.
 //
@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "common/transport.h"
+#include "common/wire/transport.h"
 
 namespace taxirl {
 

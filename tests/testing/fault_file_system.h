@@ -1,4 +1,4 @@
-// FaultFileSystem: an in-memory FileSystem (common/file_system.h) with fault switches, for
+// FaultFileSystem: an in-memory FileSystem (common/files/file_system.h) with fault switches, for
 // tests of the checkpoint code: a full disk, a failed fsync or rename, a short read, an
 // unwritable folder, without setrlimit tricks or a real disk (LevelDB's ErrorEnv idea).
 //
@@ -16,7 +16,7 @@
 #include <string>
 #include <vector>
 
-#include "common/file_system.h"
+#include "common/files/file_system.h"
 
 namespace taxirl::testutil {
 

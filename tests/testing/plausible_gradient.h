@@ -1,12 +1,12 @@
 // Made-up gradients that a learner takes: PushAdmission::CheckPolicyHead
-// (learner/push_admission.h) refuses any gradient whose policy head's rows do not sum to
+// (learner/service/push_admission.h) refuses any gradient whose policy head's rows do not sum to
 // zero over the actions, as a real one's do. Tests that push patterns of their own (to see
 // order, means, clipping in the weights) pass them through this first.
 #pragma once
 
 #include <Eigen/Core>
 
-#include "common/actor_critic_net.h"
+#include "common/net/actor_critic_net.h"
 
 namespace taxirl::testutil {
 

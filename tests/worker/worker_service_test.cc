@@ -14,12 +14,12 @@
 #include <optional>
 #include <thread>
 
-#include "common/random.h"
-#include "common/wire_codec.h"
-#include "learner/learner_service.h"
-#include "learner/trainer.h"
+#include "common/base/random.h"
+#include "common/wire/wire_codec.h"
+#include "learner/service/learner_service.h"
+#include "learner/training/trainer.h"
 #include "tests/testing/fake_network.h"
-#include "worker/learning_rules.h"
+#include "worker/rules/learning_rules.h"
 
 namespace taxirl {
 namespace {

@@ -1,0 +1,23 @@
+#include "common/base/status.h"
+
+namespace taxirl {
+
+std::string Status::ToString() const {
+  switch (code_) {
+    case Code::kOk:
+      return "OK";
+    case Code::kInvalidArgument:
+      return "invalid argument: " + message_;
+    case Code::kCorruption:
+      return "corruption: " + message_;
+    case Code::kIoError:
+      return "I/O error: " + message_;
+    case Code::kUnavailable:
+      return "unavailable: " + message_;
+    case Code::kFailedPrecondition:
+      return "failed precondition: " + message_;
+  }
+  return message_;
+}
+
+}  // namespace taxirl

@@ -1,0 +1,133 @@
+// TrainOptions: every hyper-parameter of a policy-gradient training run, in one struct.
+//
+// The defaults are a recipe that learns both games in both modes (bench/RESULTS.md,
+// "Defaults of the one learning loop", records the 5-seed sweep behind them): invalid-action
+// masking, rewards divided by 20, the `features` input, one hidden layer of 256 ReLU units, RMSProp
+// at 1.4e-3, t_max 20, entropy 0.01, gradient clip 40. `taxi train` and `taxi-learner` map the
+// command line onto it with AddTrainOptions() (common/cli/train_flags.h); this struct does not know
+// the command-line library.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "common/base/status.h"
+#include "common/game/taxi_world.h"
+#include "common/net/actor_critic_net.h"
+#include "common/net/optimizer.h"
+
+namespace taxirl {
+
+enum class Algorithm {
+  kA3c,  // n-step actor-critic, one environment per worker, asynchronous updates
+  kA2c,  // the same rule, synchronous: several environments, one averaged gradient
+  kVpg,  // REINFORCE over whole episodes
+};
+std::string_view AlgorithmName(Algorithm algorithm);  // "a3c", "a2c", "vpg"
+
+enum class Baseline { kNone, kLearned };
+std::string_view BaselineName(Baseline baseline);  // "none", "learned"
+
+enum class StopWhenSolved { kNo, kYes };
+
+// The most rollouts a worker sums into one push: beyond it a push carries seconds of work.
+inline constexpr int kMaxRolloutsPerPush = 1024;
+// The most pushes a worker keeps awaiting their answer: each adds a version of staleness.
+inline constexpr int kMaxPushesInFlight = 8;
+
+struct TrainOptions {
+  // --- What is trained ---
+  Algorithm algorithm = Algorithm::kA3c;
+  GameConfig game;      // --game, --rainy, reward settings, --time-limit
+  double gamma = 0.99;  // discount of the returns, (0, 1)
+  uint64_t seed = 1;    // every random stream of the run derives from it
+
+  // --- The network ---
+  Encoding encoding = Encoding::kFeatures;  // SPEC 3 input; onehot works but is less stable
+  // Hidden layer widths. One layer of 256 needs fewer steps than the peers' 128x128 on
+  // both games (5 seeds of 5) and costs a quarter of the time: no 128x128 product.
+  std::vector<int> hidden = {256};
+  Activation activation = Activation::kRelu;
+
+  // --- The optimiser (held by the parameter server) ---
+  OptimizerKind optimizer = OptimizerKind::kRmsProp;
+  double learning_rate = kDefaultLearningRate;  // common/net/optimizer.h says why
+  ScheduleKind lr_schedule = ScheduleKind::kConstant;
+  // kLinear: env steps over which the rate falls to 0; 0 means max_steps.
+  int64_t lr_decay_steps = 0;
+  float rmsprop_alpha = 0.99f;    // SPEC 5's alpha
+  float rmsprop_epsilon = 1e-5f;  // SPEC 5's eps, inside the square root
+  float adam_beta1 = 0.9f;
+  float adam_beta2 = 0.999f;
+  float adam_epsilon = 1e-8f;
+  // Global L2 norm the gradient is clipped to before it is applied; 0 turns clipping off.
+  double grad_clip = 40.0;
+
+  // --- The learning rule ---
+  int t_max = 20;        // a3c: steps per rollout (fewer at the end of an episode)
+  int a2c_envs = 16;     // a2c: environments stepped together
+  int a2c_steps = 5;     // a2c: steps per environment per update
+  int vpg_episodes = 4;  // vpg: whole episodes per gradient
+  Baseline vpg_baseline = Baseline::kLearned;  // vpg: learned value baseline or none
+  double entropy_beta = 0.01;                  // weight of the entropy bonus
+  double value_coefficient = 0.5;              // c_v, weight of the value loss (R - V)^2 / 2
+  // Rewards are multiplied by this before they enter the returns (the critic's scale);
+  // scores and reported returns stay in the game's own rewards.
+  double reward_scale = 0.05;
+  Masking masking = Masking::kOn;  // invalid-action masking (SPEC 5)
+
+  // --- When to stop, how to watch ---
+  int64_t max_steps = 20'000'000;  // env steps; 0 means no limit
+  double max_seconds = 0.0;        // wall time; 0 means no limit
+  // Rollouts between exact checks of the greedy policy (an a3c push sums rollouts_per_push
+  // of them, an a2c or vpg push is one): updates_per_check() derives the update count.
+  int eval_interval = 100;
+  StopWhenSolved stop_when_solved = StopWhenSolved::kYes;  // stop at the first solved check
+
+  // --- How pushes are made and travel ---
+  // In one process and over the service alike, a run's workers (or in-process actors) each
+  // compute pushes from the weights they hold and the parameter server applies each push
+  // as one update.
+  int max_staleness = 16;  // a push from more than this many versions ago is rejected
+  // a3c: rollouts summed into one push, all from the same weights (a2c and vpg: see
+  // rollouts_summed_per_push()). More work per update amortises a round trip and lowers
+  // the gradient's variance; 1 is the paper's one update per rollout. bench/RESULTS.md
+  // holds the sweep behind the default.
+  int rollouts_per_push = 16;
+  // Pushes a worker may keep awaiting their answer while it computes the next (a3c, vpg;
+  // an a2c step always waits). 0: one rollout, one round trip, as in the paper; each more
+  // hides a round trip and adds about one version of staleness. Distributed only: in one
+  // process an actor's push is applied before the next is computed.
+  int pushes_in_flight = 2;
+  // The learner sends fresh weights with an Ack only when the worker's copy is more than
+  // this many versions behind; 0: whenever there are newer ones. Distributed only.
+  int max_weights_lag = 0;
+
+  // --- Checkpoints (common/files/checkpoint.h) ---
+  std::string checkpoint;  // file to save the final model to; empty: none
+
+  // Derived values.
+  NetworkShape network_shape() const;
+  OptimizerOptions optimizer_options() const;
+  LearningRateSchedule schedule() const;
+  // Rollouts a worker sums into one push: a3c's rollouts_per_push; one for a2c (its step is
+  // the mean over the workers) and for vpg, whose rollout is already a batch of whole
+  // episodes (vpg_episodes sizes its push: summing batches cost 3x the env steps to solve).
+  int rollouts_summed_per_push() const;
+  // Updates between exact checks: eval_interval rollouts' worth (at least one), so that a
+  // check comes after as many env steps whatever a push sums.
+  int updates_per_check() const;
+
+  // Says which field is wrong: "required X, got Y".
+  Status Validate() const;
+
+  // Every field as `option -> value`, named as the command-line option and written as the
+  // config file writes it ("algo" -> "a3c", "hidden" -> "[256]", "rainy" -> "off"): the
+  // options map of a checkpoint. tests/common/cli/train_flags_test.cc holds it to the flags.
+  std::map<std::string, std::string> OptionValues() const;
+};
+
+}  // namespace taxirl

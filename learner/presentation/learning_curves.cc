@@ -1,0 +1,288 @@
+#include "learner/presentation/learning_curves.h"
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "learner/training/run_folder.h"
+
+namespace taxirl {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+// A log scale cannot show 0: a gap of 0 (or a rounding error below it) is drawn here.
+constexpr double kGapFloor = 1e-4;
+// Points of the common env-steps grid on which a sweep's median and range are drawn.
+constexpr int kBandPoints = 80;
+
+double Number(const nlohmann::json& line, const char* key) {
+  const auto it = line.find(key);
+  return it != line.end() && it->is_number() ? it->get<double>() : kNaN;
+}
+
+nlohmann::json Points(const std::vector<double>& x, const std::vector<double>& y, bool gap) {
+  nlohmann::json points = nlohmann::json::array();
+  for (size_t k = 0; k < x.size(); ++k) {
+    if (!std::isfinite(y[k])) continue;
+    points.push_back({{"x", x[k]}, {"y", gap ? std::max(y[k], kGapFloor) : y[k]}});
+  }
+  return points;
+}
+
+// The value of a step function (the last check at or before `steps`).
+double At(const RunCurve& run, double steps) {
+  double value = kNaN;
+  for (size_t k = 0; k < run.env_steps.size() && run.env_steps[k] <= steps; ++k) value = run.gap[k];
+  return value;
+}
+
+// Median, min and max of the runs' gaps on a common grid of env steps (up to where the
+// shortest run ends, so that every run counts at every point).
+nlohmann::json GapBand(const std::vector<RunCurve>& runs) {
+  double end = std::numeric_limits<double>::infinity();
+  double start = 0.0;
+  for (const RunCurve& run : runs) {
+    end = std::min(end, run.env_steps.back());
+    start = std::max(start, run.env_steps.front());
+  }
+  nlohmann::json band = {{"median", nlohmann::json::array()},
+                         {"min", nlohmann::json::array()},
+                         {"max", nlohmann::json::array()}};
+  for (int k = 0; k < kBandPoints && end > start; ++k) {
+    const double steps = start + (end - start) * k / (kBandPoints - 1);
+    std::vector<double> values;
+    for (const RunCurve& run : runs) values.push_back(std::max(At(run, steps), kGapFloor));
+    std::sort(values.begin(), values.end());
+    const size_t n = values.size();
+    const double median = n % 2 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
+    band["median"].push_back({{"x", steps}, {"y", median}});
+    band["min"].push_back({{"x", steps}, {"y", values.front()}});
+    band["max"].push_back({{"x", steps}, {"y", values.back()}});
+  }
+  return band;
+}
+
+// The page's script: draws CHARTS (x, y, log) from RUNS and BAND.
+constexpr char kScript[] = R"JS(
+const colors = ['#1f77b4','#d62728','#2ca02c','#ff7f0e','#9467bd','#8c564b','#e377c2',
+                '#7f7f7f','#bcbd22','#17becf'];
+function draw(id, title, xLabel, yLabel, datasets, logY) {
+  const canvas = document.createElement('canvas');
+  canvas.id = id;
+  const box = document.createElement('div');
+  box.className = 'chart';
+  box.appendChild(canvas);
+  document.getElementById('charts').appendChild(box);
+  new Chart(canvas, {type: 'line', data: {datasets: datasets},
+    options: {animation: false, parsing: true, normalized: true,
+      plugins: {title: {display: true, text: title}},
+      elements: {point: {radius: 0}},
+      scales: {x: {type: 'linear', title: {display: true, text: xLabel}},
+               y: {type: logY ? 'logarithmic' : 'linear', title: {display: true, text: yLabel}}}}});
+}
+function series(key, x, suffix) {
+  return RUNS.map((run, i) => ({label: run.name + (suffix || ''), data: run[key][x],
+    borderColor: colors[i % colors.length], borderWidth: 1.5, fill: false}));
+}
+draw('gap-steps', 'Exact greedy gap (log scale) against env steps', 'env steps', 'gap',
+     series('gap', 'env_steps'), true);
+draw('gap-seconds', 'Exact greedy gap (log scale) against seconds', 'seconds', 'gap',
+     series('gap', 'seconds'), true);
+if (BAND) {
+  draw('gap-band', 'Gap over ' + RUNS.length + ' runs: median and range', 'env steps', 'gap', [
+    {label: 'max', data: BAND.max, borderColor: '#9ecae1', fill: false, borderWidth: 1},
+    {label: 'min', data: BAND.min, borderColor: '#9ecae1', backgroundColor: 'rgba(158,202,225,0.4)',
+     fill: '-1', borderWidth: 1},
+    {label: 'median', data: BAND.median, borderColor: '#08519c', fill: false, borderWidth: 2}], true);
+}
+draw('score', 'Exact score: greedy (solid) and stochastic (dashed)', 'env steps', 'score',
+     series('score', 'env_steps', ' greedy').concat(series('stochastic_score', 'env_steps',
+     ' stochastic').map(d => Object.assign(d, {borderDash: [5, 4]}))), false);
+draw('rate', 'Env steps per second', 'env steps', 'steps/s',
+     series('steps_per_second', 'env_steps'), false);
+draw('losses', 'Policy loss (solid), value loss (dashed)', 'env steps', 'loss',
+     series('policy_loss', 'env_steps', ' policy').concat(series('value_loss', 'env_steps',
+     ' value').map(d => Object.assign(d, {borderDash: [5, 4]}))), false);
+draw('entropy', 'Policy entropy', 'env steps', 'entropy', series('entropy', 'env_steps'), false);
+document.body.setAttribute('data-drawn', 'yes');
+)JS";
+
+std::string HtmlEscape(const std::string& text) {
+  std::string out;
+  for (char c : text) {
+    if (c == '<')
+      out += "&lt;";
+    else if (c == '>')
+      out += "&gt;";
+    else if (c == '&')
+      out += "&amp;";
+    else
+      out += c;
+  }
+  return out;
+}
+
+Result<std::string> ReadFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return Status::IoError("cannot read " + path);
+  std::stringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+// Runs `argv` (no shell) and waits; true when it exited 0.
+bool RunTool(const std::vector<std::string>& argv) {
+  const pid_t pid = fork();
+  if (pid < 0) return false;
+  if (pid == 0) {
+    std::vector<char*> args;
+    for (const std::string& arg : argv) args.push_back(const_cast<char*>(arg.c_str()));
+    args.push_back(nullptr);
+    // The tools' chatter is not the user's business; failure shows in the exit status.
+    std::freopen("/dev/null", "w", stdout);
+    std::freopen("/dev/null", "w", stderr);
+    execvp(args[0], args.data());
+    _exit(127);
+  }
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  return WIFEXITED(status) && WEXITSTATUS(status) == 0;
+}
+
+Status WriteSvg(const std::vector<RunCurve>& runs, const std::string& out,
+                const std::string& title) {
+  const std::string data = out + ".dat";
+  std::ofstream table(data);
+  std::string plot;
+  for (size_t r = 0; r < runs.size(); ++r) {
+    table << "# " << runs[r].name << "\n";
+    for (size_t k = 0; k < runs[r].env_steps.size(); ++k) {
+      if (std::isfinite(runs[r].gap[k])) {
+        table << runs[r].env_steps[k] << " " << std::max(runs[r].gap[k], kGapFloor) << "\n";
+      }
+    }
+    table << "\n\n";
+    plot += std::string(r ? ", " : "") + "'" + data + "' index " + std::to_string(r) +
+            " with lines title '" + runs[r].name + "'";
+  }
+  table.close();
+  const std::string script = out + ".gp";
+  std::ofstream gp(script);
+  gp << "set terminal svg size 900,500 dynamic\nset output '" << out << "'\n"
+     << "set title '" << title << ": exact greedy gap'\nset xlabel 'env steps'\n"
+     << "set ylabel 'gap'\nset logscale y\nset key outside right\nplot " << plot << "\n";
+  gp.close();
+  const bool ok = RunTool({"gnuplot", script});
+  std::filesystem::remove(script);
+  std::filesystem::remove(data);
+  if (!ok)
+    return Status::IoError("gnuplot failed to write " + out + " (apt-get install gnuplot-nox)");
+  return Status::Ok();
+}
+
+}  // namespace
+
+Result<RunCurve> ReadRunCurve(const std::string& run) {
+  const std::string path = std::filesystem::is_directory(run) ? RunPaths{run}.metrics() : run;
+  std::ifstream in(path);
+  if (!in)
+    return Status::IoError("cannot read " + path + " (required a run folder or its metrics.jsonl)");
+  RunCurve curve;
+  curve.name = std::filesystem::path(run).lexically_normal().filename().string();
+  if (curve.name.empty()) curve.name = std::filesystem::path(run).parent_path().filename().string();
+  std::string text;
+  for (int number = 1; std::getline(in, text); ++number) {
+    const nlohmann::json line = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
+    if (line.is_discarded() || !line.is_object()) {
+      return Status::Corruption(path + ":" + std::to_string(number) + ": required a JSON object");
+    }
+    if (line.value("event", "") != "check") continue;
+    curve.env_steps.push_back(Number(line, "env_steps"));
+    curve.seconds.push_back(Number(line, "seconds"));
+    curve.gap.push_back(Number(line, "gap"));
+    curve.score.push_back(Number(line, "score"));
+    curve.stochastic_score.push_back(Number(line, "stochastic_score"));
+    curve.steps_per_second.push_back(Number(line, "steps_per_second"));
+    curve.policy_loss.push_back(Number(line, "policy_loss"));
+    curve.value_loss.push_back(Number(line, "value_loss"));
+    curve.entropy.push_back(Number(line, "entropy"));
+  }
+  if (curve.env_steps.empty())
+    return Status::InvalidArgument(path + ": required exact checks, got none");
+  return curve;
+}
+
+std::string CurvesHtml(const std::vector<RunCurve>& runs, const std::string& chart_js,
+                       const std::string& title) {
+  nlohmann::json data = nlohmann::json::array();
+  for (const RunCurve& run : runs) {
+    nlohmann::json entry = {{"name", run.name}};
+    auto both = [&](const char* key, const std::vector<double>& y, bool gap) {
+      entry[key] = {{"env_steps", Points(run.env_steps, y, gap)},
+                    {"seconds", Points(run.seconds, y, gap)}};
+    };
+    both("gap", run.gap, true);
+    both("score", run.score, false);
+    both("stochastic_score", run.stochastic_score, false);
+    both("steps_per_second", run.steps_per_second, false);
+    both("policy_loss", run.policy_loss, false);
+    both("value_loss", run.value_loss, false);
+    both("entropy", run.entropy, false);
+    data.push_back(std::move(entry));
+  }
+  const nlohmann::json band = runs.size() >= 3 ? GapBand(runs) : nlohmann::json(nullptr);
+  // "</" cannot close the script early: nlohmann leaves '/' alone, so escape it here.
+  auto script_safe = [](std::string json) {
+    for (size_t at = json.find("</"); at != std::string::npos; at = json.find("</", at + 3)) {
+      json.replace(at, 2, "<\\/");
+    }
+    return json;
+  };
+  return "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>" + HtmlEscape(title) +
+         "</title>\n<style>body{font-family:sans-serif;margin:1em}.chart{width:900px;"
+         "height:420px;margin-bottom:2em}</style>\n<script>" +
+         chart_js + "</script>\n</head><body>\n<h1>" + HtmlEscape(title) +
+         "</h1>\n<div id=\"charts\"></div>\n<script>\nconst RUNS = " + script_safe(data.dump()) +
+         ";\nconst BAND = " + script_safe(band.dump()) + ";\n" + kScript +
+         "</script>\n</body></html>\n";
+}
+
+Status WriteCurves(const std::vector<RunCurve>& runs, const std::string& out,
+                   const std::string& title) {
+  const std::string extension = std::filesystem::path(out).extension().string();
+  if (extension == ".svg") return WriteSvg(runs, out, title);
+  if (extension != ".html" && extension != ".png") {
+    return Status::InvalidArgument("out: required F.html, F.svg or F.png, got " + out);
+  }
+  auto chart_js = ReadFile(kChartJsPath);
+  if (!chart_js.ok()) {
+    return Status::IoError("cannot read Chart.js at " + std::string(kChartJsPath) +
+                           " (apt-get install libjs-chart.js)");
+  }
+  const std::string html = CurvesHtml(runs, *chart_js, title);
+  if (extension == ".html") return WriteTextFile(out, html);
+  const std::string page = out + ".html";
+  if (Status status = WriteTextFile(page, html); !status.ok()) return status;
+  const bool ok =
+      RunTool({"chromium", "--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars",
+               "--window-size=960,3200", "--screenshot=" + std::filesystem::absolute(out).string(),
+               "file://" + std::filesystem::absolute(page).string()});
+  std::filesystem::remove(page);
+  if (!ok)
+    return Status::IoError("headless chromium failed to write " + out +
+                           " (apt-get install chromium)");
+  return Status::Ok();
+}
+
+}  // namespace taxirl

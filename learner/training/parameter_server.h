@@ -1,0 +1,113 @@
+// ParameterServer: the global model of A3C (SPEC 5-6) and the core the learner service wraps.
+//
+// It holds the global flat weights, the optimiser and its state (SPEC 5's shared RMSProp:
+// the statistics live here, with the weights), the weight version (incremented by every
+// applied update), the learning-rate schedule and the run's counters. Apply() takes a
+// gradient computed from some version and applies it at once, or rejects it when it is
+// stale (more than max_staleness versions old), of the wrong size or not finite.
+// Evaluate() scores the greedy (masked) policy of the current weights exactly.
+// Thread-safe: every method may be called from any thread; Apply() and the weight copies
+// are serialised by one mutex, Evaluate() runs on a copy of the weights outside it.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "common/base/status.h"
+#include "common/net/actor_critic_net.h"
+#include "common/net/optimizer.h"
+#include "common/training/train_options.h"
+#include "learner/tabular/exact_score.h"
+
+namespace taxirl {
+
+struct ParameterServerOptions {
+  NetworkShape shape;
+  GameConfig game;                 // must agree with shape.game
+  double gamma = 0.99;             // for the exact scorer's Q* (optimal-action share)
+  Masking masking = Masking::kOn;  // of the greedy policy that is scored
+  uint64_t seed = 1;               // initial weights: ActorCriticNet::Initialize(seed)
+  OptimizerOptions optimizer;
+  LearningRateSchedule schedule;
+  double grad_clip = 40.0;  // global-norm clip before the step; 0: off
+  int max_staleness = 16;   // >= 0
+
+  static ParameterServerOptions From(const TrainOptions& options);
+  Status Validate() const;
+};
+
+enum class ApplyVerdict { kAccepted, kStale, kWrongSize, kNonFinite };
+
+struct ApplyResult {
+  ApplyVerdict verdict = ApplyVerdict::kAccepted;
+  std::string reason;          // empty when accepted: "gradient from version 3 is 20 ..."
+  int64_t version = 0;         // the version after this call
+  double gradient_norm = 0.0;  // before clipping (accepted gradients only)
+  bool accepted() const { return verdict == ApplyVerdict::kAccepted; }
+};
+
+struct TrainingCounters {
+  int64_t env_steps = 0;            // of the accepted gradients (a refused push's are not
+                                    // trusted: they could claim anything)
+  int64_t episodes = 0;             // episodes finished, ditto
+  double episode_return_sum = 0.0;  // their returns, in game rewards
+  int64_t updates = 0;              // accepted gradients (== version - initial version)
+  int64_t rejected_stale = 0;
+  int64_t rejected_invalid = 0;  // wrong size or not finite
+};
+
+// Everything a checkpoint needs to restart the server where it was.
+struct ParameterServerState {
+  Eigen::VectorXf weights;
+  std::vector<Eigen::VectorXf> optimizer_state;
+  int64_t optimizer_steps = 0;
+  int64_t version = 0;
+  TrainingCounters counters;
+};
+
+class ParameterServer {
+ public:
+  // `options` must be valid. Builds the exact scorer (value iteration over the model).
+  explicit ParameterServer(const ParameterServerOptions& options);
+
+  const ParameterServerOptions& options() const { return options_; }
+  int64_t num_parameters() const { return options_.shape.num_parameters(); }
+
+  // Applies `update.gradient` (clipped, at the schedule's rate for the env steps counted so
+  // far) if computed_from_version is at most max_staleness behind, and then adds its
+  // counters; a refused update changes nothing but the rejection counts.
+  ApplyResult Apply(const RolloutGradient& update, int64_t computed_from_version);
+
+  int64_t version() const;
+  // Copies the weights into *weights (resized) and returns their version.
+  int64_t CopyWeights(Eigen::VectorXf* weights) const;
+  TrainingCounters counters() const;
+  double learning_rate() const;  // the rate the next update will use
+
+  // The exact score of the current greedy policy (masked as options().masking says).
+  PolicyScore Evaluate() const;
+  const ExactScorer& scorer() const { return *scorer_; }
+
+  ParameterServerState SaveState() const;
+  // Checks the sizes against this server's shape and optimiser before restoring.
+  Status RestoreState(ParameterServerState state);
+
+ private:
+  ParameterServerOptions options_;
+  std::unique_ptr<const ExactScorer> scorer_;
+  mutable std::mutex mutex_;  // guards everything below
+  Eigen::VectorXf weights_;
+  Optimizer optimizer_;
+  int64_t version_ = 0;
+  TrainingCounters counters_;
+  Eigen::VectorXf clipped_;  // scratch: the gradient after clipping
+  // Evaluate() uses its own network, guarded by its own mutex.
+  mutable std::mutex eval_mutex_;
+  mutable std::unique_ptr<ActorCriticNet> eval_net_;
+};
+
+}  // namespace taxirl

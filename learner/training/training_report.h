@@ -1,0 +1,43 @@
+// The formats of a training run, in one place: the progress line on stderr, the lines of
+// metrics.jsonl and the final report (human-readable, or one JSON object with the keys of
+// SPEC 7). `taxi train --in-process`, `taxi train --workers N` and `taxi-learner` all
+// print through here, so they print the same thing. Stateless functions; thread-safe.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <ostream>
+#include <string>
+#include <string_view>
+
+#include "common/training/train_options.h"
+#include "learner/training/training_stats.h"
+
+namespace taxirl {
+
+enum class ReportFormat { kText, kJson };
+
+// Who ran the training and how, for the report's heading.
+struct RunDescription {
+  std::string program = "taxi train";  // "taxi train", "taxi-learner"
+  std::string mode = "in process";     // "in process" or "distributed"
+  int launched_workers = 0;            // workers the run was launched with; 0: unknown
+};
+
+// The SPEC 7 report: keys algorithm, game, gamma, seed, env_steps, updates, seconds,
+// score, optimal_score, gap, optimal_action_share, solved, workers, steps_per_second,
+// rejected_stale, checkpoint, and the extras rejected_invalid, malformed_frames, version,
+// stop_reason, episodes, evaluations, stochastic_score, run_dir, mode.
+nlohmann::ordered_json ReportJson(const TrainOptions& options, const RunDescription& run,
+                                  const TrainingStats& stats);
+void WriteReport(const TrainOptions& options, const RunDescription& run, const TrainingStats& stats,
+                 ReportFormat format, std::ostream& out);
+
+// One line of metrics.jsonl per exact check ("event": "check"): the counters, the scores,
+// the losses, the rates; null for what is not known yet.
+nlohmann::ordered_json MetricsCheckLine(const TrainingStats& stats);
+
+// "version 1200 | 24000 steps | 8000 steps/s | 2 workers | return -3.1 | score 7.50 |
+// gap 0.431 | runs/a3c-three-seed1-...": "return -" until an episode has ended.
+std::string ProgressLine(const TrainingStats& stats);
+
+}  // namespace taxirl
