@@ -9,10 +9,15 @@ namespace {
 void AddAlgorithmOptions(CLI::App* app, TrainOptions* o) {
   const cli::HelpGroup group(app, cli::kLearningRuleGroup);
   cli::AddChoiceOption(
-      app, "--algo", {{"a3c", Algorithm::kA3c}, {"a2c", Algorithm::kA2c}, {"vpg", Algorithm::kVpg}},
+      app, "--algo",
+      {{"a3c", Algorithm::kA3c},
+       {"a2c", Algorithm::kA2c},
+       {"vpg", Algorithm::kVpg},
+       {"impala", Algorithm::kImpala}},
       &o->algorithm,
       "a3c: n-step actor-critic, asynchronous; a2c: the same, synchronous over "
-      "--a2c-envs environments; vpg: REINFORCE over whole episodes");
+      "--a2c-envs environments; vpg: REINFORCE over whole episodes; impala: actors push "
+      "experience, the learner learns with V-trace (in process)");
   app->add_option("--gamma", o->gamma, "Discount of the returns, in (0, 1)")->capture_default_str();
 }
 
@@ -71,6 +76,14 @@ void AddRolloutAndLossOptions(CLI::App* app, TrainOptions* o) {
   cli::AddChoiceOption(app, "--vpg-baseline",
                        {{"learned", Baseline::kLearned}, {"none", Baseline::kNone}},
                        &o->vpg_baseline, "vpg: subtract a learned value baseline, or none");
+  app->add_option("--actor-envs", o->actor_envs,
+                  "impala: environments an actor steps together; a push holds a segment of each")
+      ->capture_default_str();
+  app->add_option("--unroll", o->unroll, "impala: steps per segment")->capture_default_str();
+  app->add_option("--rho-bar", o->rho_bar, "impala: V-trace's clip of the TD error's weight")
+      ->capture_default_str();
+  app->add_option("--c-bar", o->c_bar, "impala: V-trace's clip of the trace's weight")
+      ->capture_default_str();
   app->add_option("--entropy-beta", o->entropy_beta, "Weight of the entropy bonus")
       ->capture_default_str();
   app->add_option("--value-coefficient", o->value_coefficient,

@@ -65,7 +65,8 @@ std::string Printable(std::span<const char> bytes) {
 
 // --- Names of the enumerations --------------------------------------------------------------
 
-constexpr Algorithm kAlgorithms[] = {Algorithm::kA3c, Algorithm::kA2c, Algorithm::kVpg};
+constexpr Algorithm kAlgorithms[] = {Algorithm::kA3c, Algorithm::kA2c, Algorithm::kVpg,
+                                     Algorithm::kImpala};
 constexpr OptimizerKind kOptimizerKinds[] = {OptimizerKind::kRmsProp, OptimizerKind::kAdam,
                                              OptimizerKind::kSgd};
 
@@ -337,7 +338,7 @@ Result<Checkpoint> FromProto(const pb::Checkpoint& message) {
   const std::optional<Algorithm> algorithm =
       ByName(kAlgorithms, AlgorithmName, message.algorithm());
   if (!algorithm) {
-    return Status::InvalidArgument("algorithm: required a3c, a2c or vpg, got '" +
+    return Status::InvalidArgument("algorithm: required a3c, a2c, vpg or impala, got '" +
                                    message.algorithm() + "'");
   }
   checkpoint.algorithm = *algorithm;

@@ -255,6 +255,18 @@ ActionMask PolicyMask(int state, Masking masking) {
   return masking == Masking::kOn ? ComputeActionMask(DecodeState(state)) : ActionMask::All();
 }
 
+float MaskedLogProbability(const float* logits, ActionMask mask, int action) {
+  float max_logit = -std::numeric_limits<float>::infinity();
+  for (int a = 0; a < kNumActions; ++a) {
+    if (mask.allows(a)) max_logit = std::max(max_logit, logits[a]);
+  }
+  float sum = 0.0f;
+  for (int a = 0; a < kNumActions; ++a) {
+    if (mask.allows(a)) sum += std::exp(logits[a] - max_logit);
+  }
+  return logits[action] - max_logit - std::log(sum);
+}
+
 float PolicyLossGradient(const float* logits, ActionMask mask, int action, float advantage,
                          float entropy_beta, float* logit_gradient, float* log_probability) {
   float max_logit = -std::numeric_limits<float>::infinity();

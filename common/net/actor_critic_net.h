@@ -125,6 +125,9 @@ class ActorCriticNet {
 // The softmax of `logits` over the actions `mask` allows (all of them with Masking::kOff);
 // disallowed actions get probability 0. A mask that allows nothing is a programmer error.
 void MaskedSoftmax(const float* logits, ActionMask mask, float* probabilities);
+// log pi(action) of the masked softmax of `logits`, by log-sum-exp: finite for every
+// allowed action, however unlikely.
+float MaskedLogProbability(const float* logits, ActionMask mask, int action);
 // The allowed action with the largest logit, the lowest index on ties.
 int GreedyAction(const float* logits, ActionMask mask);
 // The mask the policy uses in `state`: the game's ActionMask, or all actions when off.

@@ -13,27 +13,20 @@
 #include <Eigen/Core>
 #include <vector>
 
-#include "common/base/random.h"
 #include "common/base/status.h"
 #include "common/net/actor_critic_net.h"
+#include "common/training/actor_state.h"
 
 namespace taxirl {
 
-class LearningRule {
+class LearningRule : public ActorState {
  public:
-  virtual ~LearningRule() = default;
-
   // The rule's own weight vector: copy (or decode) the weights to act with straight into
   // it, and ComputePush() copies nothing.
   virtual Eigen::VectorXf* weights_buffer() = 0;
   // One push from *weights_buffer(): the summed gradient of its rollouts, their env steps,
   // episodes and returns, and their mean losses (overwrites *out).
   virtual void ComputePush(RolloutGradient* out) = 0;
-
-  // Everything random or mid-episode about the rule, for a checkpoint: restoring it makes
-  // the next pushes those an uninterrupted run would compute.
-  virtual std::vector<NamedRngState> SaveState() = 0;
-  virtual Status RestoreState(const std::vector<NamedRngState>& state) = 0;
 };
 
 }  // namespace taxirl

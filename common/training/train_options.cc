@@ -24,9 +24,13 @@ std::string_view AlgorithmName(Algorithm algorithm) {
       return "a2c";
     case Algorithm::kVpg:
       return "vpg";
+    case Algorithm::kImpala:
+      return "impala";
   }
   return "?";
 }
+
+bool LearnsFromExperience(Algorithm algorithm) { return algorithm == Algorithm::kImpala; }
 
 std::string_view BaselineName(Baseline baseline) {
   return baseline == Baseline::kLearned ? "learned" : "none";
@@ -81,6 +85,17 @@ Status TrainOptions::Validate() const {
   if (a2c_envs < 1) return Required("a2c-envs", ">= 1", std::to_string(a2c_envs));
   if (a2c_steps < 1) return Required("a2c-steps", ">= 1", std::to_string(a2c_steps));
   if (vpg_episodes < 1) return Required("vpg-episodes", ">= 1", std::to_string(vpg_episodes));
+  if (actor_envs < 1 || actor_envs > kMaxActorEnvs) {
+    return Required("actor-envs", "in [1, " + std::to_string(kMaxActorEnvs) + "]",
+                    std::to_string(actor_envs));
+  }
+  if (unroll < 1 || unroll > kMaxUnroll) {
+    return Required("unroll", "in [1, " + std::to_string(kMaxUnroll) + "]", std::to_string(unroll));
+  }
+  if (!(rho_bar > 0.0) || !(c_bar > 0.0)) {
+    return Required(rho_bar > 0.0 ? "c-bar" : "rho-bar", "> 0",
+                    ShortNumber(rho_bar > 0.0 ? c_bar : rho_bar));
+  }
   if (!(entropy_beta >= 0.0) || !std::isfinite(entropy_beta)) {
     return Required("entropy-beta", ">= 0", ShortNumber(entropy_beta));
   }
@@ -151,6 +166,10 @@ std::map<std::string, std::string> TrainOptions::OptionValues() const {
       {"a2c-steps", std::to_string(a2c_steps)},
       {"vpg-episodes", std::to_string(vpg_episodes)},
       {"vpg-baseline", std::string(BaselineName(vpg_baseline))},
+      {"actor-envs", std::to_string(actor_envs)},
+      {"unroll", std::to_string(unroll)},
+      {"rho-bar", ShortNumber(rho_bar)},
+      {"c-bar", ShortNumber(c_bar)},
       {"entropy-beta", ShortNumber(entropy_beta)},
       {"value-coefficient", ShortNumber(value_coefficient)},
       {"reward-scale", ShortNumber(reward_scale)},

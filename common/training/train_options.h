@@ -25,8 +25,14 @@ enum class Algorithm {
   kA3c,  // n-step actor-critic, one environment per worker, asynchronous updates
   kA2c,  // the same rule, synchronous: several environments, one averaged gradient
   kVpg,  // REINFORCE over whole episodes
+  // IMPALA (Espeholt et al. 2018): workers only act; the learner computes the update from
+  // their experience with V-trace's off-policy correction.
+  kImpala,
 };
-std::string_view AlgorithmName(Algorithm algorithm);  // "a3c", "a2c", "vpg"
+std::string_view AlgorithmName(Algorithm algorithm);  // "a3c", "a2c", "vpg", "impala"
+// Whether a push of `algorithm` carries experience (common/training/experience.h) rather
+// than a gradient.
+bool LearnsFromExperience(Algorithm algorithm);
 
 enum class Baseline { kNone, kLearned };
 std::string_view BaselineName(Baseline baseline);  // "none", "learned"
@@ -37,6 +43,9 @@ enum class StopWhenSolved { kNo, kYes };
 inline constexpr int kMaxRolloutsPerPush = 1024;
 // The most pushes a worker keeps awaiting their answer: each adds a version of staleness.
 inline constexpr int kMaxPushesInFlight = 8;
+// The largest experience push: 1024 environments of 1000 steps (a batch of a million steps).
+inline constexpr int kMaxActorEnvs = 1024;
+inline constexpr int kMaxUnroll = 1000;
 
 struct TrainOptions {
   // --- What is trained ---
@@ -72,8 +81,14 @@ struct TrainOptions {
   int a2c_steps = 5;     // a2c: steps per environment per update
   int vpg_episodes = 4;  // vpg: whole episodes per gradient
   Baseline vpg_baseline = Baseline::kLearned;  // vpg: learned value baseline or none
-  double entropy_beta = 0.01;                  // weight of the entropy bonus
-  double value_coefficient = 0.5;              // c_v, weight of the value loss (R - V)^2 / 2
+  // impala: environments a worker (or in-process actor) steps together; a push holds one
+  // segment of each, and the learner makes one update of the whole push.
+  int actor_envs = 16;
+  int unroll = 20;                 // impala: steps per segment (the paper's unroll length)
+  double rho_bar = 1.0;            // impala: V-trace's clip of the TD error's importance weight
+  double c_bar = 1.0;              // impala: V-trace's clip of the trace's importance weight
+  double entropy_beta = 0.01;      // weight of the entropy bonus
+  double value_coefficient = 0.5;  // c_v, weight of the value loss (R - V)^2 / 2
   // Rewards are multiplied by this before they enter the returns (the critic's scale);
   // scores and reported returns stay in the game's own rewards.
   double reward_scale = 0.05;

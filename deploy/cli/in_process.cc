@@ -6,6 +6,7 @@
 #include "common/base/random.h"
 #include "common/cli/cli.h"
 #include "learner/training/run_folder.h"
+#include "worker/rules/experience_actor.h"
 #include "worker/rules/learning_rules.h"
 
 namespace taxirl::in_process {
@@ -59,13 +60,23 @@ std::string RunConfig(const CLI::App& app) {
 
 Result<TrainingStats> Train(Trainer* trainer, int workers, const std::atomic<bool>* interrupted) {
   const TrainOptions& options = trainer->options();
+  if (LearnsFromExperience(options.algorithm)) {
+    std::vector<std::unique_ptr<ExperienceActor>> sources;
+    std::vector<ExperienceSource*> actors;
+    for (int k = 0; k < workers; ++k) {
+      sources.push_back(
+          std::make_unique<ExperienceActor>(options, Rng::DeriveSeed(options.seed, k)));
+      actors.push_back(sources.back().get());
+    }
+    return trainer->RunInProcess(std::span<ExperienceSource* const>(actors), interrupted);
+  }
   std::vector<std::unique_ptr<LearningRule>> rules;
   std::vector<LearningRule*> actors;
   for (int k = 0; k < workers; ++k) {
     rules.push_back(MakeLearningRule(options, Rng::DeriveSeed(options.seed, k)));
     actors.push_back(rules.back().get());
   }
-  return trainer->RunInProcess(actors, interrupted);
+  return trainer->RunInProcess(std::span<LearningRule* const>(actors), interrupted);
 }
 
 }  // namespace taxirl::in_process

@@ -14,10 +14,9 @@
 
 #include <span>
 
-namespace taxirl {
+#include "common/training/experience.h"
 
-// How one step of a segment ended (the same as a rollout's, worker/rules/actor_critic.h).
-enum class SegmentStepEnd { kContinues, kTerminal, kTruncated };
+namespace taxirl {
 
 struct SegmentSteps {
   std::span<const float> rewards;      // r_t, already scaled (TrainOptions::reward_scale)

@@ -104,6 +104,11 @@ Result<std::unique_ptr<LearnerService>> LearnerService::Create(
     ConfigFile config_file) {
   if (Status status = options.Validate(); !status.ok()) return status;
   if (Status status = learner.Validate(); !status.ok()) return status;
+  if (LearnsFromExperience(options.algorithm)) {
+    return Status::InvalidArgument("algo: " + std::string(AlgorithmName(options.algorithm)) +
+                                   " pushes experience, which the service does not carry yet; "
+                                   "required a3c, a2c or vpg (or taxi train --in-process)");
+  }
   TrainerOptions trainer_options{
       .run_dir = learner.run_dir,
       .resume = learner.resume ? ResumeMode::kContinue : ResumeMode::kFresh,

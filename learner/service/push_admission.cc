@@ -28,6 +28,9 @@ PushLimits PushLimits::For(const TrainOptions& options, int max_rollouts_per_pus
     case Algorithm::kVpg:
       steps_per_rollout = int64_t{options.vpg_episodes} * options.game.time_limit;
       break;
+    case Algorithm::kImpala:
+      steps_per_rollout = int64_t{options.actor_envs} * options.unroll;
+      break;
   }
   const RewardSettings& rewards = options.game.rewards;
   const double lowest = std::min({rewards.step, rewards.delivery, rewards.illegal});

@@ -68,7 +68,9 @@ Trainer::Trainer(const TrainOptions& options, const TrainerOptions& trainer)
     : options_(options),
       trainer_(trainer),
       server_(std::make_unique<ParameterServer>(ParameterServerOptions::From(options))),
-      eval_net_(std::make_unique<ActorCriticNet>(options.network_shape(), 1)) {}
+      eval_net_(std::make_unique<ActorCriticNet>(options.network_shape(), 1)) {
+  if (LearnsFromExperience(options.algorithm)) impala_ = std::make_unique<ImpalaLearner>(options);
+}
 
 Trainer::~Trainer() { StopCheckThread(); }
 
@@ -556,15 +558,57 @@ Status Trainer::RestoreActors() {
 
 Result<TrainingStats> Trainer::RunInProcess(std::span<LearningRule* const> actors,
                                             const std::atomic<bool>* interrupted) {
-  if (actors.empty()) return Status::InvalidArgument("workers: required at least one, got 0");
   actors_.assign(actors.begin(), actors.end());
-  const int count = static_cast<int>(actors.size());
-  SetPeers({.workers_alive = count, .workers_seen = count});
-  Start();
   const bool synchronous = options_.algorithm == Algorithm::kA2c;
   A2cStep step(std::chrono::milliseconds(0));
   RolloutGradient push, mean;
   std::vector<std::string> contributors;
+  return RunTurns(
+      [&](size_t k) -> std::optional<ApplyResult> {
+        const int64_t version = server_->CopyWeights(actors[k]->weights_buffer());
+        actors[k]->ComputePush(&push);
+        if (!synchronous) return Apply(push, version, InProcessActorId(k));
+        step.Add(InProcessActorId(k), push, version, Clock::now());
+        if (k + 1 < actors.size()) return std::nullopt;
+        const int64_t oldest = step.Take(&mean, &contributors);
+        return Apply(mean, oldest, "");
+      },
+      interrupted);
+}
+
+Result<TrainingStats> Trainer::RunInProcess(std::span<ExperienceSource* const> actors,
+                                            const std::atomic<bool>* interrupted) {
+  actors_.assign(actors.begin(), actors.end());
+  ExperienceBatch batch;
+  return RunTurns(
+      [&](size_t k) -> std::optional<ApplyResult> {
+        const int64_t version = server_->CopyWeights(actors[k]->weights_buffer());
+        actors[k]->Collect(&batch);
+        return ApplyExperience(batch, version, InProcessActorId(k));
+      },
+      interrupted);
+}
+
+ApplyResult Trainer::ApplyExperience(const ExperienceBatch& batch, int64_t version,
+                                     const std::string& worker) {
+  if (impala_ == nullptr) {
+    std::fprintf(stderr, "Trainer::ApplyExperience: %s does not learn from experience\n",
+                 std::string(AlgorithmName(options_.algorithm)).c_str());
+    std::abort();
+  }
+  server_->CopyWeights(&learner_weights_);
+  impala_->ComputeGradient(std::span<const float>(learner_weights_.data(), learner_weights_.size()),
+                           batch, &experience_update_);
+  return Apply(experience_update_, version, worker);
+}
+
+Result<TrainingStats> Trainer::RunTurns(
+    const std::function<std::optional<ApplyResult>(size_t)>& turn,
+    const std::atomic<bool>* interrupted) {
+  if (actors_.empty()) return Status::InvalidArgument("workers: required at least one, got 0");
+  const int count = static_cast<int>(actors_.size());
+  SetPeers({.workers_alive = count, .workers_seen = count});
+  Start();
   next_actor_ = 0;
   if (Status status = RestoreActors(); !status.ok()) {
     actors_.clear();
@@ -572,22 +616,13 @@ Result<TrainingStats> Trainer::RunInProcess(std::span<LearningRule* const> actor
   }
   while (!(interrupted != nullptr && interrupted->load())) {
     const size_t k = next_actor_;
-    next_actor_ = (k + 1) % actors.size();
-    const int64_t version = server_->CopyWeights(actors[k]->weights_buffer());
-    actors[k]->ComputePush(&push);
-    ApplyResult applied;
-    if (synchronous) {
-      step.Add(InProcessActorId(k), push, version, Clock::now());
-      if (k + 1 < actors.size()) continue;
-      const int64_t oldest = step.Take(&mean, &contributors);
-      applied = Apply(mean, oldest, "");
-    } else {
-      applied = Apply(push, version, InProcessActorId(k));
-    }
-    if (!applied.accepted() && refused_in_a_row_ == 1) {
+    next_actor_ = (k + 1) % actors_.size();
+    const std::optional<ApplyResult> applied = turn(k);
+    if (!applied) continue;
+    if (!applied->accepted() && refused_in_a_row_ == 1) {
       // In one process nothing is stale: only a diverged (non-finite) gradient lands here.
       // Said once per run of refusals: the cannot-learn rule ends a long one.
-      spdlog::warn(fmt::runtime("trainer: update rejected: {}"), applied.reason);
+      spdlog::warn(fmt::runtime("trainer: update rejected: {}"), applied->reason);
     }
     if (Periodic()) break;
   }

@@ -30,6 +30,7 @@
 #include <condition_variable>
 #include <cstdint>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -43,8 +44,10 @@
 #include "common/base/status.h"
 #include "common/files/checkpoint.h"
 #include "common/net/actor_critic_net.h"
+#include "common/training/experience.h"
 #include "common/training/learning_rule.h"
 #include "common/training/train_options.h"
+#include "learner/experience/impala.h"
 #include "learner/training/parameter_server.h"
 #include "learner/training/run_folder.h"
 #include "learner/training/training_report.h"
@@ -142,6 +145,11 @@ class Trainer {
   // Applies `update` (computed from weight version `version`) to the server and records it;
   // `worker` names who computed it (its steps/s), empty when it is several workers' mean.
   ApplyResult Apply(const RolloutGradient& update, int64_t version, const std::string& worker);
+  // Makes the update of an experience push collected with weight version `version`: the
+  // learner's gradient of it at the weights held now (learner/experience/impala.h), applied
+  // as Apply() applies a pushed one. Requires a rule that learns from experience.
+  ApplyResult ApplyExperience(const ExperienceBatch& batch, int64_t version,
+                              const std::string& worker);
   // A gradient refused before it reached the server (its counters or its norm broke a
   // rule, learner/service/push_admission.h): it counts towards "cannot learn" as a refusal by the
   // server does.
@@ -169,6 +177,11 @@ class Trainer {
   // becomes true; then Stop() and Finish(). A resumed run's actors continue from the
   // checkpoint's actor state.
   Result<TrainingStats> RunInProcess(std::span<LearningRule* const> actors,
+                                     const std::atomic<bool>* interrupted);
+  // The same for a rule that learns from experience (TrainOptions::algorithm impala): each
+  // actor in turn copies the newest weights and collects a batch, and ApplyExperience()
+  // makes the update of it.
+  Result<TrainingStats> RunInProcess(std::span<ExperienceSource* const> actors,
                                      const std::atomic<bool>* interrupted);
 
   // Thread-safe snapshots: the stats now, and every line written to metrics.jsonl so far
@@ -215,6 +228,10 @@ class Trainer {
   // causes.
   bool CannotLearn(Clock::time_point now, std::string* why) const;
   Status WriteCheckpoint();
+  // The in-process loop: `turn(k)` makes actor k's push and applies it (nothing yet while
+  // an a2c step waits for the other actors), until a stop criterion or *interrupted.
+  Result<TrainingStats> RunTurns(const std::function<std::optional<ApplyResult>(size_t)>& turn,
+                                 const std::atomic<bool>* interrupted);
   // Restores every actor's state from the resumed checkpoint, if it holds one.
   Status RestoreActors();
   // The actors' states, each named under its actor's id.
@@ -226,8 +243,12 @@ class Trainer {
   std::string checkpoint_;
   std::unique_ptr<ParameterServer> server_;
   std::unique_ptr<ActorCriticNet> eval_net_;
-  std::vector<LearningRule*> actors_;  // the in-process actors, for their state in checkpoints
-  size_t next_actor_ = 0;              // whose turn it is: a resumed run goes on with it
+  // Rules that learn from experience: the learner's half, and its copy of the weights.
+  std::unique_ptr<ImpalaLearner> impala_;
+  Eigen::VectorXf learner_weights_;
+  RolloutGradient experience_update_;
+  std::vector<ActorState*> actors_;  // the in-process actors, for their state in checkpoints
+  size_t next_actor_ = 0;            // whose turn it is: a resumed run goes on with it
   std::vector<NamedRngState> resumed_actor_state_;
   bool resumed_ = false;
   std::ofstream metrics_;

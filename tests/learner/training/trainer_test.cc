@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "common/base/random.h"
+#include "worker/rules/experience_actor.h"
 #include "worker/rules/learning_rules.h"
 
 namespace taxirl {
@@ -36,14 +37,24 @@ TrainOptions Tiny(Algorithm algorithm, int64_t max_steps) {
 // Runs `trainer` in process with `count` actors, made as `taxi train --in-process --workers
 // count` makes them (deploy/cli/in_process.h).
 Result<TrainingStats> RunActors(Trainer* trainer, int count = 2) {
+  const TrainOptions& options = trainer->options();
+  if (LearnsFromExperience(options.algorithm)) {
+    std::vector<std::unique_ptr<ExperienceActor>> sources;
+    std::vector<ExperienceSource*> actors;
+    for (int k = 0; k < count; ++k) {
+      sources.push_back(
+          std::make_unique<ExperienceActor>(options, Rng::DeriveSeed(options.seed, k)));
+      actors.push_back(sources.back().get());
+    }
+    return trainer->RunInProcess(std::span<ExperienceSource* const>(actors), nullptr);
+  }
   std::vector<std::unique_ptr<LearningRule>> rules;
   std::vector<LearningRule*> actors;
   for (int k = 0; k < count; ++k) {
-    rules.push_back(
-        MakeLearningRule(trainer->options(), Rng::DeriveSeed(trainer->options().seed, k)));
+    rules.push_back(MakeLearningRule(options, Rng::DeriveSeed(options.seed, k)));
     actors.push_back(rules.back().get());
   }
-  return trainer->RunInProcess(actors, nullptr);
+  return trainer->RunInProcess(std::span<LearningRule* const>(actors), nullptr);
 }
 
 class TrainerTest : public ::testing::Test {
@@ -89,7 +100,8 @@ class TrainerTest : public ::testing::Test {
 };
 
 TEST_F(TrainerTest, InProcessResumeContinuesBitForBit) {
-  for (Algorithm algorithm : {Algorithm::kA3c, Algorithm::kA2c, Algorithm::kVpg}) {
+  for (Algorithm algorithm :
+       {Algorithm::kA3c, Algorithm::kA2c, Algorithm::kVpg, Algorithm::kImpala}) {
     const std::string name(AlgorithmName(algorithm));
     const Eigen::VectorXf whole = Train(Tiny(algorithm, 4000), InFolder(name + "-whole"));
     Train(Tiny(algorithm, 2000), InFolder(name + "-split"));
