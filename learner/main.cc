@@ -109,12 +109,7 @@ std::optional<int> CheckFlags(const ProgramFlags& flags, DashboardOptions* dashb
   for (Status status : {flags.train.Validate(), flags.learner.Validate()}) {
     if (!status.ok()) return Fail(status.message(), cli::kExitUsage);
   }
-  if (LearnsFromExperience(flags.train.algorithm)) {
-    return Fail("--algo " + std::string(AlgorithmName(flags.train.algorithm)) +
-                    ": its workers push experience, which the service does not carry yet; "
-                    "train it with taxi train --in-process",
-                cli::kExitUsage);
-  }
+
   return std::nullopt;
 }
 

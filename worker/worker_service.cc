@@ -8,6 +8,8 @@
 #include <thread>
 
 #include "common/cli/cli.h"
+#include "common/wire/experience_codec.h"
+#include "worker/rules/experience_actor.h"
 #include "worker/rules/learning_rules.h"
 
 namespace taxirl {
@@ -169,7 +171,16 @@ Status WorkerService::Register(const wire::RegisterReply& reply) {
   heartbeat_liveness_ = reply.heartbeat_liveness();
   // The same run after a reconnect keeps its rule, so its random streams go on.
   const bool same = train_ && *shape == shape_ && train_->algorithm == train.algorithm;
-  if (!same) rule_ = MakeLearningRule(train, options_.seed);
+  if (!same) {
+    // A rule that learns from experience only acts here; the learner computes the update.
+    if (LearnsFromExperience(train.algorithm)) {
+      actor_ = std::make_unique<ExperienceActor>(train, options_.seed);
+      rule_.reset();
+    } else {
+      rule_ = MakeLearningRule(train, options_.seed);
+      actor_.reset();
+    }
+  }
   auto frame_limit = FrameLimitBytes(*shape);
   if (!frame_limit.ok()) return frame_limit.status();
   frame_limit_ = *frame_limit;
@@ -179,8 +190,8 @@ Status WorkerService::Register(const wire::RegisterReply& reply) {
 }
 
 Status WorkerService::TakeWeights(const wire::WeightsReply& reply) {
-  if (Status status = DecodeWeights(reply, shape_.num_parameters(), rule_->weights_buffer());
-      !status.ok()) {
+  Eigen::VectorXf* weights = actor_ != nullptr ? actor_->weights_buffer() : rule_->weights_buffer();
+  if (Status status = DecodeWeights(reply, shape_.num_parameters(), weights); !status.ok()) {
     return status;
   }
   version_ = reply.version();
@@ -189,7 +200,11 @@ Status WorkerService::TakeWeights(const wire::WeightsReply& reply) {
 }
 
 void WorkerService::ComputePush() {
-  rule_->ComputePush(&gradient_);
+  if (actor_ != nullptr) {
+    actor_->Collect(&experience_);
+  } else {
+    rule_->ComputePush(&gradient_);
+  }
   computed_from_ = version_;
 }
 
@@ -286,25 +301,36 @@ Result<WorkerService::Wait> WorkerService::Join(const std::atomic<bool>* interru
 
 Status WorkerService::Push() {
   out_.Clear();
-  wire::GradientPush* push = out_.mutable_gradient_push();
-  push->set_worker_id(id_);
-  push->set_version(computed_from_);
-  push->set_held_version(version_);
-  push->set_want_weights(true);
-  EncodeGradient(shape_, gradient_.gradient, options_.gradient_encoding, push);
-  push->mutable_counters()->set_env_steps(gradient_.env_steps);
-  push->mutable_counters()->set_episodes(gradient_.episodes_finished);
-  push->mutable_counters()->set_sum_of_returns(gradient_.episode_return_sum);
-  // The losses a rule does not report are NaN, and left out.
-  if (std::isfinite(gradient_.policy_loss)) {
-    push->mutable_counters()->set_policy_loss(gradient_.policy_loss);
+  if (actor_ != nullptr) {
+    wire::ExperiencePush* push = out_.mutable_experience_push();
+    push->set_worker_id(id_);
+    push->set_version(computed_from_);
+    push->set_held_version(version_);
+    push->set_want_weights(true);
+    EncodeExperience(experience_, push);
+    stats_.env_steps += experience_.env_steps();
+    stats_.episodes += experience_.episodes_finished;
+  } else {
+    wire::GradientPush* push = out_.mutable_gradient_push();
+    push->set_worker_id(id_);
+    push->set_version(computed_from_);
+    push->set_held_version(version_);
+    push->set_want_weights(true);
+    EncodeGradient(shape_, gradient_.gradient, options_.gradient_encoding, push);
+    push->mutable_counters()->set_env_steps(gradient_.env_steps);
+    push->mutable_counters()->set_episodes(gradient_.episodes_finished);
+    push->mutable_counters()->set_sum_of_returns(gradient_.episode_return_sum);
+    // The losses a rule does not report are NaN, and left out.
+    if (std::isfinite(gradient_.policy_loss)) {
+      push->mutable_counters()->set_policy_loss(gradient_.policy_loss);
+    }
+    if (std::isfinite(gradient_.value_loss)) {
+      push->mutable_counters()->set_value_loss(gradient_.value_loss);
+    }
+    if (std::isfinite(gradient_.entropy)) push->mutable_counters()->set_entropy(gradient_.entropy);
+    stats_.env_steps += gradient_.env_steps;
+    stats_.episodes += gradient_.episodes_finished;
   }
-  if (std::isfinite(gradient_.value_loss)) {
-    push->mutable_counters()->set_value_loss(gradient_.value_loss);
-  }
-  if (std::isfinite(gradient_.entropy)) push->mutable_counters()->set_entropy(gradient_.entropy);
-  stats_.env_steps += gradient_.env_steps;
-  stats_.episodes += gradient_.episodes_finished;
   if (Status status = Send(&out_); !status.ok()) return status;
   ++stats_.pushes;
   stats_.bytes_pushed += static_cast<int64_t>(frame_.size());

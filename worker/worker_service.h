@@ -34,6 +34,7 @@
 #include "common/base/log_limiter.h"
 #include "common/base/status.h"
 #include "common/net/actor_critic_net.h"
+#include "common/training/experience.h"
 #include "common/training/learning_rule.h"
 #include "common/training/train_options.h"
 #include "common/wire/frame_limits.h"
@@ -136,10 +137,13 @@ class WorkerService {
   NetworkShape shape_;
   std::chrono::milliseconds heartbeat_interval_ = kDefaultHeartbeatInterval;
   int heartbeat_liveness_ = kDefaultHeartbeatLiveness;
-  // The run's rule; the weights it acts with are in its weights_buffer().
+  // The run's rule, or for a rule that learns from experience its actor; the weights it
+  // acts with are in its weights_buffer().
   std::unique_ptr<LearningRule> rule_;
-  uint64_t version_ = 0;      // of the rule's weights
-  RolloutGradient gradient_;  // the next push's, computed from computed_from_
+  std::unique_ptr<ExperienceSource> actor_;
+  ExperienceBatch experience_;  // the next experience push's, collected from computed_from_
+  uint64_t version_ = 0;        // of the rule's weights
+  RolloutGradient gradient_;    // the next push's, computed from computed_from_
   uint64_t computed_from_ = 0;
   std::deque<uint64_t> in_flight_;  // the versions the unanswered pushes were computed from
   wire::Envelope in_;

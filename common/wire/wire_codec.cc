@@ -85,19 +85,22 @@ void TrainOptionsToWire(const TrainOptions& options, wire::TrainOptions* out) {
   out->set_masking(MaskingToProto(options.masking));
   out->set_rollouts_per_push(options.rollouts_per_push);
   out->set_pushes_in_flight(options.pushes_in_flight);
+  out->set_actor_envs(options.actor_envs);
+  out->set_unroll(options.unroll);
 }
 
 Status TrainOptionsFromWire(const wire::TrainOptions& in, TrainOptions* options) {
   bool known = false;
-  for (Algorithm algorithm : {Algorithm::kA3c, Algorithm::kA2c, Algorithm::kVpg}) {
+  for (Algorithm algorithm :
+       {Algorithm::kA3c, Algorithm::kA2c, Algorithm::kVpg, Algorithm::kImpala}) {
     if (in.algorithm() == AlgorithmName(algorithm)) {
       options->algorithm = algorithm;
       known = true;
     }
   }
   if (!known) {
-    return Status::InvalidArgument("wanted algorithm a3c, a2c or vpg, got '" + in.algorithm() +
-                                   "'");
+    return Status::InvalidArgument("wanted algorithm a3c, a2c, vpg or impala, got '" +
+                                   in.algorithm() + "'");
   }
   options->gamma = in.gamma();
   options->t_max = in.t_max();
@@ -113,6 +116,9 @@ Status TrainOptionsFromWire(const wire::TrainOptions& in, TrainOptions* options)
   options->masking = *masking;
   options->rollouts_per_push = in.rollouts_per_push();
   options->pushes_in_flight = in.pushes_in_flight();
+  // Absent (0) from a learner that sends no experience run: the defaults stand.
+  if (in.actor_envs() != 0) options->actor_envs = in.actor_envs();
+  if (in.unroll() != 0) options->unroll = in.unroll();
   return options->Validate();
 }
 

@@ -124,12 +124,7 @@ std::optional<int> CheckFlags(const char* program, const CLI::App& app, const Tr
       return cli::kExitUsage;
     }
   }
-  if (!flags.in_process && LearnsFromExperience(options.algorithm)) {
-    std::cerr << program << ": error: --algo " << AlgorithmName(options.algorithm)
-              << ": its workers push experience, which the service does not carry yet; "
-                 "required --in-process\n";
-    return cli::kExitUsage;
-  }
+
   if (Status status = options.Validate(); !status.ok()) {
     std::cerr << program << ": error: " << status.message() << "\n";
     return cli::kExitUsage;

@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "common/files/checkpoint.h"
+#include "common/wire/experience_codec.h"
 #include "common/wire/wire_codec.h"
 
 namespace taxirl {
@@ -54,6 +55,8 @@ std::string ClaimedWorkerId(const wire::Envelope& envelope) {
       return envelope.weights_request().worker_id();
     case wire::Envelope::kGradientPush:
       return envelope.gradient_push().worker_id();
+    case wire::Envelope::kExperiencePush:
+      return envelope.experience_push().worker_id();
     case wire::Envelope::kHeartbeat:
       return envelope.heartbeat().worker_id();
     default:
@@ -104,11 +107,6 @@ Result<std::unique_ptr<LearnerService>> LearnerService::Create(
     ConfigFile config_file) {
   if (Status status = options.Validate(); !status.ok()) return status;
   if (Status status = learner.Validate(); !status.ok()) return status;
-  if (LearnsFromExperience(options.algorithm)) {
-    return Status::InvalidArgument("algo: " + std::string(AlgorithmName(options.algorithm)) +
-                                   " pushes experience, which the service does not carry yet; "
-                                   "required a3c, a2c or vpg (or taxi train --in-process)");
-  }
   TrainerOptions trainer_options{
       .run_dir = learner.run_dir,
       .resume = learner.resume ? ResumeMode::kContinue : ResumeMode::kFresh,
@@ -218,6 +216,11 @@ void LearnerService::Handle(const ServerMessage& message) {
         if (FindWorker(in_.gradient_push().worker_id(), peer) != nullptr) return SendStop(peer);
       }
       return HandleGradient(peer, in_.gradient_push());
+    case wire::Envelope::kExperiencePush:
+      if (finished_) {
+        if (FindWorker(in_.experience_push().worker_id(), peer) != nullptr) return SendStop(peer);
+      }
+      return HandleExperience(peer, in_.experience_push());
     case wire::Envelope::kHeartbeat: {
       if (FindWorker(in_.heartbeat().worker_id(), peer) == nullptr) {
         return CountMalformed(
@@ -359,6 +362,56 @@ void LearnerService::HandleGradient(const PeerId& peer, const wire::GradientPush
     admission_.Accepted(norm);
     worker->env_steps += update_.env_steps;
   }
+  answer.verdict = ToVerdict(result.verdict);
+  answer.reason = result.reason;
+  answers_.push_back(std::move(answer));
+}
+
+void LearnerService::HandleExperience(const PeerId& peer, const wire::ExperiencePush& push) {
+  Worker* worker = FindWorker(push.worker_id(), peer);
+  if (worker == nullptr) {
+    return CountMalformed(peer, wire::Error::ERROR_NOT_REGISTERED,
+                          "experience from unregistered worker '" + push.worker_id() + "'");
+  }
+  ++worker->pushes;
+  {
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    ++pushes_;
+  }
+  Answer answer{push.worker_id(),
+                wire::Ack::VERDICT_APPLIED,
+                {},
+                push.want_weights(),
+                static_cast<int64_t>(push.held_version())};
+  // Nothing of the push is used before every check said yes.
+  const wire::RolloutCounters& counters = push.counters();
+  Status status = admission_.CheckCounters(counters.env_steps(), counters.episodes(),
+                                           counters.sum_of_returns());
+  if (status.ok() && static_cast<int64_t>(push.version()) > server_->version()) {
+    status = Status::InvalidArgument(
+        "experience acted with version " + std::to_string(push.version()) +
+        ", which the learner has not made (it is at " + std::to_string(server_->version()) + ")");
+  }
+  if (status.ok()) status = DecodeExperience(push, options_, &experience_);
+  if (!status.ok()) {
+    {
+      std::lock_guard<std::mutex> lock(stats_mutex_);
+      ++invalid_;
+    }
+    if (int64_t suppressed = 0; refused_push_log_.Allow(Clock::now(), &suppressed)) {
+      spdlog::warn(fmt::runtime("learner: experience from worker '{}' refused: {}{}"),
+                   push.worker_id(), status.message(),
+                   suppressed > 0 ? fmt::format(" ({} more refusals not logged)", suppressed) : "");
+    }
+    trainer_->Refused(status.message());
+    answer.verdict = wire::Ack::VERDICT_INVALID;
+    answer.reason = status.message();
+    answers_.push_back(std::move(answer));
+    return;
+  }
+  const ApplyResult result = trainer_->ApplyExperience(
+      experience_, static_cast<int64_t>(push.version()), push.worker_id());
+  if (result.accepted()) worker->env_steps += experience_.env_steps();
   answer.verdict = ToVerdict(result.verdict);
   answer.reason = result.reason;
   answers_.push_back(std::move(answer));

@@ -53,6 +53,7 @@
 
 #include "common/base/log_limiter.h"
 #include "common/base/status.h"
+#include "common/training/experience.h"
 #include "common/training/train_options.h"
 #include "common/wire/transport.h"
 #include "learner/service/learner_options.h"
@@ -163,6 +164,9 @@ class LearnerService {
   void HandleRegister(const PeerId& peer, const wire::Register& request);
   void HandleGradient(const PeerId& peer, const wire::GradientPush& push);
   void HandleA2cGradient(const wire::GradientPush& push, double gradient_norm);
+  // An experience push (impala): checked against the game (common/wire/experience_codec.h)
+  // and its version, then the trainer makes the update of it.
+  void HandleExperience(const PeerId& peer, const wire::ExperiencePush& push);
   // Answers a refused registration with ERROR_BUSY (the worker retries) and counts it.
   void RefuseRegister(const PeerId& peer, const std::string& why);
   void MaybeStepA2c();
@@ -209,6 +213,7 @@ class LearnerService {
   wire::Envelope out_;
   std::string frame_;
   RolloutGradient update_;
+  ExperienceBatch experience_;
   Eigen::VectorXf weights_;
   std::vector<ServerMessage> batch_;
   std::vector<Answer> answers_;
