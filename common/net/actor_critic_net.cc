@@ -10,9 +10,6 @@ namespace taxirl {
 
 namespace {
 
-constexpr int kMaxWidth = 4096;
-constexpr int kMaxHiddenLayers = 8;
-
 // A programmer error: the caller broke a documented precondition.
 [[noreturn]] void Fail(const char* what) {
   std::fprintf(stderr, "actor_critic_net: %s\n", what);
@@ -81,12 +78,23 @@ Status NetworkShape::Validate() const {
                                    " hidden layers, got " + std::to_string(hidden.size()));
   }
   for (int width : hidden) {
-    if (width < 1 || width > kMaxWidth) {
+    if (width < 1 || width > kMaxHiddenWidth) {
       return Status::InvalidArgument("network: required hidden widths in [1, " +
-                                     std::to_string(kMaxWidth) + "], got " + std::to_string(width));
+                                     std::to_string(kMaxHiddenWidth) + "], got " +
+                                     std::to_string(width));
     }
   }
   return Status::Ok();
+}
+
+int64_t ActorCriticNet::WorkSpaceBytes(const NetworkShape& shape, int64_t max_batch) {
+  // Per column: outputs_ and output_gradients_, activations_ and deltas_ of every hidden
+  // layer, and the observation.
+  int64_t floats_per_column = 2 * kNumOutputs;
+  for (int width : shape.hidden) floats_per_column += 2 * int64_t{width};
+  const int64_t bytes_per_column = floats_per_column * static_cast<int64_t>(sizeof(float)) +
+                                   static_cast<int64_t>(sizeof(SparseObservation));
+  return bytes_per_column * max_batch;
 }
 
 ActorCriticNet::ActorCriticNet(const NetworkShape& shape, int max_batch)

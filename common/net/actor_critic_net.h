@@ -43,6 +43,11 @@ std::string_view MaskingName(Masking masking);  // "off" or "on"
 inline constexpr int kNumOutputs = kNumActions + 1;
 inline constexpr int kValueOutput = kNumActions;
 
+// The largest network: hidden widths and the number of hidden layers. Its parameters and
+// Adam's two state vectors stay below a checkpoint's 2 GiB (common/checkpoint.h).
+inline constexpr int kMaxHiddenWidth = 4096;
+inline constexpr int kMaxHiddenLayers = 8;
+
 // The shape of a network: what a checkpoint must match to load weights.
 struct NetworkShape {
   Game game = Game::kThreePassengers;
@@ -60,7 +65,7 @@ struct NetworkShape {
   int64_t bias_offset(int layer) const;
   // "features 22 -> 128 -> 128 -> 7, relu"
   std::string Describe() const;
-  // Every width in [1, 4096], at most 8 hidden layers.
+  // Every width in [1, kMaxHiddenWidth], 1 to kMaxHiddenLayers hidden layers.
   Status Validate() const;
 
   bool operator==(const NetworkShape&) const = default;
@@ -72,6 +77,11 @@ class ActorCriticNet {
  public:
   // `shape` must be valid. `max_batch` (>= 1) is the most states one Forward may take.
   ActorCriticNet(const NetworkShape& shape, int max_batch);
+
+  // The bytes of the work space a network of `shape` holds for `max_batch` columns (the
+  // activations, deltas, outputs and observations; not the parameters), for a caller to
+  // bound before it asks for them.
+  static int64_t WorkSpaceBytes(const NetworkShape& shape, int64_t max_batch);
 
   const NetworkShape& shape() const { return shape_; }
   int max_batch() const { return max_batch_; }

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <string>
 
 #include "common/base/format.h"
@@ -12,6 +13,60 @@ namespace {
 
 Status Required(const std::string& option, const std::string& wanted, const std::string& got) {
   return Status::InvalidArgument(option + ": required " + wanted + ", got " + got);
+}
+
+// OK when `value` is in [low, high]; else "option: required in [low, high], got value".
+Status CheckRange(const std::string& option, int64_t value, int64_t low, int64_t high) {
+  if (value >= low && value <= high) return Status::Ok();
+  return Required(option, "in [" + std::to_string(low) + ", " + std::to_string(high) + "]",
+                  std::to_string(value));
+}
+
+std::string Mebibytes(int64_t bytes) {
+  return ShortNumber(static_cast<double>(bytes) / static_cast<double>(int64_t{1} << 20)) + " MiB";
+}
+
+// The rollout's sizes one by one, then what they make together: the network columns and
+// the bytes of the network's work space, for the algorithm that runs.
+Status CheckRolloutSizes(const TrainOptions& o) {
+  for (Status s : {CheckRange("t-max", o.t_max, 1, kMaxTMax),
+                   CheckRange("a2c-envs", o.a2c_envs, 1, kMaxA2cEnvs),
+                   CheckRange("a2c-steps", o.a2c_steps, 1, kMaxA2cSteps),
+                   CheckRange("vpg-episodes", o.vpg_episodes, 1, kMaxVpgEpisodes),
+                   CheckRange("actor-envs", o.actor_envs, 1, kMaxActorEnvs),
+                   CheckRange("unroll", o.unroll, 1, kMaxUnroll)}) {
+    if (!s.ok()) return s;
+  }
+  std::string sizes;
+  switch (o.algorithm) {
+    case Algorithm::kA3c:
+      sizes = "t-max " + std::to_string(o.t_max);
+      break;
+    case Algorithm::kA2c:
+      sizes =
+          "a2c-envs " + std::to_string(o.a2c_envs) + " x a2c-steps " + std::to_string(o.a2c_steps);
+      break;
+    case Algorithm::kVpg:
+      sizes = "vpg-episodes " + std::to_string(o.vpg_episodes) + " x time-limit " +
+              std::to_string(o.game.time_limit);
+      break;
+    case Algorithm::kImpala:
+      sizes =
+          "actor-envs " + std::to_string(o.actor_envs) + " x unroll " + std::to_string(o.unroll);
+      break;
+  }
+  const int64_t columns = o.network_columns();
+  if (columns > kMaxNetworkColumns) {
+    return Required(sizes, "at most " + std::to_string(kMaxNetworkColumns) + " network columns",
+                    std::to_string(columns));
+  }
+  const int64_t bytes = ActorCriticNet::WorkSpaceBytes(o.network_shape(), columns);
+  if (bytes > kMaxWorkSpaceBytes) {
+    return Required(sizes + " with hidden " + o.OptionValues().at("hidden"),
+                    "a network work space of at most " + Mebibytes(kMaxWorkSpaceBytes),
+                    Mebibytes(bytes) + " for " + std::to_string(columns) + " columns");
+  }
+  return Status::Ok();
 }
 
 }  // namespace
@@ -64,6 +119,28 @@ LearningRateSchedule TrainOptions::schedule() const {
   return s;
 }
 
+int64_t ActorCriticColumns(int num_envs, int t_max) {
+  return int64_t{num_envs} * (int64_t{t_max} + 1) + 1;
+}
+
+int64_t VpgColumns(int episodes, int time_limit) { return int64_t{episodes} * time_limit; }
+
+int64_t ImpalaColumns(int actor_envs, int unroll) { return 2 * int64_t{actor_envs} * unroll; }
+
+int64_t TrainOptions::network_columns() const {
+  switch (algorithm) {
+    case Algorithm::kA3c:
+      return ActorCriticColumns(1, t_max);
+    case Algorithm::kA2c:
+      return ActorCriticColumns(a2c_envs, a2c_steps);
+    case Algorithm::kVpg:
+      return VpgColumns(vpg_episodes, game.time_limit);
+    case Algorithm::kImpala:
+      return ImpalaColumns(actor_envs, unroll);
+  }
+  return 0;
+}
+
 int TrainOptions::rollouts_summed_per_push() const {
   return algorithm == Algorithm::kA3c ? rollouts_per_push : 1;
 }
@@ -81,17 +158,7 @@ Status TrainOptions::Validate() const {
   if (!(grad_clip >= 0.0) || !std::isfinite(grad_clip)) {
     return Required("grad-clip", ">= 0 (0: off)", ShortNumber(grad_clip));
   }
-  if (t_max < 1) return Required("t-max", ">= 1", std::to_string(t_max));
-  if (a2c_envs < 1) return Required("a2c-envs", ">= 1", std::to_string(a2c_envs));
-  if (a2c_steps < 1) return Required("a2c-steps", ">= 1", std::to_string(a2c_steps));
-  if (vpg_episodes < 1) return Required("vpg-episodes", ">= 1", std::to_string(vpg_episodes));
-  if (actor_envs < 1 || actor_envs > kMaxActorEnvs) {
-    return Required("actor-envs", "in [1, " + std::to_string(kMaxActorEnvs) + "]",
-                    std::to_string(actor_envs));
-  }
-  if (unroll < 1 || unroll > kMaxUnroll) {
-    return Required("unroll", "in [1, " + std::to_string(kMaxUnroll) + "]", std::to_string(unroll));
-  }
+  if (Status s = CheckRolloutSizes(*this); !s.ok()) return s;
   if (!(rho_bar > 0.0) || !(c_bar > 0.0)) {
     return Required(rho_bar > 0.0 ? "c-bar" : "rho-bar", "> 0",
                     ShortNumber(rho_bar > 0.0 ? c_bar : rho_bar));
@@ -109,19 +176,11 @@ Status TrainOptions::Validate() const {
   if (!(max_seconds >= 0.0)) {
     return Required("max-seconds", ">= 0 (0: no limit)", ShortNumber(max_seconds));
   }
-  if (eval_interval < 1) {
-    return Required("eval-interval", ">= 1", std::to_string(eval_interval));
-  }
-  if (max_staleness < 0) {
-    return Required("max-staleness", ">= 0", std::to_string(max_staleness));
-  }
-  if (rollouts_per_push < 1 || rollouts_per_push > kMaxRolloutsPerPush) {
-    return Required("rollouts-per-push", "in [1, " + std::to_string(kMaxRolloutsPerPush) + "]",
-                    std::to_string(rollouts_per_push));
-  }
-  if (pushes_in_flight < 0 || pushes_in_flight > kMaxPushesInFlight) {
-    return Required("pushes-in-flight", "in [0, " + std::to_string(kMaxPushesInFlight) + "]",
-                    std::to_string(pushes_in_flight));
+  for (Status s : {CheckRange("eval-interval", eval_interval, 1, kMaxEvalInterval),
+                   CheckRange("max-staleness", max_staleness, 0, kMaxStaleness),
+                   CheckRange("rollouts-per-push", rollouts_per_push, 1, kMaxRolloutsPerPush),
+                   CheckRange("pushes-in-flight", pushes_in_flight, 0, kMaxPushesInFlight)}) {
+    if (!s.ok()) return s;
   }
   if (max_weights_lag < 0 || max_weights_lag > max_staleness) {
     return Required("max-weights-lag",

@@ -39,6 +39,18 @@ std::string_view BaselineName(Baseline baseline);  // "none", "learned"
 
 enum class StopWhenSolved { kNo, kYes };
 
+// The upper bounds of the sizes in TrainOptions, checked by Validate(). Options reach a
+// process from the command line, a config file, TAXIRL_* variables and, for a worker, the
+// learner's RegisterReply; every one of these ends in Validate(), so a size that would not
+// fit an int or the memory is refused with "required X, got Y" before anything is allocated.
+// The network's widths and layers are bounded by NetworkShape::Validate()
+// (kMaxHiddenWidth, kMaxHiddenLayers), which a checkpoint's shape passes as well; a
+// checkpoint's options map is informational and never read back into TrainOptions.
+inline constexpr int kMaxTMax = 100'000;      // a3c steps per rollout
+inline constexpr int kMaxA2cEnvs = 4096;      // a2c environments stepped together
+inline constexpr int kMaxA2cSteps = 100'000;  // a2c steps per environment per update
+inline constexpr int kMaxVpgEpisodes = 4096;  // vpg episodes per gradient
+
 // The most rollouts a worker sums into one push: beyond it a push carries seconds of work.
 inline constexpr int kMaxRolloutsPerPush = 1024;
 // The most pushes a worker keeps awaiting their answer: each adds a version of staleness.
@@ -46,6 +58,29 @@ inline constexpr int kMaxPushesInFlight = 8;
 // The largest experience push: 1024 environments of 1000 steps (a batch of a million steps).
 inline constexpr int kMaxActorEnvs = 1024;
 inline constexpr int kMaxUnroll = 1000;
+
+// Updates between exact checks: a billion is more than any run makes, so larger values
+// would only mean "never".
+inline constexpr int kMaxEvalInterval = 1'000'000'000;
+
+// Versions a gradient may lag (and a worker's weights, max_weights_lag <= max_staleness):
+// beyond a million updates behind, a gradient says nothing about the current weights.
+inline constexpr int kMaxStaleness = 1'000'000;
+
+// The columns (states of one rollout) of a learning rule's network, and the bytes of that
+// network's work space (ActorCriticNet::WorkSpaceBytes): one rollout must fit well inside
+// an int and a worker's memory, whatever product of the bounds above the options make.
+inline constexpr int64_t kMaxNetworkColumns = int64_t{1} << 20;
+inline constexpr int64_t kMaxWorkSpaceBytes = int64_t{1} << 30;
+
+// The network columns of a rollout: actor-critic's num_envs * t_max steps, num_envs
+// bootstrap values and one scratch column (worker/rules/actor_critic.h); vpg's episodes *
+// time_limit steps (worker/rules/vpg.h); impala's learner, the actor_envs * unroll steps
+// of a batch and at most as many bootstrap states (learner/experience/impala.h). In
+// int64_t, so that an unchecked product cannot wrap.
+int64_t ActorCriticColumns(int num_envs, int t_max);
+int64_t VpgColumns(int episodes, int time_limit);
+int64_t ImpalaColumns(int actor_envs, int unroll);
 
 struct TrainOptions {
   // --- What is trained ---
@@ -136,7 +171,11 @@ struct TrainOptions {
   // check comes after as many env steps whatever a push sums.
   int updates_per_check() const;
 
-  // Says which field is wrong: "required X, got Y".
+  // The network columns of this algorithm's rollout (ActorCriticColumns, VpgColumns).
+  int64_t network_columns() const;
+
+  // Says which field is wrong: "required X, got Y". Every size is bounded above (the
+  // constants at the top of this file).
   Status Validate() const;
 
   // Every field as `option -> value`, named as the command-line option and written as the

@@ -212,7 +212,7 @@ TEST_F(CliTrainTest, BadOptionsExitWithUsageStatusAndSayWhatIsAccepted) {
   EXPECT_THAT(r.err, HasSubstr("--algo"));
   r = Train({"--in-process", "--t-max", "0"});
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_THAT(r.err, HasSubstr("t-max: required >= 1, got 0"));
+  EXPECT_THAT(r.err, HasSubstr("t-max: required in [1, 100000], got 0"));
   r = Train({"--in-process", "--gamma", "1.5"});
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_THAT(r.err, HasSubstr("gamma: required (0, 1), got 1.5"));

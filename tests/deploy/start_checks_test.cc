@@ -128,6 +128,39 @@ TEST_F(StartChecksTest, BadConfigFilesAndVariablesAreUsageErrors) {
   EXPECT_THAT(result.err, HasSubstr("warning: TAXIRL_GAMMMA is not an option"));
 }
 
+// A size past its upper bound is a usage error naming it, whichever way it comes in: the
+// command line, a config file or a TAXIRL_* variable, for the learner and `taxi train`.
+TEST_F(StartChecksTest, SizesPastTheirBoundsAreUsageErrorsFromEverySource) {
+  const fs::path config = dir_ / "a2c.ini";
+  std::ofstream(config) << "algo = a2c\na2c-envs = 100000000\n";
+  struct Source {
+    std::vector<std::string> args;
+    std::vector<std::string> env;
+    std::string refusal;
+  };
+  const std::vector<Source> sources = {
+      {{"--t-max", "2000000000"}, {}, "t-max: required in [1, 100000], got 2000000000"},
+      {{"--config", config.string()}, {}, "a2c-envs: required in [1, 4096], got 100000000"},
+      {{"--algo", "vpg"},
+       {"TAXIRL_VPG_EPISODES=2000000000"},
+       "vpg-episodes: required in [1, 4096], got 2000000000"},
+  };
+  for (const Source& source : sources) {
+    std::vector<std::string> learner_args = {"--bind", "tcp://127.0.0.1:*"};
+    learner_args.insert(learner_args.end(), source.args.begin(), source.args.end());
+    ProgramResult result = Learner(learner_args, source.env);
+    EXPECT_EQ(result.exit_code, kExitUsage) << source.refusal << "\n" << result.err;
+    EXPECT_THAT(result.err, HasSubstr(source.refusal));
+
+    std::vector<std::string> train = {kTaxiBinary,    "train",     "--quiet",
+                                      "--in-process", "--run-dir", (dir_ / "run").string()};
+    train.insert(train.end(), source.args.begin(), source.args.end());
+    result = RunProgram(train, source.env, std::chrono::seconds(60));
+    EXPECT_EQ(result.exit_code, kExitUsage) << source.refusal << "\n" << result.err;
+    EXPECT_THAT(result.err, HasSubstr(source.refusal));
+  }
+}
+
 // --workers 10000 must not fork until it fails, nor -1 print a 310-digit number.
 TEST_F(StartChecksTest, WorkersOutsideTheStatedRangeAreRefusedReadably) {
   for (const char* workers : {"10000", "-1", "0"}) {

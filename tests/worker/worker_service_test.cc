@@ -5,13 +5,17 @@
 
 #include "worker/worker_service.h"
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <optional>
+#include <ostream>
+#include <string>
 #include <thread>
 
 #include "common/base/random.h"
@@ -25,6 +29,7 @@ namespace taxirl {
 namespace {
 
 using std::chrono::milliseconds;
+using ::testing::HasSubstr;
 constexpr milliseconds kDeadline{5000};
 
 WorkerOptions Worker() {
@@ -54,6 +59,7 @@ class WorkerThread {
     thread_ = std::thread([this] {
       auto stats = service_->Run(&interrupted_);
       if (stats.ok()) stats_ = *stats;
+      status_ = stats.status();
       done_.store(true);
     });
   }
@@ -71,11 +77,15 @@ class WorkerThread {
     return stats_;
   }
 
+  // What Run() returned, once Join() has.
+  const Status& status() const { return status_; }
+
  private:
   std::unique_ptr<WorkerService> service_;
   std::atomic<bool> interrupted_{false};
   std::atomic<bool> done_{false};
   std::optional<WorkerStats> stats_;
+  Status status_;
   std::thread thread_;
 };
 
@@ -106,6 +116,14 @@ class ScriptedLearner {
 
   // Answers Register and WeightsRequest with the options and version-0 weights.
   void Welcome(const TrainOptions& options) {
+    AnswerRegister(options);
+    auto pull = Next();
+    ASSERT_TRUE(pull && pull->has_weights_request());
+    SendWeights(options, 0);
+  }
+
+  // Answers Register with the options.
+  void AnswerRegister(const TrainOptions& options) {
     auto request = Next();
     ASSERT_TRUE(request && request->has_register_());
     wire::Envelope reply;
@@ -117,9 +135,6 @@ class ScriptedLearner {
     r->set_heartbeat_liveness(4);
     r->set_max_staleness(static_cast<uint32_t>(options.max_staleness));
     Send(reply);
-    auto pull = Next();
-    ASSERT_TRUE(pull && pull->has_weights_request());
-    SendWeights(options, 0);
   }
 
   void SendWeights(const TrainOptions& options, uint64_t version) {
@@ -392,6 +407,50 @@ TEST(WorkerServiceTest, OneWorkerOverTheServiceMakesTheUpdatesOfTheInProcessRun)
     }
   }
 }
+
+// A learner's RegisterReply carrying a size no worker can hold: the worker returns an error
+// naming the option instead of asking for the memory (and dying of bad_alloc) or wrapping
+// an int.
+struct Oversized {
+  std::string name;
+  std::function<void(TrainOptions*)> change;
+  std::string refusal;
+};
+
+// Test names and failure messages show the case by its name.
+void PrintTo(const Oversized& size, std::ostream* out) { *out << size.name; }
+
+class WorkerServiceOversizedTest : public ::testing::TestWithParam<Oversized> {};
+
+TEST_P(WorkerServiceOversizedTest, RegisterReplyIsRefusedWithAClearError) {
+  FakeNetwork network;
+  ScriptedLearner learner(&network);
+  TrainOptions options = SmallClassic();
+  GetParam().change(&options);
+  WorkerThread worker(&network, Worker());
+  learner.AnswerRegister(options);
+  EXPECT_EQ(worker.Join(), std::nullopt);
+  EXPECT_EQ(worker.status().code(), Status::Code::kInvalidArgument);
+  EXPECT_THAT(worker.status().message(), HasSubstr(GetParam().refusal));
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    EveryRule, WorkerServiceOversizedTest,
+    ::testing::Values(Oversized{"A3cTMax", [](TrainOptions* o) { o->t_max = 2'000'000'000; },
+                                "t-max: required in [1, 100000], got 2000000000"},
+                      Oversized{"A2cEnvs",
+                                [](TrainOptions* o) {
+                                  o->algorithm = Algorithm::kA2c;
+                                  o->a2c_envs = 100'000'000;
+                                },
+                                "a2c-envs: required in [1, 4096], got 100000000"},
+                      Oversized{"VpgEpisodes",
+                                [](TrainOptions* o) {
+                                  o->algorithm = Algorithm::kVpg;
+                                  o->vpg_episodes = 2'000'000'000;
+                                },
+                                "vpg-episodes: required in [1, 4096], got 2000000000"}),
+    [](const ::testing::TestParamInfo<Oversized>& info) { return info.param.name; });
 
 }  // namespace
 }  // namespace taxirl

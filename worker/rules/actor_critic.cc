@@ -13,6 +13,20 @@ namespace {
 // The stream of action draws, apart from the environments' streams 0..num_envs-1.
 constexpr uint64_t kActionStream = 1'000'003;
 
+// The network columns of a rule about to be built. Invalid or disagreeing arguments are a
+// programmer error (TrainOptions::Validate() bounds every size first): the abort comes
+// before the network asks for memory.
+int CheckedColumns(const ActorCriticOptions& options, const NetworkShape& shape,
+                   const GameConfig& game) {
+  const int64_t columns = ActorCriticColumns(options.num_envs, options.t_max);
+  if (!options.Validate().ok() || !game.Validate().ok() || shape.game != game.game ||
+      ActorCriticNet::WorkSpaceBytes(shape, columns) > kMaxWorkSpaceBytes) {
+    std::fprintf(stderr, "ActorCritic: invalid or disagreeing options\n");
+    std::abort();
+  }
+  return static_cast<int>(columns);
+}
+
 }  // namespace
 
 Status ActorCriticOptions::Validate() const {
@@ -23,6 +37,11 @@ Status ActorCriticOptions::Validate() const {
   if (t_max < 1) {
     return Status::InvalidArgument("actor-critic: required t_max >= 1, got " +
                                    std::to_string(t_max));
+  }
+  if (const int64_t columns = ActorCriticColumns(num_envs, t_max); columns > kMaxNetworkColumns) {
+    return Status::InvalidArgument("actor-critic: required num_envs * (t_max + 1) + 1 <= " +
+                                   std::to_string(kMaxNetworkColumns) + ", got " +
+                                   std::to_string(columns));
   }
   return CheckLossTerms("actor-critic", gamma, entropy_beta, value_coefficient, reward_scale);
 }
@@ -69,12 +88,8 @@ ActorCritic::ActorCritic(const ActorCriticOptions& options, const NetworkShape& 
     : options_(options),
       // Columns: t * num_envs + e for the steps, then num_envs bootstrap columns, then one
       // scratch column for the value of a truncated state.
-      net_(shape, options.num_envs * (options.t_max + 1) + 1),
+      net_(shape, CheckedColumns(options, shape, game)),
       rng_(Rng::DeriveSeed(seed, kActionStream)) {
-  if (!options.Validate().ok() || !game.Validate().ok() || shape.game != game.game) {
-    std::fprintf(stderr, "ActorCritic: invalid or disagreeing options\n");
-    std::abort();
-  }
   for (int e = 0; e < options.num_envs; ++e) {
     Env env{TaxiWorld(game)};
     env.state = env.world.Reset(Rng::DeriveSeed(seed, e)).state;

@@ -61,7 +61,9 @@ void NStepReturns(std::span<const float> rewards, std::span<const StepEnd> ends,
 
 class ActorCritic {
  public:
-  // `options`, `shape` and `game` must be valid and agree (shape.game == game.game).
+  // `options`, `shape` and `game` must be valid and agree (shape.game == game.game), and
+  // the rollout must fit kMaxNetworkColumns and kMaxWorkSpaceBytes (common/train_options.h;
+  // TrainOptions::Validate() checks it); otherwise the constructor aborts.
   // Environment e is seeded with Rng::DeriveSeed(seed, e); actions are drawn from a stream
   // derived from `seed` as well.
   ActorCritic(const ActorCriticOptions& options, const NetworkShape& shape, const GameConfig& game,

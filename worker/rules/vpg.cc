@@ -14,11 +14,27 @@ namespace {
 constexpr uint64_t kActionStream = 1'000'003;
 constexpr uint64_t kEnvironmentStream = 0;
 
+// The network columns of a rule about to be built. Invalid or disagreeing arguments are a
+// programmer error (TrainOptions::Validate() bounds every size first): the abort comes
+// before the network asks for memory.
+int CheckedColumns(const VpgOptions& options, const NetworkShape& shape, const GameConfig& game) {
+  const int64_t columns = VpgColumns(options.episodes, game.time_limit);
+  if (!options.Validate().ok() || !game.Validate().ok() || shape.game != game.game ||
+      columns > kMaxNetworkColumns ||
+      ActorCriticNet::WorkSpaceBytes(shape, columns) > kMaxWorkSpaceBytes) {
+    std::fprintf(stderr, "Vpg: invalid or disagreeing options\n");
+    std::abort();
+  }
+  return static_cast<int>(columns);
+}
+
 }  // namespace
 
 Status VpgOptions::Validate() const {
-  if (episodes < 1) {
-    return Status::InvalidArgument("vpg: required episodes >= 1, got " + std::to_string(episodes));
+  if (episodes < 1 || episodes > kMaxVpgEpisodes) {
+    return Status::InvalidArgument("vpg: required episodes in [1, " +
+                                   std::to_string(kMaxVpgEpisodes) + "], got " +
+                                   std::to_string(episodes));
   }
   return CheckLossTerms("vpg", gamma, entropy_beta, value_coefficient, reward_scale);
 }
@@ -47,15 +63,11 @@ Vpg::Vpg(const VpgOptions& options, const NetworkShape& shape, const GameConfig&
          uint64_t seed)
     : options_(options),
       time_limit_(game.time_limit),
-      net_(shape, options.episodes * game.time_limit),
+      net_(shape, CheckedColumns(options, shape, game)),
       rng_(Rng::DeriveSeed(seed, kActionStream)),
       world_(game) {
-  if (!options.Validate().ok() || !game.Validate().ok() || shape.game != game.game) {
-    std::fprintf(stderr, "Vpg: invalid or disagreeing options\n");
-    std::abort();
-  }
   world_.Reset(Rng::DeriveSeed(seed, kEnvironmentStream));
-  const int columns = options.episodes * game.time_limit;
+  const int columns = net_.max_batch();
   actions_.resize(columns);
   masks_.resize(columns);
   rewards_.resize(columns);

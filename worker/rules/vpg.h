@@ -41,7 +41,9 @@ void DiscountedReturns(std::span<const float> rewards, float gamma, std::span<fl
 
 class Vpg {
  public:
-  // `options`, `shape` and `game` must be valid and agree (shape.game == game.game).
+  // `options`, `shape` and `game` must be valid and agree (shape.game == game.game), and
+  // the rollout must fit kMaxNetworkColumns and kMaxWorkSpaceBytes (common/train_options.h;
+  // TrainOptions::Validate() checks it); otherwise the constructor aborts.
   Vpg(const VpgOptions& options, const NetworkShape& shape, const GameConfig& game, uint64_t seed);
 
   const VpgOptions& options() const { return options_; }

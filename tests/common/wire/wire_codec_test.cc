@@ -153,6 +153,26 @@ TEST(WireCodec, TrainOptionsRoundTrip) {
   EXPECT_FALSE(TrainOptionsFromWire(message, &back).ok());
 }
 
+// A peer's sizes are held to the same upper bounds as the command line's: a worker refuses
+// a rollout it could not allocate instead of asking for it.
+TEST(WireCodec, TrainOptionsPastTheSizeBoundsAreRefusedByName) {
+  const TrainOptions options;
+  wire::TrainOptions message;
+  TrainOptionsToWire(options, &message);
+  message.set_t_max(2'000'000'000);
+  TrainOptions back;
+  Status status = TrainOptionsFromWire(message, &back);
+  EXPECT_EQ(status.code(), Status::Code::kInvalidArgument);
+  EXPECT_NE(status.message().find("t-max: required in [1, 100000], got 2000000000"),
+            std::string::npos)
+      << status.message();
+
+  TrainOptionsToWire(options, &message);
+  message.set_rollouts_per_push(-1);
+  status = TrainOptionsFromWire(message, &back);
+  EXPECT_NE(status.message().find("rollouts-per-push"), std::string::npos) << status.message();
+}
+
 TEST(WireCodec, WeightsRoundTripBitForBit) {
   const Eigen::VectorXf weights = RandomVector(1234, 1);
   wire::WeightsReply message;

@@ -132,6 +132,21 @@ TEST(ActorCriticTest, A3cRolloutIsCutAtTmax) {
   EXPECT_EQ(out.episodes_finished, 0);
 }
 
+// A rollout past the bounds of common/train_options.h is a programmer error caught before
+// the network asks for its memory (an int product would have wrapped, or bad_alloc).
+TEST(ActorCriticDeathTest, ARolloutPastTheColumnBoundAbortsBeforeAllocating) {
+  const GameConfig game = Classic();
+  ActorCriticOptions options;
+  options.num_envs = 100'000'000;
+  options.t_max = 5;
+  EXPECT_DEATH(ActorCritic(options, ShapeFor(game), game, 1),
+               "ActorCritic: invalid or disagreeing options");
+  options.num_envs = 1;
+  options.t_max = 2'000'000'000;
+  EXPECT_DEATH(ActorCritic(options, ShapeFor(game), game, 1),
+               "ActorCritic: invalid or disagreeing options");
+}
+
 TEST(ActorCriticTest, A2cEnvironmentsGoOnAcrossEpisodes) {
   const GameConfig game = Classic(3);
   ActorCriticOptions options;

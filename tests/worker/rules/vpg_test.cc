@@ -54,6 +54,17 @@ TEST(VpgTest, PlaysWholeEpisodes) {
   EXPECT_GT(out.gradient.norm(), 0.0f);
 }
 
+// Episodes times the time limit past kMaxNetworkColumns is a programmer error caught before
+// the product wraps an int or the network asks for its memory.
+TEST(VpgDeathTest, EpisodesTimesTheTimeLimitPastTheColumnBoundAbortsBeforeAllocating) {
+  const GameConfig game = Classic(2'000'000'000);
+  NetworkShape shape;
+  shape.game = Game::kClassic;
+  VpgOptions options;
+  options.episodes = 4;
+  EXPECT_DEATH(Vpg(options, shape, game, 1), "Vpg: invalid or disagreeing options");
+}
+
 TEST(VpgTest, WithoutBaselineTheValueHeadGetsNoGradient) {
   const GameConfig game = Classic(20);
   NetworkShape shape;
