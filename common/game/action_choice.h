@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "common/base/random.h"
 #include "common/game/taxi_world.h"
@@ -14,17 +15,25 @@ namespace taxirl {
 // equally short routes differ by rounding only, and the choice must not depend on it.
 inline constexpr double kTieTolerance = 1e-9;
 
-// Whether `value` ties with, or beats, the row's maximum `best`.
+// Whether `value` ties with, or beats, the row's maximum `best`. An infinite maximum ties
+// with itself (the tolerance of an infinity is NaN, which nothing reaches); NaN ties with
+// nothing.
 inline bool TiesWithBest(double value, double best) {
-  return value >= best - kTieTolerance * std::max(1.0, std::abs(best));
+  return value == best || value >= best - kTieTolerance * std::max(1.0, std::abs(best));
 }
 
 // The greedy action of a row of action values: the lowest index that ties with the maximum.
+// NaN values are left out (values that overflowed say nothing); a row of NaN only gives
+// action 0. Never reads past the row.
 inline int GreedyAction(const double* values) {
-  const double best = *std::max_element(values, values + kNumActions);
-  int action = 0;
-  while (!TiesWithBest(values[action], best)) ++action;
-  return action;
+  double best = -std::numeric_limits<double>::infinity();
+  for (int a = 0; a < kNumActions; ++a) {
+    if (values[a] > best) best = values[a];
+  }
+  for (int a = 0; a < kNumActions; ++a) {
+    if (TiesWithBest(values[a], best)) return a;
+  }
+  return 0;
 }
 
 // An action drawn from `probabilities` (kNumActions entries summing to 1 up to rounding).

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -240,6 +241,16 @@ TEST(MaskedSoftmaxTest, GreedyTiesGoToTheLowestIndex) {
   const float logits[kNumActions] = {1.0f, 2.0f, 2.0f, 2.0f, 0.0f, 0.0f};
   EXPECT_EQ(GreedyAction(logits, ActionMask::All()), 1);
   EXPECT_EQ(GreedyAction(logits, ActionMask(0b001100)), 2);
+}
+
+// Logits that overflowed: an infinite top logit is the greedy action, NaN is never chosen
+// while an allowed action has a number.
+TEST(MaskedSoftmaxTest, GreedyTakesAnInfiniteLogitAndPassesOverNaN) {
+  constexpr float kInf = std::numeric_limits<float>::infinity();
+  constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+  const float logits[kNumActions] = {1.0f, kInf, kNaN, kInf, 0.0f, 2.0f};
+  EXPECT_EQ(GreedyAction(logits, ActionMask::All()), 1);
+  EXPECT_EQ(GreedyAction(logits, ActionMask(0b110101)), 5);  // South, NaN, Pickup, Dropoff
 }
 
 TEST(MaskedSoftmaxTest, SampleActionFollowsTheProbabilities) {
