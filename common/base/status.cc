@@ -1,5 +1,8 @@
 #include "common/base/status.h"
 
+#include <cstdio>
+#include <cstdlib>
+
 namespace taxirl {
 
 std::string Status::ToString() const {
@@ -19,5 +22,14 @@ std::string Status::ToString() const {
   }
   return message_;
 }
+
+namespace status_internal {
+
+void AbortResult(const char* what, const Status& status) {
+  std::fprintf(stderr, "Result: %s: %s\n", what, status.ToString().c_str());
+  std::abort();
+}
+
+}  // namespace status_internal
 
 }  // namespace taxirl

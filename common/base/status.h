@@ -5,7 +5,6 @@
 // failure is never silently dropped. Programmer errors are not Statuses; they abort.
 #pragma once
 
-#include <cstdlib>
 #include <optional>
 #include <string>
 #include <utility>
@@ -51,26 +50,51 @@ class [[nodiscard]] Status {
   std::string message_;
 };
 
-// Either a value or the Status that explains why there is none.
+namespace status_internal {
+// Prints "Result: <what>: <status>" to stderr and aborts: how a Result reports a
+// programmer error.
+[[noreturn]] void AbortResult(const char* what, const Status& status);
+}  // namespace status_internal
+
+// Either a value or the Status that explains why there is none. Reading the value of a
+// Result that holds a Status (value(), operator*, operator->), or making one from an OK
+// Status, is a programmer error: it prints the Status and aborts.
 template <typename T>
 class [[nodiscard]] Result {
  public:
   Result(T value) : value_(std::move(value)) {}         // NOLINT: implicit, like absl::StatusOr
   Result(Status status) : status_(std::move(status)) {  // NOLINT
-    if (status_.ok()) std::abort();  // an OK Status carries no value: a programmer error
+    if (status_.ok()) {
+      status_internal::AbortResult("made from an OK Status, which carries no value", status_);
+    }
   }
 
   bool ok() const { return value_.has_value(); }
   const Status& status() const { return status_; }
-  T& value() & { return *value_; }
-  const T& value() const& { return *value_; }
-  T&& value() && { return std::move(*value_); }
-  T* operator->() { return &*value_; }
-  const T* operator->() const { return &*value_; }
-  T& operator*() & { return *value_; }
-  const T& operator*() const& { return *value_; }
+  T& value() & {
+    CheckValue();
+    return *value_;
+  }
+  const T& value() const& {
+    CheckValue();
+    return *value_;
+  }
+  T&& value() && {
+    CheckValue();
+    return std::move(*value_);
+  }
+  T* operator->() { return &value(); }
+  const T* operator->() const { return &value(); }
+  T& operator*() & { return value(); }
+  const T& operator*() const& { return value(); }
 
  private:
+  void CheckValue() const {
+    if (!value_) [[unlikely]] {
+      status_internal::AbortResult("value read from a Result that holds an error", status_);
+    }
+  }
+
   std::optional<T> value_;
   Status status_;
 };
