@@ -2,11 +2,18 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 
 #include "common/base/format.h"
 
 namespace taxirl {
 namespace {
+
+// A programmer error: the caller broke the documented range of an argument.
+[[noreturn]] void FailOutOfRange(const char* function, const char* what, int value, int end) {
+  std::fprintf(stderr, "%s: required %s in [0, %d), got %d\n", function, what, end, value);
+  std::abort();
+}
 
 constexpr std::array<int, 4> kRowDelta = {1, -1, 0, 0};
 constexpr std::array<int, 4> kColDelta = {0, 0, 1, -1};
@@ -192,6 +199,12 @@ ActionMask ComputeActionMask(const TaxiState& s) {
 }
 
 void ListOutcomes(const GameConfig& config, int state, int action, OutcomeList* outcomes) {
+  if (state < 0 || state >= config.num_states()) {
+    FailOutOfRange("ListOutcomes", "a state", state, config.num_states());
+  }
+  if (action < 0 || action >= kNumActions) {
+    FailOutOfRange("ListOutcomes", "an action", action, kNumActions);
+  }
   outcomes->size = 0;
   const int delivered = state / kClassicStates;
   const RewardSettings& rewards = config.rewards;
@@ -257,6 +270,12 @@ Observation TaxiWorld::Reset() {
 }
 
 void TaxiWorld::SetState(int state, int elapsed_steps) {
+  if (state < 0 || state >= config_.num_states()) {
+    FailOutOfRange("TaxiWorld::SetState", "a state", state, config_.num_states());
+  }
+  if (elapsed_steps < 0 || elapsed_steps >= config_.time_limit) {
+    FailOutOfRange("TaxiWorld::SetState", "elapsed steps", elapsed_steps, config_.time_limit);
+  }
   state_ = state;
   elapsed_steps_ = elapsed_steps;
 }
@@ -295,6 +314,10 @@ namespace {
 }  // namespace
 
 StepResult TaxiWorld::Step(int action) {
+  // One unsigned compare: negative actions wrap to large values.
+  if (static_cast<unsigned>(action) >= static_cast<unsigned>(kNumActions)) [[unlikely]] {
+    FailOutOfRange("TaxiWorld::Step", "an action", action, kNumActions);
+  }
   const int taken = config_.rainy() ? RainyDirection(config_, state_, action, rng_) : action;
   const DryOutcome dry = kDry[state_][taken];
   double reward;

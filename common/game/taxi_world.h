@@ -150,7 +150,9 @@ struct OutcomeList {
 };
 
 // The rules: every distinct outcome of `action` in `state`; outcomes with the same
-// next state, reward and termination are merged. Probabilities sum to 1.
+// next state, reward and termination are merged. Probabilities sum to 1. A state outside
+// [0, config.num_states()) or an action outside [0, kNumActions) is a programmer error:
+// it aborts with a message.
 void ListOutcomes(const GameConfig& config, int state, int action, OutcomeList* outcomes);
 
 // The start distribution: uniform over the 300 states with the passenger at a stand other
@@ -174,7 +176,10 @@ struct StepResult {
 
 // One game being played. Reset() as Gymnasium: with a seed it reseeds, without it the
 // stream goes on. Step() must not be called after an episode ended, before Reset().
-// Allocation-free. Not thread-safe: one TaxiWorld per thread.
+// An action outside [0, kNumActions) or a state outside the game is a programmer error:
+// Step() and SetState() print what they got and abort, never read past the rules' table
+// (a user's input is checked before it gets here). Allocation-free. Not thread-safe: one
+// TaxiWorld per thread.
 class TaxiWorld {
  public:
   // `config` must be valid (GameConfig::Validate()).
@@ -182,9 +187,10 @@ class TaxiWorld {
 
   Observation Reset(uint64_t seed);
   Observation Reset();
-  StepResult Step(int action);
+  StepResult Step(int action);  // `action` in [0, kNumActions)
 
-  // Puts the game in `state` with `elapsed_steps` already taken (tests, `taxi watch`).
+  // Puts the game in `state` (in [0, config().num_states())) with `elapsed_steps` (in
+  // [0, time_limit)) already taken (tests, `taxi watch`).
   void SetState(int state, int elapsed_steps = 0);
 
   int state() const { return state_; }

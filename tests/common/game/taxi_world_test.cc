@@ -705,5 +705,35 @@ TEST(TaxiWorldSeeding, ResetWithASeedReseedsAndWithoutOneContinues) {
   EXPECT_GT(std::set<int>(first.begin(), first.end()).size(), 10u);
 }
 
+// The rules' table has kNumActions columns and num_states() rows: an action or a state
+// outside them is a programmer error that stops the program, not a read past the table.
+TEST(TaxiWorldDeathTest, StepOutsideTheActionsAborts) {
+  TaxiWorld world(Classic());
+  world.Reset(1);
+  EXPECT_DEATH(world.Step(kNumActions), "TaxiWorld::Step: required an action in \\[0, 6\\), got 6");
+  EXPECT_DEATH(world.Step(-1), "TaxiWorld::Step: required an action in \\[0, 6\\), got -1");
+}
+
+TEST(TaxiWorldDeathTest, SetStateOutsideTheGameAborts) {
+  TaxiWorld classic(Classic());
+  EXPECT_DEATH(classic.SetState(kClassicStates),
+               "TaxiWorld::SetState: required a state in \\[0, 500\\), got 500");
+  EXPECT_DEATH(classic.SetState(-1), "required a state in \\[0, 500\\), got -1");
+  EXPECT_DEATH(classic.SetState(0, 200), "required elapsed steps in \\[0, 200\\), got 200");
+  EXPECT_DEATH(classic.SetState(0, -1), "required elapsed steps in \\[0, 200\\), got -1");
+  TaxiWorld three(Three());
+  EXPECT_DEATH(three.SetState(3 * kClassicStates), "got 1500");
+  three.SetState(3 * kClassicStates - 1, 199);  // the last state and step are inside
+  EXPECT_EQ(three.state(), 3 * kClassicStates - 1);
+}
+
+TEST(TaxiWorldDeathTest, ListOutcomesOutsideTheTableAborts) {
+  OutcomeList outcomes;
+  EXPECT_DEATH(ListOutcomes(Classic(), kClassicStates, kSouth, &outcomes),
+               "ListOutcomes: required a state in \\[0, 500\\), got 500");
+  EXPECT_DEATH(ListOutcomes(Three(), 0, kNumActions, &outcomes),
+               "ListOutcomes: required an action in \\[0, 6\\), got 6");
+}
+
 }  // namespace
 }  // namespace taxirl
