@@ -3,7 +3,6 @@
 #include <signal.h>
 #include <unistd.h>
 
-#include <atomic>
 #include <cerrno>
 #include <charconv>
 #include <filesystem>
@@ -14,17 +13,8 @@
 namespace taxirl {
 namespace {
 
-constexpr std::string_view kTemporaryInfix = ".tmp.";
-
-// Unique within the process and across processes: the pid and a counter. The pid lets a
-// later run tell a dead writer's leftovers from a live writer's file.
-std::string TemporaryPath(const std::string& path) {
-  static std::atomic<uint64_t> counter{0};
-  return path + std::string(kTemporaryInfix) + std::to_string(::getpid()) + "." +
-         std::to_string(counter++);
-}
-
-// The pid of `<name>.tmp.<pid>.<n>`, or 0 when `entry` is not such a name.
+// The pid of `<name>.tmp.<pid>.<n>` (WriteFileAtomically's temporary files), or 0 when `entry` is
+// not such a name.
 pid_t TemporaryWriter(const std::string& entry, const std::string& name) {
   const std::string prefix = name + std::string(kTemporaryInfix);
   if (entry.rfind(prefix, 0) != 0) return 0;
@@ -51,25 +41,9 @@ Status SaveCheckpoint(const Checkpoint& checkpoint, const std::string& path,
     return Status::InvalidArgument("checkpoint '" + path +
                                    "' not written: " + bytes.status().message());
   }
-  const std::string temporary = TemporaryPath(path);
-  auto not_written = [&](const Status& status) {
-    return Status::IoError("checkpoint '" + path + "' not written: " + status.message());
-  };
-  Result<std::unique_ptr<WritableFile>> file = file_system.CreateNewFile(temporary);
-  if (!file.ok()) return not_written(file.status());
-  // On any failure after the temporary file exists it is removed: `path` stays as it was.
-  auto fail = [&](const Status& status) {
-    (void)file_system.RemoveFile(temporary);  // best effort: the error reported is `status`
-    return not_written(status);
-  };
-  if (Status status = (*file)->Append(*bytes); !status.ok()) return fail(status);
-  if (Status status = (*file)->Sync(); !status.ok()) return fail(status);
-  if (Status status = (*file)->Close(); !status.ok()) return fail(status);
-  if (Status status = file_system.Rename(temporary, path); !status.ok()) return fail(status);
-  // The rename is durable only once the folder's entry is on disk.
-  if (Status status = file_system.SyncFolder(FolderOf(path)); !status.ok()) {
-    return Status::IoError("checkpoint '" + path +
-                           "' written but not durable: " + status.message());
+  if (Status status = WriteFileAtomically(file_system, path, *bytes, FileAccess::kShared);
+      !status.ok()) {
+    return Status::IoError("checkpoint " + status.message());
   }
   return Status::Ok();
 }

@@ -51,6 +51,35 @@ std::string KindOf(mode_t mode) {
   return "not a regular file";
 }
 
+mode_t ModeOf(FileAccess access) { return access == FileAccess::kOwnerOnly ? 0600 : 0644; }
+
+// Appends `line` and a newline to `fd` (opened O_APPEND) and fsyncs it. A write that fails
+// part way is cut back off, so that the file holds whole lines only.
+Status AppendWholeLine(int fd, const std::string& path, std::string_view line) {
+  struct stat info {};
+  if (::fstat(fd, &info) != 0) return Errno("cannot stat", path, errno);
+  std::string bytes;
+  bytes.reserve(line.size() + 1);
+  bytes.append(line);
+  bytes.push_back('\n');
+  size_t written = 0;
+  while (written < bytes.size()) {
+    const ssize_t n = ::write(fd, bytes.data() + written, bytes.size() - written);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      const Status failed = Errno("cannot write", path, errno);
+      if (written > 0 && ::ftruncate(fd, info.st_size) != 0) {
+        return Status::IoError(failed.message() +
+                               "; cannot cut the partial line off: " + ErrnoText(errno));
+      }
+      return failed;
+    }
+    written += static_cast<size_t>(n);
+  }
+  if (::fsync(fd) != 0) return Errno("cannot fsync", path, errno);
+  return Status::Ok();
+}
+
 class PosixWritableFile final : public WritableFile {
  public:
   PosixWritableFile(std::string path, int fd) : path_(std::move(path)), fd_(fd) {}
@@ -142,11 +171,34 @@ class Posix final : public FileSystem {
     return bytes;
   }
 
-  Result<std::unique_ptr<WritableFile>> CreateNewFile(const std::string& path) override {
-    const int fd =
-        OpenWaitingForDescriptors(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+  Result<std::unique_ptr<WritableFile>> CreateNewFile(const std::string& path,
+                                                      FileAccess access) override {
+    const int fd = OpenWaitingForDescriptors(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC,
+                                             ModeOf(access));
     if (fd < 0) return Errno("cannot create", path, errno);
     return std::unique_ptr<WritableFile>(std::make_unique<PosixWritableFile>(path, fd));
+  }
+
+  Status AppendLine(const std::string& path, std::string_view line) override {
+    if (line.find('\n') != std::string_view::npos) {
+      return Status::InvalidArgument("'" + path + "': required a line without a newline, got " +
+                                     std::to_string(line.size()) + " bytes with one");
+    }
+    constexpr int kAppend = O_WRONLY | O_APPEND | O_CLOEXEC;
+    int fd = OpenWaitingForDescriptors(path.c_str(), kAppend);
+    bool created = false;
+    if (fd < 0 && errno == ENOENT) {
+      // O_EXCL tells whether this call made the file, whose folder entry then needs an fsync.
+      fd = OpenWaitingForDescriptors(path.c_str(), kAppend | O_CREAT | O_EXCL,
+                                     ModeOf(FileAccess::kShared));
+      created = fd >= 0;
+      if (fd < 0 && errno == EEXIST) fd = OpenWaitingForDescriptors(path.c_str(), kAppend);
+    }
+    if (fd < 0) return Errno("cannot open", path, errno);
+    Status status = AppendWholeLine(fd, path, line);
+    if (::close(fd) != 0 && status.ok()) status = Errno("cannot close", path, errno);
+    if (status.ok() && created) status = SyncFolder(FolderOf(path));
+    return status;
   }
 
   Status Rename(const std::string& from, const std::string& to) override {
@@ -211,6 +263,32 @@ class Posix final : public FileSystem {
 };
 
 }  // namespace
+
+Status WriteFileAtomically(FileSystem& file_system, const std::string& path, std::string_view bytes,
+                           FileAccess access) {
+  static std::atomic<uint64_t> counter{0};
+  const std::string temporary = path + std::string(kTemporaryInfix) + std::to_string(::getpid()) +
+                                "." + std::to_string(counter++);
+  auto not_written = [&](const Status& status) {
+    return Status::IoError("'" + path + "' not written: " + status.message());
+  };
+  Result<std::unique_ptr<WritableFile>> file = file_system.CreateNewFile(temporary, access);
+  if (!file.ok()) return not_written(file.status());
+  // On any failure after the temporary file exists it is removed: `path` stays as it was.
+  auto fail = [&](const Status& status) {
+    (void)file_system.RemoveFile(temporary);  // best effort: the error reported is `status`
+    return not_written(status);
+  };
+  if (Status status = (*file)->Append(bytes); !status.ok()) return fail(status);
+  if (Status status = (*file)->Sync(); !status.ok()) return fail(status);
+  if (Status status = (*file)->Close(); !status.ok()) return fail(status);
+  if (Status status = file_system.Rename(temporary, path); !status.ok()) return fail(status);
+  // The rename is durable only once the folder's entry is on disk.
+  if (Status status = file_system.SyncFolder(FolderOf(path)); !status.ok()) {
+    return Status::IoError("'" + path + "' written but not durable: " + status.message());
+  }
+  return Status::Ok();
+}
 
 FileSystem& PosixFileSystem() {
   static Posix* const file_system = new Posix();

@@ -1,8 +1,10 @@
-// FileSystem: the one seam under the file I/O of checkpoints (LevelDB's Env idea).
+// FileSystem: the one seam under the files taxirl writes (LevelDB's Env idea).
 //
-// The checkpoint code reads and writes files only through this interface, so tests can
-// inject failed writes, short reads and full disks with a fake (tests/testing/
-// fault_file_system.h) instead of setrlimit tricks. PosixFileSystem() is the real one.
+// Checkpoints, the run folder's config and report, `taxi solve`'s tables and CURVE key
+// files are written only through this interface (checkpoints and config files are read
+// through it too), so tests can inject failed writes, short reads and full disks with a
+// fake (tests/testing/fault_file_system.h) instead of setrlimit tricks. PosixFileSystem()
+// is the real one.
 //
 // Every method returns a Status whose message names the path and what the system said; no
 // method throws. PosixFileSystem() waits up to 2 s for a file descriptor when the process
@@ -14,6 +16,7 @@
 #include <memory>
 #include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "common/base/status.h"
@@ -32,6 +35,14 @@ class WritableFile {
   virtual Status Close() = 0;
 };
 
+// Who may read a file the FileSystem creates. The mode is given at creation (open(2)'s
+// mode, which the umask can only narrow), so a file is never readable by others for a
+// moment, and the process-wide umask is never changed.
+enum class FileAccess {
+  kShared,     // 0644: configs, reports, metrics, checkpoints, public keys
+  kOwnerOnly,  // 0600: secret keys
+};
+
 class FileSystem {
  public:
   virtual ~FileSystem() = default;
@@ -43,7 +54,15 @@ class FileSystem {
   virtual Result<std::string> ReadRegularFile(const std::string& path, uint64_t max_bytes) = 0;
 
   // Creates `path`, which must not exist yet (O_EXCL), for writing.
-  virtual Result<std::unique_ptr<WritableFile>> CreateNewFile(const std::string& path) = 0;
+  virtual Result<std::unique_ptr<WritableFile>> CreateNewFile(const std::string& path,
+                                                              FileAccess access) = 0;
+
+  // Appends `line` and a newline to `path` (created kShared when missing, its folder entry
+  // then made durable) in one write, and fsyncs it: one fsync per line, for logs of rare
+  // events such as one line per exact check. The file gains the whole line or, when the
+  // write fails part way (ENOSPC, EIO), is cut back to its old length, so a reader never
+  // sees half a line. `line` must not hold a newline. One writer per file.
+  virtual Status AppendLine(const std::string& path, std::string_view line) = 0;
 
   // Atomically replaces `to` with `from` (rename(2)).
   virtual Status Rename(const std::string& from, const std::string& to) = 0;
@@ -62,6 +81,20 @@ class FileSystem {
 
 // The real file system (POSIX calls). Lives for the whole program.
 FileSystem& PosixFileSystem();
+
+// The infix of the temporary files WriteFileAtomically writes, `<path>.tmp.<pid>.<n>`:
+// unique within the process and across processes, and the pid lets a later run tell a
+// dead writer's leftovers from a live writer's file.
+inline constexpr std::string_view kTemporaryInfix = ".tmp.";
+
+// Replaces `path` with `bytes` atomically and durably: a new temporary file in the same
+// folder, written, fsync-ed and closed, renamed over `path`, then the folder fsync-ed.
+// Readers see the old file or the new one, never a mixture; a replaced file takes
+// `access`, whatever the old one had. IoError "'<path>' not written: ..." when a step up
+// to the rename fails (`path` is as it was and the temporary file is removed), "'<path>'
+// written but not durable: ..." when only the folder's fsync does.
+Status WriteFileAtomically(FileSystem& file_system, const std::string& path, std::string_view bytes,
+                           FileAccess access);
 
 // The folder that holds `path` ("." for a bare file name).
 std::string FolderOf(const std::string& path);

@@ -1,9 +1,11 @@
-// FaultFileSystem: an in-memory FileSystem (common/files/file_system.h) with fault switches, for
-// tests of the checkpoint code: a full disk, a failed fsync or rename, a short read, an
-// unwritable folder, without setrlimit tricks or a real disk (LevelDB's ErrorEnv idea).
+// FaultFileSystem: an in-memory FileSystem (common/files/file_system.h) with fault switches,
+// for tests of the code that writes files: a full disk, a failed fsync or rename, a short
+// read, an unwritable folder, without setrlimit tricks or a real disk (LevelDB's ErrorEnv
+// idea).
 //
-// Files are a map from path to bytes; a folder exists when it was added with AddFolder or
-// holds a file. Not thread-safe: one test thread uses it.
+// Files are a map from path to bytes, each with the FileAccess it was created with; a
+// folder exists when it was added with AddFolder or holds a file. Not thread-safe: one
+// test thread uses it.
 #ifndef TAXIRL_TESTS_TESTING_FAULT_FILE_SYSTEM_H_
 #define TAXIRL_TESTS_TESTING_FAULT_FILE_SYSTEM_H_
 
@@ -14,6 +16,7 @@
 #include <optional>
 #include <set>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "common/files/file_system.h"
@@ -34,11 +37,21 @@ class FaultFileSystem final : public FileSystem {
   Faults faults;
 
   void AddFolder(const std::string& folder) { folders_.insert(folder); }
-  void SetFile(const std::string& path, std::string bytes) {
+  void SetFile(const std::string& path, std::string bytes,
+               FileAccess access = FileAccess::kShared) {
     files_[path] = std::move(bytes);
+    access_[path] = access;
     folders_.insert(FolderOf(path));
   }
   const std::map<std::string, std::string>& files() const { return files_; }
+  // How `path` was created; std::nullopt when there is no such file.
+  std::optional<FileAccess> access(const std::string& path) const {
+    const auto it = access_.find(path);
+    if (it == access_.end()) return std::nullopt;
+    return it->second;
+  }
+  // Files synced by WritableFile::Sync or AppendLine, and folders synced, in order.
+  const std::vector<std::string>& synced() const { return synced_; }
 
   Result<std::string> ReadRegularFile(const std::string& path, uint64_t max_bytes) override {
     const auto file = files_.find(path);
@@ -57,7 +70,8 @@ class FaultFileSystem final : public FileSystem {
     return bytes;
   }
 
-  Result<std::unique_ptr<WritableFile>> CreateNewFile(const std::string& path) override {
+  Result<std::unique_ptr<WritableFile>> CreateNewFile(const std::string& path,
+                                                      FileAccess access) override {
     const std::string folder = FolderOf(path);
     if (!folders_.contains(folder)) {
       return Status::IoError("cannot create '" + path + "': No such file or directory");
@@ -67,7 +81,35 @@ class FaultFileSystem final : public FileSystem {
     }
     if (files_.contains(path)) return Status::IoError("cannot create '" + path + "': File exists");
     files_[path];
+    access_[path] = access;
     return std::unique_ptr<WritableFile>(std::make_unique<File>(this, path));
+  }
+
+  // The line goes in whole or not at all: a full disk leaves the file as it was.
+  Status AppendLine(const std::string& path, std::string_view line) override {
+    if (line.find('\n') != std::string_view::npos) {
+      return Status::InvalidArgument("'" + path + "': required a line without a newline");
+    }
+    const std::string folder = FolderOf(path);
+    if (!files_.contains(path)) {
+      if (!folders_.contains(folder)) {
+        return Status::IoError("cannot open '" + path + "': No such file or directory");
+      }
+      if (faults.unwritable_folders.contains(folder)) {
+        return Status::IoError("cannot open '" + path + "': Permission denied");
+      }
+    }
+    if (faults.capacity_bytes && UsedBytes() + line.size() + 1 > *faults.capacity_bytes) {
+      return Status::IoError("cannot write '" + path + "': No space left on device");
+    }
+    if (!files_.contains(path)) {
+      access_[path] = FileAccess::kShared;
+      synced_.push_back(folder);
+    }
+    files_[path].append(line).push_back('\n');
+    if (faults.fail_sync) return Status::IoError("cannot fsync '" + path + "': Input/output error");
+    synced_.push_back(path);
+    return Status::Ok();
   }
 
   Status Rename(const std::string& from, const std::string& to) override {
@@ -81,11 +123,14 @@ class FaultFileSystem final : public FileSystem {
     std::string bytes = std::move(file->second);
     files_.erase(file);
     files_[to] = std::move(bytes);
+    access_[to] = access_[from];
+    access_.erase(from);
     return Status::Ok();
   }
 
   Status RemoveFile(const std::string& path) override {
     files_.erase(path);
+    access_.erase(path);
     return Status::Ok();
   }
 
@@ -93,6 +138,7 @@ class FaultFileSystem final : public FileSystem {
     if (faults.fail_folder_sync) {
       return Status::IoError("cannot fsync the folder '" + folder + "': Input/output error");
     }
+    synced_.push_back(folder);
     return Status::Ok();
   }
 
@@ -145,6 +191,7 @@ class FaultFileSystem final : public FileSystem {
       if (owner_->faults.fail_sync) {
         return Status::IoError("cannot fsync '" + path_ + "': Input/output error");
       }
+      owner_->synced_.push_back(path_);
       return Status::Ok();
     }
     Status Close() override { return Status::Ok(); }
@@ -161,7 +208,9 @@ class FaultFileSystem final : public FileSystem {
   }
 
   std::map<std::string, std::string> files_;
+  std::map<std::string, FileAccess> access_;
   std::set<std::string> folders_;
+  std::vector<std::string> synced_;
 };
 
 }  // namespace taxirl::testutil

@@ -1,5 +1,7 @@
 // PosixFileSystem when the process has no file descriptor free: it waits for one (a burst
 // of connections holds them for a moment) and reports the shortage only after its wait.
+// The modes files are created with, atomic replacement, and whole-line appends, on the real
+// file system and on the fault-injecting fake.
 #include "common/files/file_system.h"
 
 #include <fcntl.h>
@@ -7,13 +9,18 @@
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/resource.h>
+#include <sys/stat.h>
 #include <sys/time.h>
 #include <unistd.h>
 
 #include <atomic>
 #include <filesystem>
+#include <fstream>
+#include <map>
 #include <string>
 #include <vector>
+
+#include "tests/testing/fault_file_system.h"
 
 namespace taxirl {
 namespace {
@@ -33,7 +40,7 @@ class DescriptorShortageTest : public ::testing::Test {
     dir_ = fs::temp_directory_path() / ("taxirl-fd-test-" + std::to_string(::getpid()));
     fs::create_directories(dir_);
     // Each kind of object the file system makes is made once while descriptors are free.
-    auto warm = PosixFileSystem().CreateNewFile((dir_ / "warm").string());
+    auto warm = PosixFileSystem().CreateNewFile((dir_ / "warm").string(), FileAccess::kShared);
     ASSERT_TRUE(warm.ok()) << warm.status().message();
     ASSERT_TRUE((*warm)->Append(std::string("warm")).ok());
     ASSERT_TRUE((*warm)->Close().ok());
@@ -89,7 +96,8 @@ TEST_F(DescriptorShortageTest, AFileIsCreatedOnceADescriptorIsFreed) {
   itimerval alarm{};
   alarm.it_value.tv_usec = 30'000;
   ASSERT_EQ(::setitimer(ITIMER_REAL, &alarm, nullptr), 0);
-  auto file = PosixFileSystem().CreateNewFile((dir_ / "checkpoint.tmp").string());
+  auto file =
+      PosixFileSystem().CreateNewFile((dir_ / "checkpoint.tmp").string(), FileAccess::kShared);
   GiveBack();
   const itimerval off{};
   ::setitimer(ITIMER_REAL, &off, nullptr);
@@ -105,7 +113,8 @@ TEST_F(DescriptorShortageTest, AFileIsCreatedOnceADescriptorIsFreed) {
 
 TEST_F(DescriptorShortageTest, ALastingShortageIsReportedAfterTheWait) {
   const bool taken = TakeEveryDescriptor();
-  auto file = PosixFileSystem().CreateNewFile((dir_ / "checkpoint.tmp").string());
+  auto file =
+      PosixFileSystem().CreateNewFile((dir_ / "checkpoint.tmp").string(), FileAccess::kShared);
   const Status synced = PosixFileSystem().SyncFolder(dir_.string());
   const Status listed = PosixFileSystem().ListFolder(dir_.string()).status();
   GiveBack();
@@ -116,6 +125,130 @@ TEST_F(DescriptorShortageTest, ALastingShortageIsReportedAfterTheWait) {
   // The other calls that open a descriptor say the same.
   EXPECT_THAT(synced.message(), HasSubstr("Too many open files"));
   EXPECT_THAT(listed.message(), HasSubstr("Too many open files"));
+}
+
+// A fresh folder per test, for the real file system.
+class PosixFileSystemTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    std::string pattern = (fs::temp_directory_path() / "taxirl-fs-XXXXXX").string();
+    ASSERT_NE(::mkdtemp(pattern.data()), nullptr);
+    dir_ = pattern;
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  std::string Path(const std::string& name) const { return (dir_ / name).string(); }
+  static std::string Read(const std::string& path) {
+    auto bytes = PosixFileSystem().ReadRegularFile(path, 1 << 20);
+    EXPECT_TRUE(bytes.ok()) << bytes.status().message();
+    return bytes.ok() ? *bytes : "";
+  }
+  static mode_t Mode(const std::string& path) {
+    struct stat info {};
+    EXPECT_EQ(::stat(path.c_str(), &info), 0) << path;
+    return info.st_mode & 0777;
+  }
+
+  fs::path dir_;
+};
+
+// The process's umask, read without changing it for longer than the call.
+mode_t CurrentUmask() {
+  const mode_t mask = ::umask(022);
+  ::umask(mask);
+  return mask;
+}
+
+TEST_F(PosixFileSystemTest, AnOwnerOnlyFileIsCreated0600WhateverTheUmask) {
+  const mode_t saved = ::umask(0);
+  auto file = PosixFileSystem().CreateNewFile(Path("secret"), FileAccess::kOwnerOnly);
+  auto shared = PosixFileSystem().CreateNewFile(Path("shared"), FileAccess::kShared);
+  ::umask(saved);
+  ASSERT_TRUE(file.ok() && shared.ok());
+  EXPECT_EQ(Mode(Path("secret")), 0600u);
+  EXPECT_EQ(Mode(Path("shared")), 0644u);
+}
+
+TEST_F(PosixFileSystemTest, WriteFileAtomicallyReplacesAFileWithTheGivenAccessAndNoTemporary) {
+  const std::string path = Path("key");
+  { std::ofstream(path) << "old, readable by all"; }
+  ASSERT_EQ(::chmod(path.c_str(), 0666), 0);
+  const mode_t umask_before = CurrentUmask();
+  ASSERT_TRUE(WriteFileAtomically(PosixFileSystem(), path, "new", FileAccess::kOwnerOnly).ok());
+  EXPECT_EQ(CurrentUmask(), umask_before);
+  EXPECT_EQ(Read(path), "new");
+  EXPECT_EQ(Mode(path), 0600u);
+  auto names = PosixFileSystem().ListFolder(dir_.string());
+  ASSERT_TRUE(names.ok());
+  EXPECT_EQ(*names, std::vector<std::string>{"key"});
+}
+
+TEST_F(PosixFileSystemTest, AppendLineCreatesTheFileAndAddsWholeLines) {
+  const std::string path = Path("metrics.jsonl");
+  const mode_t saved = ::umask(0);
+  const Status created = PosixFileSystem().AppendLine(path, R"({"event":"header"})");
+  ::umask(saved);
+  ASSERT_TRUE(created.ok()) << created.message();
+  ASSERT_TRUE(PosixFileSystem().AppendLine(path, R"({"event":"check"})").ok());
+  EXPECT_EQ(Read(path), "{\"event\":\"header\"}\n{\"event\":\"check\"}\n");
+  EXPECT_EQ(Mode(path), 0644u);
+}
+
+TEST_F(PosixFileSystemTest, AppendLineRefusesALineWithANewline) {
+  const Status status = PosixFileSystem().AppendLine(Path("log"), "two\nlines");
+  EXPECT_EQ(status.code(), Status::Code::kInvalidArgument);
+  EXPECT_FALSE(fs::exists(Path("log")));
+}
+
+TEST_F(PosixFileSystemTest, AppendLineInAMissingFolderSaysWhere) {
+  const Status status = PosixFileSystem().AppendLine(Path("missing/log"), "line");
+  EXPECT_EQ(status.code(), Status::Code::kIoError);
+  EXPECT_THAT(status.message(), HasSubstr("missing/log"));
+}
+
+// A file size limit (RLIMIT_FSIZE) makes the write stop part way, as a full disk does: the
+// part already written is cut off again.
+TEST_F(PosixFileSystemTest, AppendLineThatFailsPartWayLeavesTheFileAsItWas) {
+  const std::string path = Path("metrics.jsonl");
+  ASSERT_TRUE(PosixFileSystem().AppendLine(path, "first").ok());
+  struct sigaction ignore {
+  }, previous{};
+  ignore.sa_handler = SIG_IGN;
+  ASSERT_EQ(::sigaction(SIGXFSZ, &ignore, &previous), 0);
+  rlimit saved{};
+  ASSERT_EQ(::getrlimit(RLIMIT_FSIZE, &saved), 0);
+  rlimit lowered = saved;
+  lowered.rlim_cur = 16;
+  ASSERT_EQ(::setrlimit(RLIMIT_FSIZE, &lowered), 0);
+  const Status status = PosixFileSystem().AppendLine(path, "a line longer than the limit");
+  ::setrlimit(RLIMIT_FSIZE, &saved);
+  ::sigaction(SIGXFSZ, &previous, nullptr);
+  EXPECT_EQ(status.code(), Status::Code::kIoError);
+  EXPECT_THAT(status.message(), HasSubstr("cannot write"));
+  EXPECT_EQ(Read(path), "first\n");
+}
+
+// The fake keeps the seam's contract: a line goes in whole or not at all.
+TEST(FaultFileSystemTest, AppendLineOnAFullDiskLeavesTheFileAsItWas) {
+  testutil::FaultFileSystem file_system;
+  file_system.AddFolder("/run");
+  ASSERT_TRUE(file_system.AppendLine("/run/metrics.jsonl", "first").ok());
+  file_system.faults.capacity_bytes = 10;
+  const Status status = file_system.AppendLine("/run/metrics.jsonl", "second line");
+  EXPECT_THAT(status.message(), HasSubstr("No space left on device"));
+  EXPECT_EQ(file_system.files().at("/run/metrics.jsonl"), "first\n");
+  EXPECT_EQ(file_system.synced(), (std::vector<std::string>{"/run", "/run/metrics.jsonl"}));
+}
+
+TEST(FaultFileSystemTest, WriteFileAtomicallySyncsTheFileThenTheFolder) {
+  testutil::FaultFileSystem file_system;
+  file_system.AddFolder("/run");
+  ASSERT_TRUE(WriteFileAtomically(file_system, "/run/report.json", "{}", FileAccess::kShared).ok());
+  ASSERT_EQ(file_system.synced().size(), 2u);
+  EXPECT_THAT(file_system.synced()[0], HasSubstr("/run/report.json.tmp."));
+  EXPECT_EQ(file_system.synced()[1], "/run");
+  EXPECT_EQ(file_system.files(), (std::map<std::string, std::string>{{"/run/report.json", "{}"}}));
+  EXPECT_EQ(file_system.access("/run/report.json"), FileAccess::kShared);
 }
 
 }  // namespace
