@@ -1,7 +1,6 @@
 // CURVE key pairs and key files. libzmq provides the key generation and the Z85 codec.
 #include "common/wire/curve_keys.h"
 
-#include <sys/stat.h>
 #include <zmq.h>
 
 #include <cstdint>
@@ -66,26 +65,6 @@ Result<CurveKeyPair> GenerateCurveKeyPair() {
                                       zmq_strerror(zmq_errno()));
   }
   return CurveKeyPair{public_key, secret_key};
-}
-
-Status WriteCurveKeyFiles(const std::string& directory, const std::string& name,
-                          const CurveKeyPair& keys) {
-  const std::string secret_path = directory + "/" + name + ".key";
-  const std::string public_path = directory + "/" + name + ".pub";
-  {
-    // Create the secret file private from the start, not chmod-ed after the fact.
-    const mode_t old_mask = umask(077);
-    std::ofstream out(secret_path, std::ios::trunc);
-    umask(old_mask);
-    out << "# taxirl CURVE key pair: keep this file secret\n"
-        << "public-key = " << keys.public_key << "\n"
-        << "secret-key = " << keys.secret_key << "\n";
-    if (!out.flush()) return Status::IoError("cannot write " + secret_path);
-  }
-  std::ofstream out(public_path, std::ios::trunc);
-  out << "public-key = " << keys.public_key << "\n";
-  if (!out.flush()) return Status::IoError("cannot write " + public_path);
-  return Status::Ok();
 }
 
 Result<CurveKeyPair> ReadCurveKeyPair(const std::string& path) {

@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "common/cli/cli.h"
+#include "common/files/key_files.h"
 #include "common/wire/transport.h"
 #include "deploy/cli/commands.h"
 

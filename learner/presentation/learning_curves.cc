@@ -163,7 +163,7 @@ bool RunTool(const std::vector<std::string>& argv) {
 Status WriteSvg(const std::vector<RunCurve>& runs, const std::string& out,
                 const std::string& title) {
   const std::string data = out + ".dat";
-  std::ofstream table(data);
+  std::ostringstream table;
   std::string plot;
   for (size_t r = 0; r < runs.size(); ++r) {
     table << "# " << runs[r].name << "\n";
@@ -176,16 +176,18 @@ Status WriteSvg(const std::vector<RunCurve>& runs, const std::string& out,
     plot += std::string(r ? ", " : "") + "'" + data + "' index " + std::to_string(r) +
             " with lines title '" + runs[r].name + "'";
   }
-  table.close();
   const std::string script = out + ".gp";
-  std::ofstream gp(script);
+  std::ostringstream gp;
   gp << "set terminal svg size 900,500 dynamic\nset output '" << out << "'\n"
      << "set title '" << title << ": exact greedy gap'\nset xlabel 'env steps'\n"
      << "set ylabel 'gap'\nset logscale y\nset key outside right\nplot " << plot << "\n";
-  gp.close();
-  const bool ok = RunTool({"gnuplot", script});
-  std::filesystem::remove(script);
-  std::filesystem::remove(data);
+  Status written = WriteTextFile(data, table.str());
+  if (written.ok()) written = WriteTextFile(script, gp.str());
+  const bool ok = written.ok() && RunTool({"gnuplot", script});
+  // The scratch files go whether gnuplot ran or not; one that cannot be removed is no error.
+  (void)PosixFileSystem().RemoveFile(script);
+  (void)PosixFileSystem().RemoveFile(data);
+  if (!written.ok()) return written;
   if (!ok)
     return Status::IoError("gnuplot failed to write " + out + " (apt-get install gnuplot-nox)");
   return Status::Ok();

@@ -8,6 +8,7 @@
 #include <sstream>
 #include <string_view>
 
+#include "common/files/file_system.h"
 #include "common/game/taxi_world.h"
 
 namespace taxirl {
@@ -136,24 +137,33 @@ Result<PolicyTable> ReadPolicyTable(const std::string& path, int num_states) {
   return PolicyTable{std::move(actions), std::move(values)};
 }
 
+namespace {
+
+// Writes `text` to `path` whole and durably, through the FileSystem seam.
+Status WriteCsv(const std::string& path, const std::string& text) {
+  if (Status status = WriteFileAtomically(PosixFileSystem(), path, text, FileAccess::kShared);
+      !status.ok()) {
+    return Status::IoError("required a writable file, got " + path + " (" + status.message() + ")");
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
 Status WriteStateTableCsv(const std::string& path, std::span<const double> values,
                           std::span<const int> policy) {
-  std::ofstream out(path);
-  if (!out) return Status::IoError("required a writable file, got " + path);
+  std::ostringstream out;
   out << kStateTableHeader << '\n';
   char buffer[32];
   for (size_t s = 0; s < values.size(); ++s) {
     WriteStateFields(out, static_cast<int>(s));
     out << ',' << FormatShortest(values[s], buffer) << ',' << policy[s] << '\n';
   }
-  out.close();
-  if (!out) return Status::IoError("could not write " + path);
-  return Status::Ok();
+  return WriteCsv(path, out.str());
 }
 
 Status WriteQTableCsv(const std::string& path, std::span<const double> q) {
-  std::ofstream out(path);
-  if (!out) return Status::IoError("required a writable file, got " + path);
+  std::ostringstream out;
   out << kQTableHeader << '\n';
   char buffer[32];
   const size_t states = q.size() / kNumActions;
@@ -163,9 +173,7 @@ Status WriteQTableCsv(const std::string& path, std::span<const double> q) {
       out << ',' << FormatShortest(q[s * kNumActions + a], buffer);
     out << '\n';
   }
-  out.close();
-  if (!out) return Status::IoError("could not write " + path);
-  return Status::Ok();
+  return WriteCsv(path, out.str());
 }
 
 }  // namespace taxirl

@@ -1,10 +1,7 @@
 #include "learner/training/run_folder.h"
 
-#include <cerrno>
-#include <cstring>
 #include <ctime>
 #include <filesystem>
-#include <fstream>
 #include <set>
 #include <sstream>
 
@@ -72,20 +69,8 @@ std::string RunConfigText(std::string_view effective) {
   return out;
 }
 
-Status WriteTextFile(const std::string& path, std::string_view text) {
-  const std::string temporary = path + ".tmp";
-  {
-    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
-    out << text;
-    if (!out.flush()) {
-      return Status::IoError("cannot write " + temporary + ": " + std::strerror(errno));
-    }
-  }
-  std::error_code error;
-  std::filesystem::rename(temporary, path, error);
-  if (error)
-    return Status::IoError("cannot rename " + temporary + " to " + path + ": " + error.message());
-  return Status::Ok();
+Status WriteTextFile(const std::string& path, std::string_view text, FileSystem& file_system) {
+  return WriteFileAtomically(file_system, path, text, FileAccess::kShared);
 }
 
 }  // namespace taxirl

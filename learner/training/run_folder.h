@@ -12,6 +12,7 @@
 #include <string_view>
 
 #include "common/base/status.h"
+#include "common/files/file_system.h"
 #include "common/training/train_options.h"
 
 namespace taxirl {
@@ -39,8 +40,11 @@ Result<std::string> MakeRunDir(const std::string& dir, RunDirUse use);
 // the run instead of writing into it.
 std::string RunConfigText(std::string_view effective);
 
-// Writes `text` to `path` whole (a temporary file renamed over it).
-Status WriteTextFile(const std::string& path, std::string_view text);
+// Writes `text` to `path` whole and durably through `file_system` (WriteFileAtomically: a
+// unique temporary file, fsync, rename, folder fsync): a reader, or the file after a crash,
+// holds the old text or the new, never a part.
+Status WriteTextFile(const std::string& path, std::string_view text,
+                     FileSystem& file_system = PosixFileSystem());
 
 // "2026-12-16T08:01:02Z", and the same as a folder name's part: "20261216T080102Z".
 std::string UtcTimestamp(std::chrono::system_clock::time_point time);

@@ -8,6 +8,8 @@
 #include <filesystem>
 #include <string>
 
+#include "common/files/key_files.h"
+
 namespace taxirl {
 namespace {
 

@@ -19,6 +19,7 @@
 #include <vector>
 #include <zmq.hpp>
 
+#include "common/files/key_files.h"
 #include "tests/testing/fake_network.h"
 
 namespace taxirl {
