@@ -87,11 +87,13 @@ double ProcessCpuSeconds() {
 std::map<std::string, double> ThreadCpuSeconds(pid_t pid) {
   std::map<std::string, double> threads;
   std::error_code error;
-  for (const auto& task :
-       std::filesystem::directory_iterator("/proc/" + std::to_string(pid) + "/task", error)) {
-    std::ifstream in(task.path() / "schedstat");
+  // increment(error), not ++: a thread that ends during the walk must not throw.
+  for (std::filesystem::directory_iterator task("/proc/" + std::to_string(pid) + "/task", error),
+       end;
+       !error && task != end; task.increment(error)) {
+    std::ifstream in(task->path() / "schedstat");
     double run_ns = 0.0;
-    if (in >> run_ns) threads[task.path().filename().string()] = 1e-9 * run_ns;
+    if (in >> run_ns) threads[task->path().filename().string()] = 1e-9 * run_ns;
   }
   return threads;
 }
@@ -583,7 +585,8 @@ PointResult RunPoint(const Settings& settings, ServerKind kind, int clients,
   if (settings.callgrind) {
     result.server_instructions = CallgrindTotal(scratch + ".callgrind.1");
     for (const char* suffix : {".callgrind", ".callgrind.1"}) {
-      std::filesystem::remove(scratch + suffix);
+      std::error_code ignored;  // a scratch file that cannot be removed changes no figure
+      std::filesystem::remove(scratch + suffix, ignored);
     }
   }
   if (kind == ServerKind::kLearner) {
@@ -594,9 +597,10 @@ PointResult RunPoint(const Settings& settings, ServerKind kind, int clients,
       result.failure += "; learner stderr: " + ReadFile(child.stderr_path).substr(0, 2000);
     }
   }
-  std::filesystem::remove(child.stdout_path);
-  std::filesystem::remove(child.stderr_path);
-  if (endpoint.rfind("ipc://", 0) == 0) std::filesystem::remove(endpoint.substr(6));
+  std::error_code ignored;  // a scratch file that cannot be removed changes no figure
+  std::filesystem::remove(child.stdout_path, ignored);
+  std::filesystem::remove(child.stderr_path, ignored);
+  if (endpoint.rfind("ipc://", 0) == 0) std::filesystem::remove(endpoint.substr(6), ignored);
   return result;
 }
 
@@ -808,6 +812,11 @@ int main(int argc, char** argv) {
   }
   std::istringstream words(learner_args);
   for (std::string word; words >> word;) settings.learner_args.push_back(word);
-  settings.self = std::filesystem::canonical("/proc/self/exe").string();
+  std::error_code error;
+  settings.self = std::filesystem::canonical("/proc/self/exe", error).string();
+  if (error) {
+    std::cerr << "learner_load: cannot find its own program: " << error.message() << "\n";
+    return 1;
+  }
   return taxirl::bench::Main(settings);
 }

@@ -36,7 +36,12 @@ int Keygen(int argc, const char* const* argv) {
     std::cerr << argv[0] << ": cannot make " << directory << ": " << error.message() << "\n";
     return cli::kExitFailure;
   }
-  if (std::filesystem::exists(secret) && !force) {
+  const bool exists = std::filesystem::exists(secret, error);
+  if (error) {
+    std::cerr << argv[0] << ": cannot check " << secret.string() << ": " << error.message() << "\n";
+    return cli::kExitFailure;
+  }
+  if (exists && !force) {
     std::cerr << argv[0] << ": " << secret.string() << " exists; --force overwrites it\n";
     return cli::kExitFailure;
   }

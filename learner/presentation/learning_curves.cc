@@ -196,7 +196,10 @@ Status WriteSvg(const std::vector<RunCurve>& runs, const std::string& out,
 }  // namespace
 
 Result<RunCurve> ReadRunCurve(const std::string& run) {
-  const std::string path = std::filesystem::is_directory(run) ? RunPaths{run}.metrics() : run;
+  // A path the system cannot even stat is not a folder; the read below then says so.
+  std::error_code unused;
+  const std::string path =
+      std::filesystem::is_directory(run, unused) ? RunPaths{run}.metrics() : run;
   std::ifstream in(path);
   if (!in)
     return Status::IoError("cannot read " + path + " (required a run folder or its metrics.jsonl)");
@@ -276,11 +279,15 @@ Status WriteCurves(const std::vector<RunCurve>& runs, const std::string& out,
   if (extension == ".html") return WriteTextFile(out, html);
   const std::string page = out + ".html";
   if (Status status = WriteTextFile(page, html); !status.ok()) return status;
+  // The page is `out` + ".html": one absolute path serves both.
+  std::error_code error;
+  const std::string absolute_out = std::filesystem::absolute(out, error).string();
   const bool ok =
-      RunTool({"chromium", "--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars",
-               "--window-size=960,3200", "--screenshot=" + std::filesystem::absolute(out).string(),
-               "file://" + std::filesystem::absolute(page).string()});
-  std::filesystem::remove(page);
+      !error && RunTool({"chromium", "--headless", "--no-sandbox", "--disable-gpu",
+                         "--hide-scrollbars", "--window-size=960,3200",
+                         "--screenshot=" + absolute_out, "file://" + absolute_out + ".html"});
+  (void)PosixFileSystem().RemoveFile(page);  // scratch: one that cannot be removed is no error
+  if (error) return Status::IoError("cannot make " + out + " an absolute path: " + error.message());
   if (!ok)
     return Status::IoError("headless chromium failed to write " + out +
                            " (apt-get install chromium)");

@@ -41,8 +41,10 @@ Result<std::string> MakeRunDir(const std::string& dir, RunDirUse use) {
   if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path(), error);
   if (use == RunDirUse::kExisting) {
     std::filesystem::create_directories(path, error);
-    if (!std::filesystem::is_directory(path)) {
-      return Status::IoError("run-dir: cannot make folder " + dir + ": " + error.message());
+    std::error_code checked;
+    if (!std::filesystem::is_directory(path, checked)) {
+      return Status::IoError("run-dir: cannot make folder " + dir + ": " +
+                             (error ? error : checked).message());
     }
     return dir;
   }

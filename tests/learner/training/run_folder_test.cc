@@ -1,11 +1,13 @@
-// The run folder's files: written whole and durably through the FileSystem seam, so that a
-// failed write leaves the old file and no temporary one behind.
+// The run folder: its files written whole and durably through the FileSystem seam, so that
+// a failed write leaves the old file and no temporary one behind; its folder made or
+// refused with a Status.
 
 #include "learner/training/run_folder.h"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <map>
 #include <string>
 
@@ -68,6 +70,19 @@ TEST_F(RunFolderFilesTest, AFailedFolderSyncIsReportedAfterTheRename) {
   const Status status = WriteTextFile(kConfig, "new\n", file_system_);
   EXPECT_THAT(status.message(), HasSubstr("written but not durable"));
   EXPECT_EQ(file_system_.files().at(kConfig), "new\n");
+}
+
+// A name the system cannot even stat (a component over NAME_MAX) is an IoError, not a
+// std::filesystem exception past the Status.
+TEST(MakeRunDirTest, ANameTheSystemRefusesIsAnErrorNotAnException) {
+  const std::string too_long =
+      (std::filesystem::temp_directory_path() / std::string(300, 'r')).string();
+  for (RunDirUse use : {RunDirUse::kExisting, RunDirUse::kFresh}) {
+    const Result<std::string> made = MakeRunDir(too_long, use);
+    ASSERT_FALSE(made.ok());
+    EXPECT_EQ(made.status().code(), Status::Code::kIoError);
+    EXPECT_THAT(made.status().message(), HasSubstr("File name too long"));
+  }
 }
 
 }  // namespace
