@@ -14,6 +14,7 @@
 
 #include "common/files/checkpoint.h"
 #include "common/wire/wire_codec.h"
+#include "learner/training/training_report.h"
 
 namespace taxirl {
 namespace {
@@ -638,15 +639,13 @@ std::vector<WorkerActivity> LearnerService::workers() const {
 }
 
 void LearnerService::LogCost(const LearnerStats& stats) const {
-  const double cpu = ProcessCpuSeconds() - cpu_seconds_at_start_;
-  const double pushes = static_cast<double>(std::max<int64_t>(stats.pushes, 1));
-  const double live =
-      first_registered_ ? std::max(SecondsBetween(*first_registered_, Clock::now()), 1e-9) : 1e-9;
-  spdlog::info(fmt::runtime("learner: cost: {} pushes in {:.3f} s, {:.3f} s CPU (all threads), "
-                            "{:.2f} us CPU per push; exact checks {:.4f} s ({:.1f}% of the "
-                            "run); {} workers left out of a2c steps"),
-               stats.pushes, live, cpu, 1e6 * cpu / pushes, stats.evaluation_seconds,
-               100.0 * stats.evaluation_seconds / live, stats.a2c_left_out);
+  ServiceCost cost;
+  cost.pushes = stats.pushes;
+  cost.seconds = first_registered_ ? SecondsBetween(*first_registered_, Clock::now()) : 0.0;
+  cost.cpu_seconds = ProcessCpuSeconds() - cpu_seconds_at_start_;
+  cost.evaluation_seconds = stats.evaluation_seconds;
+  cost.a2c_left_out = stats.a2c_left_out;
+  spdlog::info(fmt::runtime("learner: {}"), CostLine(cost));
 }
 
 LearnerStats LearnerService::stats() const {

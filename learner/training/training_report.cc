@@ -152,6 +152,21 @@ nlohmann::ordered_json MetricsCheckLine(const TrainingStats& stats) {
   return line;
 }
 
+std::string CostLine(const ServiceCost& cost) {
+  std::string line = "cost: " + std::to_string(cost.pushes) + " pushes in " +
+                     Fixed(cost.seconds, 3) + " s, " + Fixed(cost.cpu_seconds, 3) +
+                     " s CPU (all threads)";
+  if (cost.pushes > 0) {
+    line += ", " + Fixed(1e6 * cost.cpu_seconds / static_cast<double>(cost.pushes), 2) +
+            " us CPU per push";
+  }
+  line += "; exact checks " + Fixed(cost.evaluation_seconds, 4) + " s";
+  if (cost.seconds > 0.0) {
+    line += " (" + Fixed(100.0 * cost.evaluation_seconds / cost.seconds, 1) + "% of the run)";
+  }
+  return line + "; " + std::to_string(cost.a2c_left_out) + " workers left out of a2c steps";
+}
+
 std::string ProgressLine(const TrainingStats& stats) {
   std::string line =
       "version " + std::to_string(stats.version) + " | " + std::to_string(stats.env_steps) +

@@ -4,6 +4,7 @@
 // print through here, so they print the same thing. Stateless functions; thread-safe.
 #pragma once
 
+#include <cstdint>
 #include <nlohmann/json.hpp>
 #include <ostream>
 #include <string>
@@ -35,6 +36,21 @@ void WriteReport(const TrainOptions& options, const RunDescription& run, const T
 // One line of metrics.jsonl per exact check ("event": "check"): the counters, the scores,
 // the losses, the rates; null for what is not known yet.
 nlohmann::ordered_json MetricsCheckLine(const TrainingStats& stats);
+
+// What a learner service cost from its first worker's registration to its end.
+struct ServiceCost {
+  int64_t pushes = 0;
+  double seconds = 0.0;             // wall time since the first registration; 0 when none came
+  double cpu_seconds = 0.0;         // the process's CPU over that time, all threads
+  double evaluation_seconds = 0.0;  // spent in the exact checks
+  int64_t a2c_left_out = 0;         // a2c: live workers left out of a step by its deadline
+};
+
+// "cost: 1200 pushes in 3.000 s, 2.500 s CPU (all threads), 2083.33 us CPU per push; exact
+// checks 0.1200 s (4.0% of the run); 0 workers left out of a2c steps". A ratio is printed
+// only where it is defined: the CPU per push after a push, the checks' share of a run of
+// some length.
+std::string CostLine(const ServiceCost& cost);
 
 // "version 1200 | 24000 steps | 8000 steps/s | 2 workers | return -3.1 | score 7.50 |
 // gap 0.431 | runs/a3c-three-seed1-...": "return -" until an episode has ended.
