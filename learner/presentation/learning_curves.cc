@@ -163,7 +163,7 @@ bool RunTool(const std::vector<std::string>& argv) {
 Status WriteSvg(const std::vector<RunCurve>& runs, const std::string& out,
                 const std::string& title) {
   const std::string data = out + ".dat";
-  std::ofstream table(data);
+  std::ostringstream table;
   std::string plot;
   for (size_t r = 0; r < runs.size(); ++r) {
     table << "# " << runs[r].name << "\n";
@@ -176,16 +176,18 @@ Status WriteSvg(const std::vector<RunCurve>& runs, const std::string& out,
     plot += std::string(r ? ", " : "") + "'" + data + "' index " + std::to_string(r) +
             " with lines title '" + runs[r].name + "'";
   }
-  table.close();
   const std::string script = out + ".gp";
-  std::ofstream gp(script);
+  std::ostringstream gp;
   gp << "set terminal svg size 900,500 dynamic\nset output '" << out << "'\n"
      << "set title '" << title << ": exact greedy gap'\nset xlabel 'env steps'\n"
      << "set ylabel 'gap'\nset logscale y\nset key outside right\nplot " << plot << "\n";
-  gp.close();
-  const bool ok = RunTool({"gnuplot", script});
-  std::filesystem::remove(script);
-  std::filesystem::remove(data);
+  Status written = WriteTextFile(data, table.str());
+  if (written.ok()) written = WriteTextFile(script, gp.str());
+  const bool ok = written.ok() && RunTool({"gnuplot", script});
+  // The scratch files go whether gnuplot ran or not; one that cannot be removed is no error.
+  (void)PosixFileSystem().RemoveFile(script);
+  (void)PosixFileSystem().RemoveFile(data);
+  if (!written.ok()) return written;
   if (!ok)
     return Status::IoError("gnuplot failed to write " + out + " (apt-get install gnuplot-nox)");
   return Status::Ok();
@@ -194,7 +196,10 @@ Status WriteSvg(const std::vector<RunCurve>& runs, const std::string& out,
 }  // namespace
 
 Result<RunCurve> ReadRunCurve(const std::string& run) {
-  const std::string path = std::filesystem::is_directory(run) ? RunPaths{run}.metrics() : run;
+  // A path the system cannot even stat is not a folder; the read below then says so.
+  std::error_code unused;
+  const std::string path =
+      std::filesystem::is_directory(run, unused) ? RunPaths{run}.metrics() : run;
   std::ifstream in(path);
   if (!in)
     return Status::IoError("cannot read " + path + " (required a run folder or its metrics.jsonl)");
@@ -274,11 +279,15 @@ Status WriteCurves(const std::vector<RunCurve>& runs, const std::string& out,
   if (extension == ".html") return WriteTextFile(out, html);
   const std::string page = out + ".html";
   if (Status status = WriteTextFile(page, html); !status.ok()) return status;
+  // The page is `out` + ".html": one absolute path serves both.
+  std::error_code error;
+  const std::string absolute_out = std::filesystem::absolute(out, error).string();
   const bool ok =
-      RunTool({"chromium", "--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars",
-               "--window-size=960,3200", "--screenshot=" + std::filesystem::absolute(out).string(),
-               "file://" + std::filesystem::absolute(page).string()});
-  std::filesystem::remove(page);
+      !error && RunTool({"chromium", "--headless", "--no-sandbox", "--disable-gpu",
+                         "--hide-scrollbars", "--window-size=960,3200",
+                         "--screenshot=" + absolute_out, "file://" + absolute_out + ".html"});
+  (void)PosixFileSystem().RemoveFile(page);  // scratch: one that cannot be removed is no error
+  if (error) return Status::IoError("cannot make " + out + " an absolute path: " + error.message());
   if (!ok)
     return Status::IoError("headless chromium failed to write " + out +
                            " (apt-get install chromium)");
