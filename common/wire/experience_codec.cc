@@ -96,32 +96,19 @@ void EncodeExperience(const ExperienceBatch& batch, wire::ExperiencePush* out) {
   out->mutable_counters()->set_sum_of_returns(batch.episode_return_sum);
 }
 
-Status DecodeExperience(const wire::ExperiencePush& in, const TrainOptions& options,
-                        ExperienceBatch* out) {
-  if (Status status = CheckSizes(in, options); !status.ok()) return status;
-  const GameConfig& game = options.game;
-  const size_t steps = in.steps();
-  const size_t n = static_cast<size_t>(in.num_envs()) * steps;
-  if (static_cast<size_t>(in.bootstrap_states_size()) != in.num_envs()) {
-    return Status::InvalidArgument("experience push: required one bootstrap state per segment (" +
-                                   std::to_string(in.num_envs()) + "), got " +
-                                   std::to_string(in.bootstrap_states_size()));
-  }
-  out->num_envs = static_cast<int>(in.num_envs());
-  out->steps = static_cast<int>(steps);
-  out->states.resize(n);
-  out->actions.resize(n);
-  out->rewards.resize(n);
-  out->ends.resize(n);
-  out->behaviour_log_probs.resize(n);
-  out->next_states.resize(n);
-  // States, actions, endings and probabilities, step by step; the next states after.
-  int truncations = 0, episodes = 0;
+namespace {
+
+// The per-step fields of `in` into *out, each checked on its own; *truncations and
+// *episodes count the steps that end an episode by the time limit and at all.
+Status DecodeSteps(const wire::ExperiencePush& in, const TrainOptions& options,
+                   ExperienceBatch* out, int* truncations, int* episodes) {
+  const size_t n = out->states.size();
+  *truncations = *episodes = 0;
   for (size_t i = 0; i < n; ++i) {
     const uint32_t state = in.states(static_cast<int>(i));
-    if (state >= static_cast<uint32_t>(game.num_states())) {
+    if (state >= static_cast<uint32_t>(options.game.num_states())) {
       return Broken(i, "state " + std::to_string(state) + " is not one of the game's " +
-                           std::to_string(game.num_states()));
+                           std::to_string(options.game.num_states()));
     }
     const auto action = static_cast<uint8_t>(in.actions()[i]);
     const auto end = static_cast<uint8_t>(in.ends()[i]);
@@ -143,25 +130,19 @@ Status DecodeExperience(const wire::ExperiencePush& in, const TrainOptions& opti
     out->rewards[i] = in.rewards(static_cast<int>(i));
     out->ends[i] = static_cast<SegmentStepEnd>(end);
     out->behaviour_log_probs[i] = log_prob;
-    truncations += out->ends[i] == SegmentStepEnd::kTruncated;
-    episodes += out->ends[i] != SegmentStepEnd::kContinues;
+    *truncations += out->ends[i] == SegmentStepEnd::kTruncated;
+    *episodes += out->ends[i] != SegmentStepEnd::kContinues;
   }
-  if (in.truncation_states_size() != truncations) {
-    return Status::InvalidArgument(
-        "experience push: required one truncation state per truncated "
-        "step (" +
-        std::to_string(truncations) + "), got " + std::to_string(in.truncation_states_size()));
-  }
-  if (in.counters().episodes() != episodes ||
-      in.counters().env_steps() != static_cast<int64_t>(n)) {
-    return Status::InvalidArgument("experience push: required counters of " + std::to_string(n) +
-                                   " env steps and " + std::to_string(episodes) +
-                                   " episodes (the steps that end them), got " +
-                                   std::to_string(in.counters().env_steps()) + " and " +
-                                   std::to_string(in.counters().episodes()));
-  }
+  return Status::Ok();
+}
+
+// Every step's outcome against the game's model, and every episode's start; fills the
+// next states.
+Status CheckTransitions(const wire::ExperiencePush& in, const GameConfig& game,
+                        ExperienceBatch* out) {
+  const size_t steps = static_cast<size_t>(out->steps);
   int truncation = 0;
-  for (size_t i = 0; i < n; ++i) {
+  for (size_t i = 0; i < out->states.size(); ++i) {
     const bool last = (i + 1) % steps == 0;
     const SegmentStepEnd end = out->ends[i];
     int next = -1;  // ends the episode
@@ -184,6 +165,45 @@ Status DecodeExperience(const wire::ExperiencePush& in, const TrainOptions& opti
     }
     out->next_states[i] = next < 0 ? out->states[i] : next;
   }
+  return Status::Ok();
+}
+
+}  // namespace
+
+Status DecodeExperience(const wire::ExperiencePush& in, const TrainOptions& options,
+                        ExperienceBatch* out) {
+  if (Status status = CheckSizes(in, options); !status.ok()) return status;
+  if (static_cast<size_t>(in.bootstrap_states_size()) != in.num_envs()) {
+    return Status::InvalidArgument("experience push: required one bootstrap state per segment (" +
+                                   std::to_string(in.num_envs()) + "), got " +
+                                   std::to_string(in.bootstrap_states_size()));
+  }
+  const size_t n = static_cast<size_t>(in.num_envs()) * in.steps();
+  out->num_envs = static_cast<int>(in.num_envs());
+  out->steps = static_cast<int>(in.steps());
+  for (auto* field : {&out->states, &out->actions, &out->next_states}) field->resize(n);
+  out->rewards.resize(n);
+  out->ends.resize(n);
+  out->behaviour_log_probs.resize(n);
+  int truncations = 0, episodes = 0;
+  if (Status status = DecodeSteps(in, options, out, &truncations, &episodes); !status.ok()) {
+    return status;
+  }
+  if (in.truncation_states_size() != truncations) {
+    return Status::InvalidArgument(
+        "experience push: required one truncation state per truncated "
+        "step (" +
+        std::to_string(truncations) + "), got " + std::to_string(in.truncation_states_size()));
+  }
+  if (in.counters().episodes() != episodes ||
+      in.counters().env_steps() != static_cast<int64_t>(n)) {
+    return Status::InvalidArgument("experience push: required counters of " + std::to_string(n) +
+                                   " env steps and " + std::to_string(episodes) +
+                                   " episodes (the steps that end them), got " +
+                                   std::to_string(in.counters().env_steps()) + " and " +
+                                   std::to_string(in.counters().episodes()));
+  }
+  if (Status status = CheckTransitions(in, options.game, out); !status.ok()) return status;
   out->episodes_finished = in.counters().episodes();
   out->episode_return_sum = in.counters().sum_of_returns();
   return Status::Ok();
