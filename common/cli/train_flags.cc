@@ -16,8 +16,8 @@ void AddAlgorithmOptions(CLI::App* app, TrainOptions* o) {
        {"impala", Algorithm::kImpala}},
       &o->algorithm,
       "a3c: n-step actor-critic, asynchronous; a2c: the same, synchronous over "
-      "--a2c-envs environments; vpg: REINFORCE over whole episodes; impala: actors push "
-      "experience, the learner learns with V-trace (in process)");
+      "--a2c-envs environments; vpg: REINFORCE over whole episodes; impala: workers push "
+      "experience, the learner learns from it with V-trace");
   app->add_option("--gamma", o->gamma, "Discount of the returns, in (0, 1)")->capture_default_str();
 }
 

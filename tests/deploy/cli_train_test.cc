@@ -289,20 +289,22 @@ TEST_F(CliTrainTest, DistributedMetricsHaveTheLossesAndTheOptions) {
   }
 }
 
-// IMPALA in one process: actors that only act, a learner that learns from their batches with
-// V-trace, solving both games with the defaults; over the service it is refused, not faked.
-TEST_F(CliTrainTest, InProcessImpalaSolvesBothGamesAndTheServiceRefusesIt) {
+// IMPALA: workers (or in-process actors) that only act, a learner that learns from their
+// experience with V-trace, solving both games with the defaults in both modes.
+TEST_F(CliTrainTest, ImpalaSolvesBothGamesInBothModes) {
   for (const char* game : {"classic", "three"}) {
-    const ProgramResult r = Train({"--in-process", "--algo", "impala", "--game", game,
-                                   "--max-steps", "5000000", "--json", "--quiet"});
-    ASSERT_EQ(r.exit_code, 0) << r.err;
-    const nlohmann::json report = Json(r);
-    EXPECT_EQ(report["algorithm"], "impala");
-    EXPECT_TRUE(report["solved"].get<bool>()) << report.dump();
+    for (const char* mode : {"--in-process", "--pin"}) {
+      SCOPED_TRACE(std::string(game) + " " + mode);
+      std::vector<std::string> args = {"--algo",  "impala", "--game",  game, "--max-steps",
+                                       "5000000", "--json", "--quiet", mode};
+      if (std::string(mode) == "--pin") args.push_back("on");
+      const ProgramResult r = Train(args);
+      ASSERT_EQ(r.exit_code, 0) << r.err;
+      const nlohmann::json report = Json(r);
+      EXPECT_EQ(report["algorithm"], "impala");
+      EXPECT_TRUE(report["solved"].get<bool>()) << report.dump();
+    }
   }
-  const ProgramResult distributed = Train({"--algo", "impala", "--workers", "1"});
-  EXPECT_EQ(distributed.exit_code, 2) << distributed.err;
-  EXPECT_THAT(distributed.err, HasSubstr("required --in-process"));
 }
 
 }  // namespace
