@@ -17,12 +17,15 @@ namespace taxirl {
 
 struct FakeNetwork::State {
   struct Frame {
-    std::chrono::steady_clock::time_point due;
+    Clock::TimePoint due;  // on `clock`
     PeerId peer;
     std::string payload;
     std::string peer_key;  // the sending client's key, for frames to the server
   };
 
+  explicit State(const Clock* clock) : clock(clock) {}
+
+  const Clock* clock;
   std::mutex mutex;
   std::condition_variable changed;
   Faults faults;
@@ -50,25 +53,26 @@ struct FakeNetwork::State {
       bytes[rng.UniformInt(static_cast<uint32_t>(bytes.size()))] ^= 0x5A;
       ++corrupted;
     }
-    queue->push_back(
-        {std::chrono::steady_clock::now() + faults.delay, peer, std::move(bytes), peer_key});
+    queue->push_back({clock->Now() + faults.delay, peer, std::move(bytes), peer_key});
     changed.notify_all();
   }
 
-  // Waits for the first frame of `queue` to be due; called with `lock` held.
+  // Waits up to `timeout` (real time) for the first frame of `queue` to be due on the
+  // network's clock; called with `lock` held.
   std::optional<Frame> Take(std::unique_lock<std::mutex>& lock, std::deque<Frame>* queue,
                             std::chrono::milliseconds timeout) {
     const auto deadline = std::chrono::steady_clock::now() + timeout;
     while (true) {
-      const auto now = std::chrono::steady_clock::now();
-      if (!queue->empty() && queue->front().due <= now) {
+      const Clock::TimePoint due_now = clock->Now();
+      if (!queue->empty() && queue->front().due <= due_now) {
         Frame frame = std::move(queue->front());
         queue->pop_front();
         return frame;
       }
+      const auto now = std::chrono::steady_clock::now();
       if (now >= deadline) return std::nullopt;
       auto wake = deadline;
-      if (!queue->empty()) wake = std::min(wake, queue->front().due);
+      if (!queue->empty()) wake = std::min(wake, now + (queue->front().due - due_now));
       changed.wait_until(lock, wake);
     }
   }
@@ -171,7 +175,7 @@ class FakeClient final : public ClientTransport {
 
 }  // namespace
 
-FakeNetwork::FakeNetwork() : state_(std::make_shared<State>()) {}
+FakeNetwork::FakeNetwork(const Clock* clock) : state_(std::make_shared<State>(clock)) {}
 FakeNetwork::~FakeNetwork() = default;
 
 void FakeNetwork::set_faults(const Faults& faults) {

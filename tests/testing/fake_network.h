@@ -2,6 +2,10 @@
 // fault switches (drop, corrupt, delay), so the learner's and the worker's logic are
 // tested without sockets. Test support only: it is not linked into any program.
 //
+// A delayed frame is due when the network's clock says so (a test may give the network the
+// clock it drives, tests/testing/manual_clock.h); a Receive waits real time, at most its
+// timeout, for a frame to be due, since frames come from other threads.
+//
 // Thread safety: FakeNetwork and the transports it makes may live on different threads;
 // each transport object is used by one thread at a time, as the seam says.
 #pragma once
@@ -12,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "common/base/clock.h"
 #include "common/wire/transport.h"
 
 namespace taxirl {
@@ -23,11 +28,12 @@ class FakeNetwork {
   struct Faults {
     double drop_probability = 0.0;       // the frame vanishes
     double corrupt_probability = 0.0;    // one byte of the frame is flipped
-    std::chrono::milliseconds delay{0};  // the frame is delivered this much later
+    std::chrono::milliseconds delay{0};  // the frame is delivered this much later (the clock's)
     uint64_t seed = 1;                   // of the stream that decides drops and corruptions
   };
 
-  FakeNetwork();
+  // `clock` must outlive the network and every transport it makes.
+  explicit FakeNetwork(const Clock* clock = Clock::Steady());
   ~FakeNetwork();
   FakeNetwork(const FakeNetwork&) = delete;
   FakeNetwork& operator=(const FakeNetwork&) = delete;
