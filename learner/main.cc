@@ -26,6 +26,7 @@
 #include "common/wire/frame_limits.h"
 #include "common/wire/transport.h"
 #include "learner/presentation/dashboard.h"
+#include "learner/presentation/policy_grid.h"
 #include "learner/service/learner_service.h"
 #include "learner/training/run_folder.h"
 #include "learner/training/training_report.h"

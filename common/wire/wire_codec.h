@@ -28,7 +28,7 @@ namespace taxirl {
 // Envelope.protocol_version of this build. A frame of another version is refused
 // (DecodeEnvelope), so bump it on any change of the messages that a peer built from an
 // older proto/taxirl.proto would misread.
-inline constexpr uint32_t kProtocolVersion = 3;
+inline constexpr uint32_t kProtocolVersion = 4;
 
 // Stamps kProtocolVersion into *envelope and serializes it into *frame (reusing its
 // capacity).

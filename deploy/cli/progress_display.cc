@@ -5,7 +5,7 @@
 #include <cstdio>
 
 #include "common/wire/wire_codec.h"
-#include "learner/service/learner_service.h"
+#include "learner/service/stats_wire.h"
 #include "learner/training/training_report.h"
 
 namespace taxirl::launcher {
@@ -51,9 +51,9 @@ void ProgressDisplay::Update() {
 }
 
 void ProgressDisplay::Draw(const wire::StatsReply& stats) {
-  // Nothing to show before the first exact check; the report follows the last one.
-  if (stats.evaluations() == 0 || stats.finished()) return;
   TrainingStats progress = StatsFromWire(stats);
+  // Nothing to show before the first exact check; the report follows the last one.
+  if (progress.evaluations == 0 || progress.finished) return;
   progress.run_dir = run_dir_;
   const std::string line = taxirl::ProgressLine(progress);
   if (terminal_) {

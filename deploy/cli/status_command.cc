@@ -15,51 +15,39 @@
 #include "common/wire/transport.h"
 #include "common/wire/wire_codec.h"
 #include "deploy/cli/commands.h"
+#include "learner/service/stats_wire.h"
 
 namespace taxirl::commands {
 
 namespace {
 
-void PrintJson(const wire::StatsReply& s) {
+void PrintJson(const wire::StatsReply& reply) {
+  const TrainingStats s = StatsFromWire(reply);
   // Before the first exact check score and gap are NaN, which nlohmann writes as null.
   nlohmann::ordered_json report;
-  report["version"] = s.version();
-  report["workers_alive"] = s.workers_alive();
-  report["env_steps"] = s.env_steps();
-  report["updates"] = s.updates();
-  report["score"] = s.score();
-  report["gap"] = s.gap();
-  report["solved"] = s.solved();
-  report["finished"] = s.finished();
-  report["steps_per_second"] = s.steps_per_second();
-  report["rejected_stale"] = s.rejected_stale();
-  report["rejected_invalid"] = s.rejected_invalid();
-  report["rejected_outlier"] = s.rejected_outlier();
-  report["rejected_implausible"] = s.rejected_implausible();
-  report["malformed_frames"] = s.malformed_frames();
-  report["registrations_refused"] = s.registrations_refused();
-  report["refused_handshakes"] = s.refused_handshakes();
-  report["algorithm"] = s.algorithm();
-  report["game"] = s.game();
+  report["version"] = s.version;
+  report["workers_alive"] = s.workers_alive;
+  AddCountsToJson(s, &report);
+  report["score"] = s.score.score;
+  report["gap"] = s.score.gap;
+  report["solved"] = s.score.solved;
+  report["finished"] = s.finished;
+  report["steps_per_second"] = s.steps_per_second;
+  report["algorithm"] = reply.algorithm();
+  report["game"] = reply.game();
   std::cout << report.dump() << std::endl;
 }
 
-void PrintText(const std::string& endpoint, const wire::StatsReply& s) {
+void PrintText(const std::string& endpoint, const wire::StatsReply& reply) {
+  const TrainingStats s = StatsFromWire(reply);
   std::printf(
-      "learner at %s: %s on %s%s\n  version %llu, %d workers alive, %lld env steps, "
-      "score %.3f (gap %.3f)\n"
-      "  rejected %lld stale, %lld invalid (%lld norm outliers, %lld not of a softmax "
-      "policy); %lld malformed frames\n"
-      "  refused %lld registrations, %lld handshakes\n",
-      endpoint.c_str(), s.algorithm().c_str(), s.game().c_str(), s.finished() ? " (finished)" : "",
-      static_cast<unsigned long long>(s.version()), s.workers_alive(),
-      static_cast<long long>(s.env_steps()), s.score(), s.gap(),
-      static_cast<long long>(s.rejected_stale()), static_cast<long long>(s.rejected_invalid()),
-      static_cast<long long>(s.rejected_outlier()),
-      static_cast<long long>(s.rejected_implausible()),
-      static_cast<long long>(s.malformed_frames()),
-      static_cast<long long>(s.registrations_refused()),
-      static_cast<long long>(s.refused_handshakes()));
+      "learner at %s: %s on %s%s\n  version %lld, %d workers alive, %lld env steps, "
+      "score %.3f (gap %.3f)\n  rejected %s; %s\n  refused %s\n",
+      endpoint.c_str(), reply.algorithm().c_str(), reply.game().c_str(),
+      s.finished ? " (finished)" : "", static_cast<long long>(s.version), s.workers_alive,
+      static_cast<long long>(s.env_steps), s.score.score, s.score.gap,
+      RefusalPhrase(s, Refusal::kPush).c_str(), RefusalPhrase(s, Refusal::kFrame).c_str(),
+      RefusalPhrase(s, Refusal::kConnection).c_str());
 }
 
 // Sends a StatsRequest and waits for the StatsReply until `deadline`: the reply, nothing

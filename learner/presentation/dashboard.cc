@@ -21,7 +21,6 @@ namespace taxirl {
 namespace {
 
 using Json = nlohmann::ordered_json;
-using Clock = std::chrono::steady_clock;
 
 // How often the sampler looks for a new exact check, and how many HTTP threads serve: a
 // browser keeps up to six connections alive and the page fetches four things at once, so
@@ -42,21 +41,11 @@ std::string Dump(const Json& json) {
 Json StatsJson(const LearnerStats& s) {
   Json json;
   json["version"] = s.version;
-  json["env_steps"] = s.env_steps;
-  json["episodes"] = s.episodes;
-  json["updates"] = s.updates;
+  json["workers_alive"] = s.workers_alive;
+  AddCountsToJson(s, &json);
+  json["refusals"] = RefusalsLine(s);
   json["seconds"] = s.seconds;
   json["steps_per_second"] = s.steps_per_second;
-  json["workers_alive"] = s.workers_alive;
-  json["workers_seen"] = s.workers_seen;
-  json["rejected_stale"] = s.rejected_stale;
-  json["rejected_invalid"] = s.rejected_invalid;
-  json["rejected_outlier"] = s.rejected_outlier;
-  json["rejected_implausible"] = s.rejected_implausible;
-  json["malformed_frames"] = s.malformed_frames;
-  json["registrations_refused"] = s.registrations_refused;
-  json["refused_handshakes"] = s.refused_handshakes;
-  json["evaluations"] = s.evaluations;
   json["score"] = s.score.score;
   json["optimal_score"] = s.score.optimal_score;
   json["gap"] = s.score.gap;
@@ -68,7 +57,7 @@ Json StatsJson(const LearnerStats& s) {
   return json;
 }
 
-Json WorkersJson(const std::vector<WorkerActivity>& workers, Clock::time_point now) {
+Json WorkersJson(const std::vector<WorkerActivity>& workers, Clock::TimePoint now) {
   Json json = Json::array();
   for (const WorkerActivity& w : workers) {
     json.push_back(
@@ -214,7 +203,7 @@ void Dashboard::State::Sample() {
 std::string Dashboard::State::Page() {
   Json initial = {{"run", run},
                   {"stats", StatsJson(service.stats())},
-                  {"workers", WorkersJson(service.workers(), Clock::now())},
+                  {"workers", WorkersJson(service.workers(), service.clock().Now())},
                   {"curve", CurveJson(history, 0)},
                   {"policy", PolicyJson(service, kFirstSituation)}};
   // Inside <script>, a "</" in a string would end the script.
@@ -249,7 +238,7 @@ void Dashboard::State::Route() {
     SendJson(response, StatsJson(service.stats()));
   });
   http.Get("/api/workers", [this](const httplib::Request&, httplib::Response& response) {
-    SendJson(response, WorkersJson(service.workers(), Clock::now()));
+    SendJson(response, WorkersJson(service.workers(), service.clock().Now()));
   });
   http.Get("/api/curve", [this](const httplib::Request& request, httplib::Response& response) {
     int64_t since = 0;
@@ -275,8 +264,9 @@ void Dashboard::State::Route() {
     SendJson(response, PolicyJson(service, *situation));
   });
   http.Get("/metrics", [this](const httplib::Request&, httplib::Response& response) {
-    response.set_content(PrometheusMetrics(service.stats(), service.workers(), Clock::now()),
-                         "text/plain; version=0.0.4; charset=utf-8");
+    response.set_content(
+        PrometheusMetrics(service.stats(), service.workers(), service.clock().Now()),
+        "text/plain; version=0.0.4; charset=utf-8");
   });
   http.Get("/healthz", [](const httplib::Request&, httplib::Response& response) {
     response.set_content("ok\n", "text/plain");
@@ -384,8 +374,8 @@ Result<std::unique_ptr<Dashboard>> Dashboard::Start(const DashboardOptions& opti
   state->sampler_thread = std::thread([raw] { raw->Sample(); });
   // stop() only reaches a server that is running: wait for it, so that the destructor
   // cannot miss a server still starting.
-  const auto deadline = Clock::now() + std::chrono::seconds(5);
-  while (!state->http.is_running() && Clock::now() < deadline) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  while (!state->http.is_running() && std::chrono::steady_clock::now() < deadline) {
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
   return std::unique_ptr<Dashboard>(new Dashboard(std::move(state)));

@@ -5,7 +5,8 @@
 //                 V(s) as a heat map, the exact gap, the run's options (Chart.js inlined:
 //                 the page needs nothing but this server)
 //   /api/run      what is trained, the options in the config-file format
-//   /api/stats    the learner's counters and the last exact score
+//   /api/stats    the learner's counters (every one of kRunCounters, by name), gauges, the
+//                 refusals line of the text forms and the last exact score
 //   /api/curve?since=N   the curve points recorded since point N (see CurveHistory)
 //   /api/workers  the registered workers: steps/s, pushes, rejected, last heard
 //   /api/policy?passenger=P&destination=D&delivered=K   the current weights' greedy

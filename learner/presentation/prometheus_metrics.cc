@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <string_view>
 
 namespace taxirl {
 namespace {
@@ -30,52 +31,28 @@ std::string LabelValue(const std::string& text) {
   return out;
 }
 
-void Family(std::string* out, const char* name, const char* type, const char* help, double value) {
-  *out += std::string("# HELP ") + name + " " + help + "\n# TYPE " + name + " " + type + "\n" +
-          name + " " + Value(value) + "\n";
+void Family(std::string* out, std::string_view name, std::string_view type, std::string_view help,
+            double value) {
+  const std::string family(name);
+  *out += "# HELP " + family + " " + std::string(help) + "\n# TYPE " + family + " " +
+          std::string(type) + "\n" + family + " " + Value(value) + "\n";
 }
 
 }  // namespace
 
-std::string PrometheusMetrics(const LearnerStats& stats, const std::vector<WorkerActivity>& workers,
-                              std::chrono::steady_clock::time_point now) {
+std::string PrometheusMetrics(const TrainingStats& stats,
+                              const std::vector<WorkerActivity>& workers, Clock::TimePoint now) {
   std::string out;
-  const auto count = [](int64_t n) { return static_cast<double>(n); };
-  Family(&out, "taxirl_updates_total", "counter", "Gradient updates applied to the weights.",
-         count(stats.updates));
+  for (const RunCounter& counter : kRunCounters) {
+    Family(&out, PrometheusName(counter), "counter", counter.help,
+           static_cast<double>(stats.*counter.member));
+  }
   Family(&out, "taxirl_weights_version", "gauge", "Version of the global weights.",
-         count(stats.version));
-  Family(&out, "taxirl_env_steps_total", "counter", "Environment steps of every gradient received.",
-         count(stats.env_steps));
-  Family(&out, "taxirl_episodes_total", "counter", "Episodes the workers finished.",
-         count(stats.episodes));
-  Family(&out, "taxirl_env_steps_per_second", "gauge",
-         "Environment steps per second since the first worker registered.", stats.steps_per_second);
+         static_cast<double>(stats.version));
   Family(&out, "taxirl_workers_alive", "gauge", "Workers registered and heard from recently.",
          stats.workers_alive);
-  Family(&out, "taxirl_worker_registrations_total", "counter", "Worker registrations so far.",
-         count(stats.workers_seen));
-  Family(&out, "taxirl_rejected_stale_total", "counter",
-         "Gradients rejected as computed from weights too old.", count(stats.rejected_stale));
-  Family(&out, "taxirl_rejected_invalid_total", "counter",
-         "Gradient pushes rejected: wrong size, not finite, impossible counters, the rules below.",
-         count(stats.rejected_invalid));
-  Family(&out, "taxirl_rejected_outlier_total", "counter",
-         "Of the invalid: a gradient norm far above the recent accepted ones.",
-         count(stats.rejected_outlier));
-  Family(&out, "taxirl_rejected_implausible_total", "counter",
-         "Of the invalid: a policy head whose actions' gradients do not sum to zero.",
-         count(stats.rejected_implausible));
-  Family(&out, "taxirl_malformed_frames_total", "counter",
-         "Frames that did not parse or were not expected.", count(stats.malformed_frames));
-  Family(&out, "taxirl_registrations_refused_total", "counter",
-         "Registrations refused: id in use, too many workers, too many at once.",
-         count(stats.registrations_refused));
-  Family(&out, "taxirl_refused_handshakes_total", "counter",
-         "CURVE handshakes refused: the client key is not on the allowed list.",
-         count(stats.refused_handshakes));
-  Family(&out, "taxirl_evaluations_total", "counter", "Exact scorings of the greedy policy.",
-         count(stats.evaluations));
+  Family(&out, "taxirl_env_steps_per_second", "gauge",
+         "Environment steps per second since the first worker registered.", stats.steps_per_second);
   Family(&out, "taxirl_exact_score", "gauge",
          "Exact expected return of the greedy policy at the last scoring.", stats.score.score);
   Family(&out, "taxirl_exact_optimal_score", "gauge", "Exact expected return of an optimal policy.",

@@ -1,18 +1,21 @@
 // The learner's counters and gauges in the Prometheus text exposition format (version
 // 0.0.4), what `/metrics` of the dashboard serves: every family with its HELP and TYPE
-// lines, counters named *_total, seconds as the unit, one gauge per worker labelled by id.
+// lines, the counters of kRunCounters (learner/training/run_counters.h) named as each
+// entry says (*_total), seconds as the unit, one gauge per worker labelled by id.
 #pragma once
 
 #include <chrono>
 #include <string>
 #include <vector>
 
-#include "learner/service/learner_service.h"
+#include "common/base/clock.h"
+#include "learner/service/worker_registry.h"
+#include "learner/training/training_stats.h"
 
 namespace taxirl {
 
-// `now` is the clock the workers' last_heard uses.
-std::string PrometheusMetrics(const LearnerStats& stats, const std::vector<WorkerActivity>& workers,
-                              std::chrono::steady_clock::time_point now);
+// `now` is on the clock the workers' last_heard is on.
+std::string PrometheusMetrics(const TrainingStats& stats,
+                              const std::vector<WorkerActivity>& workers, Clock::TimePoint now);
 
 }  // namespace taxirl

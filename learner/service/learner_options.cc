@@ -41,6 +41,7 @@ Status LearnerOptions::Validate() const {
     return Status::InvalidArgument(
         "curve-key and curve-allowed: required both (CURVE on) or neither, got only one");
   }
+  if (clock == nullptr) return Status::InvalidArgument("clock: required one, got none");
   return Status::Ok();
 }
 

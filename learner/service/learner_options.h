@@ -8,6 +8,7 @@
 #include <chrono>
 #include <string>
 
+#include "common/base/clock.h"
 #include "common/base/status.h"
 #include "common/wire/heartbeat.h"
 
@@ -59,6 +60,10 @@ struct LearnerOptions {
   // checks. 0: a check every eval_interval updates however long it takes (tests that
   // count checks); at most 1.
   double max_check_share = 0.1;
+  // Where the service's time comes from (liveness, heartbeats, the a2c deadline, the
+  // registration rate, the drain, and the trainer's seconds); not an option of the command
+  // line. Must outlive the service; tests give one they drive.
+  const Clock* clock = Clock::Steady();
 
   Status Validate() const;
 };

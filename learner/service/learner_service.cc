@@ -1,36 +1,16 @@
 #include "learner/service/learner_service.h"
 
 #include <spdlog/spdlog.h>
-#include <sys/resource.h>
 
 #include <algorithm>
-#include <cinttypes>
 #include <cmath>
-#include <cstdio>
-#include <filesystem>
-#include <iomanip>
 #include <limits>
-#include <sstream>
 
-#include "common/files/checkpoint.h"
 #include "common/wire/wire_codec.h"
+#include "learner/service/stats_wire.h"
 
 namespace taxirl {
 namespace {
-
-using Clock = std::chrono::steady_clock;
-
-// User and system CPU of this process, every thread (ZeroMQ's I/O thread included).
-double ProcessCpuSeconds() {
-  rusage usage{};
-  getrusage(RUSAGE_SELF, &usage);
-  return static_cast<double>(usage.ru_utime.tv_sec + usage.ru_stime.tv_sec) +
-         1e-6 * static_cast<double>(usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
-}
-
-double SecondsBetween(Clock::time_point from, Clock::time_point to) {
-  return std::chrono::duration<double>(to - from).count();
-}
 
 wire::Ack::Verdict ToVerdict(ApplyVerdict verdict) {
   switch (verdict) {
@@ -46,7 +26,8 @@ wire::Ack::Verdict ToVerdict(ApplyVerdict verdict) {
 }
 
 // The worker id a frame names; empty for messages without one.
-std::string ClaimedWorkerId(const wire::Envelope& envelope) {
+const std::string& ClaimedWorkerId(const wire::Envelope& envelope) {
+  static const std::string kNone;
   switch (envelope.body_case()) {
     case wire::Envelope::kRegister:
       return envelope.register_().worker_id();
@@ -57,7 +38,7 @@ std::string ClaimedWorkerId(const wire::Envelope& envelope) {
     case wire::Envelope::kHeartbeat:
       return envelope.heartbeat().worker_id();
     default:
-      return {};
+      return kNone;
   }
 }
 
@@ -77,6 +58,12 @@ void ReportedLosses(const wire::RolloutCounters& counters, RolloutGradient* upda
                         : kNone;
 }
 
+PushAnswer AnswerTo(const wire::GradientPush& push) {
+  return PushAnswer{.worker_id = push.worker_id(),
+                    .want_weights = push.want_weights(),
+                    .held_version = static_cast<int64_t>(push.held_version())};
+}
+
 }  // namespace
 
 LearnerService::LearnerService(const TrainOptions& options, const LearnerOptions& learner,
@@ -84,14 +71,15 @@ LearnerService::LearnerService(const TrainOptions& options, const LearnerOptions
                                std::unique_ptr<Trainer> trainer)
     : options_(options),
       learner_(learner),
+      clock_(learner.clock),
       transport_(std::move(transport)),
       trainer_(std::move(trainer)),
       server_(&trainer_->server()),
       shape_(options.network_shape()),
+      registry_(learner.max_workers),
       admission_(PushLimits::For(options, options.rollouts_summed_per_push()), GradientRule{},
                  options.network_shape()),
-      registrations_(kRegistrationsPerSecond, kRegistrationBurst),
-      a2c_step_(learner.a2c_step_deadline) {
+      a2c_(learner.a2c_step_deadline) {
   batch_.reserve(kMaxBatch);
   answers_.reserve(kMaxBatch);
 }
@@ -117,7 +105,8 @@ Result<std::unique_ptr<LearnerService>> LearnerService::Create(
       .description = {.program = "taxi-learner",
                       .mode = "distributed",
                       .launched_workers = learner.launched_workers},
-      .cannot_learn_seconds = learner.cannot_learn_seconds};
+      .cannot_learn_seconds = learner.cannot_learn_seconds,
+      .clock = learner.clock};
   auto trainer = Trainer::Create(options, trainer_options);
   if (!trainer.ok()) return trainer.status();
   std::unique_ptr<LearnerService> service(
@@ -180,22 +169,19 @@ void LearnerService::Handle(const ServerMessage& message) {
                    status.message());
     return;
   }
-  if (!KeyMayUse(in_, message.peer_key)) {
+  if (!registry_.KeyMayUse(ClaimedWorkerId(in_), message.peer_key)) {
     return CountMalformed(
         peer, wire::Error::ERROR_ID_TAKEN,
         "worker id '" + ClaimedWorkerId(in_) + "' is registered by another client key");
   }
+  const Clock::TimePoint now = clock_->Now();
   switch (in_.body_case()) {
-    case wire::Envelope::kRegister: {
+    case wire::Envelope::kRegister:
       if (finished_) return SendStop(peer);
-      HandleRegister(peer, in_.register_());
-      // With CURVE the id is now this key's: no other key may use it.
-      auto it = workers_.find(in_.register_().worker_id());
-      if (it != workers_.end() && it->second.peer == peer) it->second.key = message.peer_key;
-      return;
-    }
+      return HandleRegister(message, in_.register_());
     case wire::Envelope::kWeightsRequest: {
-      Worker* worker = FindWorker(in_.weights_request().worker_id(), peer);
+      WorkerRegistry::Worker* worker =
+          registry_.Heard(in_.weights_request().worker_id(), peer, now);
       if (worker == nullptr) {
         return CountMalformed(
             peer, wire::Error::ERROR_NOT_REGISTERED,
@@ -205,26 +191,27 @@ void LearnerService::Handle(const ServerMessage& message) {
       if (Status status = transport_->SendShared(peer, WeightsFrame()); !status.ok()) {
         spdlog::warn(fmt::runtime("learner: {}"), status.message());
       }
-      worker->last_sent = Clock::now();
+      worker->last_sent = now;
       return;
     }
     case wire::Envelope::kGradientPush:
-      if (finished_) {
-        if (FindWorker(in_.gradient_push().worker_id(), peer) != nullptr) return SendStop(peer);
+      if (finished_ && registry_.Heard(in_.gradient_push().worker_id(), peer, now) != nullptr) {
+        return SendStop(peer);
       }
       return HandleGradient(peer, in_.gradient_push());
-    case wire::Envelope::kHeartbeat: {
-      if (FindWorker(in_.heartbeat().worker_id(), peer) == nullptr) {
+    case wire::Envelope::kHeartbeat:
+      if (registry_.Heard(in_.heartbeat().worker_id(), peer, now) == nullptr) {
         return CountMalformed(
             peer, wire::Error::ERROR_NOT_REGISTERED,
             "heartbeat from unregistered worker '" + in_.heartbeat().worker_id() + "'");
       }
       if (finished_) return SendStop(peer);
-      return;  // FindWorker refreshed its liveness; no answer needed
-    }
+      return;  // Heard() refreshed its liveness; no answer needed
     case wire::Envelope::kStatsRequest:
+      // What the reply says is what stats() says from now on.
+      PublishPeers();
       out_.Clear();
-      FillStats(out_.mutable_stats_reply());
+      StatsToWire(options_, stats(), out_.mutable_stats_reply());
       return Reply(peer, &out_);
     default:
       return CountMalformed(peer, wire::Error::ERROR_UNEXPECTED,
@@ -233,7 +220,8 @@ void LearnerService::Handle(const ServerMessage& message) {
   }
 }
 
-void LearnerService::HandleRegister(const PeerId& peer, const wire::Register& request) {
+void LearnerService::HandleRegister(const ServerMessage& message, const wire::Register& request) {
+  const PeerId& peer = message.peer;
   if (request.worker_id().empty()) {
     return CountMalformed(peer, wire::Error::ERROR_MALFORMED,
                           "register: wanted a worker id, got an empty one");
@@ -246,46 +234,20 @@ void LearnerService::HandleRegister(const PeerId& peer, const wire::Register& re
                                 "' expects another network; the learner runs " + shape_.Describe());
     }
   }
-  const auto now = Clock::now();
-  auto existing = workers_.find(request.worker_id());
-  const bool known = existing != workers_.end();
-  if (known && existing->second.peer != peer) {
-    // Without CURVE a worker id is all a peer shows; the one alive keeps it until it is
-    // forgotten, so that a peer re-registering another's id cannot make it lose pushes.
-    return RefuseRegister(peer, "worker id '" + request.worker_id() +
-                                    "' is in use by a live connection; it is free once that "
-                                    "worker has been silent for the liveness time");
-  }
-  if (!known && static_cast<int>(workers_.size()) >= learner_.max_workers) {
-    return RefuseRegister(peer, "the learner has the most workers it takes (--max-workers " +
-                                    std::to_string(learner_.max_workers) + ")");
-  }
-  if (!known && !registrations_.TryTake(now)) {
-    return RefuseRegister(peer, "too many registrations at once (at most " +
-                                    std::to_string(static_cast<int>(kRegistrationsPerSecond)) +
-                                    " new workers a second); try again later");
+  const Clock::TimePoint now = clock_->Now();
+  // With CURVE the id is now this key's: no other key may use it.
+  const WorkerRegistry::Registration registration =
+      registry_.Register(request.worker_id(), peer, message.peer_key, request.seed(), now);
+  if (registration.admission == WorkerRegistry::Admission::kRefused) {
+    ++peers_.registrations_refused;
+    return SendFrame(peer, EncodeError(wire::Error::ERROR_BUSY, registration.refusal));
   }
   // The same connection registering again starts its a2c step afresh.
-  if (known) {
-    a2c_step_.Forget(request.worker_id());
-    a2c_answers_.erase(request.worker_id());
-  }
-  workers_[request.worker_id()] = Worker{peer, now, now, request.seed()};
-  if (!first_registered_) {
-    first_registered_ = now;
-    cpu_seconds_at_start_ = ProcessCpuSeconds();
-  }
+  if (registration.admission == WorkerRegistry::Admission::kAgain) a2c_.Forget(request.worker_id());
+  ++peers_.workers_seen;
+  peers_.workers_alive = registry_.size();
+  cost_.Start(now);
   trainer_->Start();
-  {
-    std::lock_guard<std::mutex> lock(stats_mutex_);
-    ++workers_seen_;
-    workers_alive_ = static_cast<int>(workers_.size());
-  }
-  if (int64_t suppressed = 0; register_log_.Allow(now, &suppressed)) {
-    spdlog::info(fmt::runtime("learner: worker '{}' {} (seed {}), {} alive{}"), request.worker_id(),
-                 known ? "registered again" : "registered", request.seed(), workers_.size(),
-                 suppressed > 0 ? fmt::format(" ({} registrations not logged)", suppressed) : "");
-  }
 
   out_.Clear();
   wire::RegisterReply* reply = out_.mutable_register_reply();
@@ -299,21 +261,15 @@ void LearnerService::HandleRegister(const PeerId& peer, const wire::Register& re
 }
 
 void LearnerService::HandleGradient(const PeerId& peer, const wire::GradientPush& push) {
-  Worker* worker = FindWorker(push.worker_id(), peer);
+  const Clock::TimePoint now = clock_->Now();
+  WorkerRegistry::Worker* worker = registry_.Heard(push.worker_id(), peer, now);
   if (worker == nullptr) {
     return CountMalformed(peer, wire::Error::ERROR_NOT_REGISTERED,
                           "gradient from unregistered worker '" + push.worker_id() + "'");
   }
   ++worker->pushes;
-  {
-    std::lock_guard<std::mutex> lock(stats_mutex_);
-    ++pushes_;
-  }
-  Answer answer{push.worker_id(),
-                wire::Ack::VERDICT_APPLIED,
-                {},
-                push.want_weights(),
-                static_cast<int64_t>(push.held_version())};
+  ++peers_.pushes;
+  PushAnswer answer = AnswerTo(push);
   // Nothing of the push is used before both checks said yes (learner/service/push_admission.h).
   const wire::RolloutCounters& counters = push.counters();
   Status status = admission_.CheckCounters(counters.env_steps(), counters.episodes(),
@@ -324,13 +280,8 @@ void LearnerService::HandleGradient(const PeerId& peer, const wire::GradientPush
   if (status.ok()) status = admission_.CheckGradient(gradient, &norm);
   if (status.ok()) status = admission_.CheckPolicyHead(gradient, norm);
   if (!status.ok()) {
-    {
-      std::lock_guard<std::mutex> lock(stats_mutex_);
-      ++invalid_;
-      outliers_ = admission_.outliers();
-      implausible_ = admission_.implausible();
-    }
-    if (int64_t suppressed = 0; refused_push_log_.Allow(Clock::now(), &suppressed)) {
+    ++peers_.rejected_invalid;
+    if (int64_t suppressed = 0; refused_push_log_.Allow(now, &suppressed)) {
       spdlog::warn(fmt::runtime("learner: push from worker '{}' refused: {}{}"), push.worker_id(),
                    status.message(),
                    suppressed > 0 ? fmt::format(" ({} more refusals not logged)", suppressed) : "");
@@ -359,90 +310,58 @@ void LearnerService::HandleGradient(const PeerId& peer, const wire::GradientPush
   answers_.push_back(std::move(answer));
 }
 
-void LearnerService::RefuseRegister(const PeerId& peer, const std::string& why) {
-  {
-    std::lock_guard<std::mutex> lock(stats_mutex_);
-    ++registrations_refused_;
-  }
-  if (int64_t suppressed = 0; refuse_log_.Allow(Clock::now(), &suppressed)) {
-    spdlog::warn(fmt::runtime("learner: registration refused: {}{}"), why,
-                 suppressed > 0 ? fmt::format(" ({} more refusals not logged)", suppressed) : "");
-  }
-  SendFrame(peer, EncodeError(wire::Error::ERROR_BUSY, why));
-}
-
 void LearnerService::HandleA2cGradient(const wire::GradientPush& push, double gradient_norm) {
-  const int64_t version = server_->version();
-  const int64_t age = version - static_cast<int64_t>(push.version());
-  Answer answer{push.worker_id(),
-                wire::Ack::VERDICT_APPLIED,
-                {},
-                push.want_weights(),
-                static_cast<int64_t>(push.held_version()),
-                gradient_norm,
-                update_.env_steps};
+  const int64_t version = static_cast<int64_t>(push.version());
+  const int64_t age = server_->version() - version;
+  PushAnswer answer = AnswerTo(push);
+  answer.gradient_norm = gradient_norm;
+  answer.env_steps = update_.env_steps;
   if (age > options_.max_staleness || age < 0) {
     // Hand it to the server anyway, so that the rejection is counted where all are.
-    const ApplyResult result =
-        trainer_->Apply(update_, static_cast<int64_t>(push.version()), push.worker_id());
+    const ApplyResult result = trainer_->Apply(update_, version, push.worker_id());
     answer.verdict = ToVerdict(result.verdict);
     answer.reason = result.reason;
     answers_.push_back(std::move(answer));
     return;
   }
-  if (a2c_step_.Has(push.worker_id())) {
+  if (a2c_.Has(push.worker_id())) {
     answer.verdict = wire::Ack::VERDICT_DUPLICATE;
     answer.reason = "one gradient per worker per a2c step; this step already has yours";
     answers_.push_back(std::move(answer));
     return;
   }
-  a2c_step_.Add(push.worker_id(), update_, static_cast<int64_t>(push.version()), Clock::now());
-  if (auto worker = workers_.find(push.worker_id()); worker != workers_.end()) {
-    worker->second.a2c_excused = false;
-  }
-  a2c_answers_[push.worker_id()] = std::move(answer);
+  a2c_.Add(update_, version, std::move(answer), clock_->Now());
   MaybeStepA2c();
 }
 
 void LearnerService::MaybeStepA2c() {
-  if (a2c_step_.empty()) return;
-  int missing = 0;
-  for (const auto& [id, worker] : workers_) {
-    missing += (a2c_step_.Has(id) || worker.a2c_excused) ? 0 : 1;
-  }
-  // The step waits for every live worker that has not been excused, up to its deadline.
-  if (missing > 0 && !a2c_step_.DeadlinePassed(Clock::now())) return;
-  if (missing > 0) {
-    for (auto& [id, worker] : workers_) worker.a2c_excused |= !a2c_step_.Has(id);
-    std::lock_guard<std::mutex> lock(stats_mutex_);
-    a2c_left_out_ += missing;
-  }
-  const int64_t oldest = a2c_step_.Take(&a2c_mean_, &a2c_contributors_);
-  const ApplyResult result = trainer_->Apply(a2c_mean_, oldest, "");
-  for (const std::string& id : a2c_contributors_) {
-    auto it = a2c_answers_.find(id);
-    if (it == a2c_answers_.end()) continue;
+  const std::optional<A2cRound::Step> step =
+      a2c_.TakeIfDue(registry_, clock_->Now(), &a2c_mean_, &a2c_answers_);
+  if (!step) return;
+  peers_.a2c_left_out += step->left_out;
+  const ApplyResult result = trainer_->Apply(a2c_mean_, step->oldest_version, "");
+  for (PushAnswer& answer : a2c_answers_) {
     if (result.accepted()) {
-      admission_.Accepted(it->second.gradient_norm);
-      if (auto worker = workers_.find(id); worker != workers_.end()) {
-        worker->second.env_steps += it->second.env_steps;
+      admission_.Accepted(answer.gradient_norm);
+      if (WorkerRegistry::Worker* worker = registry_.Find(answer.worker_id)) {
+        worker->env_steps += answer.env_steps;
       }
     }
-    it->second.verdict = ToVerdict(result.verdict);
-    it->second.reason = result.reason;
-    answers_.push_back(std::move(it->second));
-    a2c_answers_.erase(it);
+    answer.verdict = ToVerdict(result.verdict);
+    answer.reason = result.reason;
+    answers_.push_back(std::move(answer));
   }
+  a2c_answers_.clear();
 }
 
 void LearnerService::AnswerPushes() {
   if (answers_.empty()) return;
   const int64_t version = server_->version();
-  const auto now = Clock::now();
-  for (const Answer& answer : answers_) {
-    auto worker = workers_.find(answer.worker_id);
-    if (worker == workers_.end()) continue;  // forgotten meanwhile: nobody to answer
-    worker->second.rejected += answer.verdict != wire::Ack::VERDICT_APPLIED;
+  const Clock::TimePoint now = clock_->Now();
+  for (const PushAnswer& answer : answers_) {
+    WorkerRegistry::Worker* worker = registry_.Find(answer.worker_id);
+    if (worker == nullptr) continue;  // forgotten meanwhile: nobody to answer
+    worker->rejected += answer.verdict != wire::Ack::VERDICT_APPLIED;
     const bool weights =
         answer.want_weights && version - answer.held_version > options_.max_weights_lag;
     out_.Clear();
@@ -453,14 +372,13 @@ void LearnerService::AnswerPushes() {
     ack->set_weights_follow(weights);
     EncodeEnvelope(&out_, &frame_);
     // The weights go in the Ack's message: one wake-up for the worker, no copy here.
-    SendFrame(worker->second.peer, frame_, weights ? SendMore::kYes : SendMore::kNo);
+    SendFrame(worker->peer, frame_, weights ? SendMore::kYes : SendMore::kNo);
     if (weights) {
-      if (Status status = transport_->SendShared(worker->second.peer, WeightsFrame());
-          !status.ok()) {
+      if (Status status = transport_->SendShared(worker->peer, WeightsFrame()); !status.ok()) {
         spdlog::warn(fmt::runtime("learner: {}"), status.message());
       }
     }
-    worker->second.last_sent = now;
+    worker->last_sent = now;
   }
   answers_.clear();
 }
@@ -492,11 +410,7 @@ void LearnerService::SendFrame(const PeerId& peer, std::string_view frame, SendM
 
 void LearnerService::CountMalformed(const PeerId& peer, wire::Error::Code code,
                                     const std::string& why) {
-  int64_t count;
-  {
-    std::lock_guard<std::mutex> lock(stats_mutex_);
-    count = ++malformed_;
-  }
+  const int64_t count = ++peers_.malformed_frames;
   // Log the first and then every power of two: a flood of garbage cannot flood the log.
   if ((count & (count - 1)) == 0) {
     spdlog::warn(fmt::runtime("learner: bad frame #{}: {}"), count, why);
@@ -504,234 +418,66 @@ void LearnerService::CountMalformed(const PeerId& peer, wire::Error::Code code,
   if (!peer.empty()) SendFrame(peer, EncodeError(code, why));
 }
 
-bool LearnerService::KeyMayUse(const wire::Envelope& envelope, const std::string& peer_key) const {
-  auto it = workers_.find(ClaimedWorkerId(envelope));
-  return it == workers_.end() || it->second.key == peer_key;
-}
-
-LearnerService::Worker* LearnerService::FindWorker(const std::string& worker_id,
-                                                   const PeerId& peer) {
-  auto it = workers_.find(worker_id);
-  if (it == workers_.end() || it->second.peer != peer) return nullptr;
-  it->second.last_heard = Clock::now();
-  return &it->second;
-}
-
 void LearnerService::Periodic() {
-  const auto now = Clock::now();
-  const auto silence = learner_.heartbeat_interval * learner_.heartbeat_liveness;
+  const Clock::TimePoint now = clock_->Now();
   // Heartbeats first: a worker is never forgotten before it was sent one, however late
   // this thread got to run.
-  for (auto& [id, worker] : workers_) {
-    if (now - worker.last_sent >= learner_.heartbeat_interval) {
-      out_.Clear();
-      out_.mutable_heartbeat()->set_worker_id(id);
-      EncodeEnvelope(&out_, &frame_);
-      SendFrame(worker.peer, frame_);
-      worker.last_sent = now;
-    }
+  registry_.SendHeartbeats(now, learner_.heartbeat_interval,
+                           [this](const std::string& id, const PeerId& peer) {
+                             out_.Clear();
+                             out_.mutable_heartbeat()->set_worker_id(id);
+                             Reply(peer, &out_);
+                           });
+  for (const std::string& id :
+       registry_.ForgetSilent(now, learner_.heartbeat_interval * learner_.heartbeat_liveness)) {
+    a2c_.Forget(id);
   }
-  bool forgot = false;
-  for (auto it = workers_.begin(); it != workers_.end();) {
-    if (now - it->second.last_heard > silence) {
-      if (int64_t suppressed = 0; forget_log_.Allow(now, &suppressed)) {
-        spdlog::info(
-            fmt::runtime("learner: worker '{}' silent for {} ms, forgotten{}"), it->first,
-            std::chrono::duration_cast<std::chrono::milliseconds>(now - it->second.last_heard)
-                .count(),
-            suppressed > 0 ? fmt::format(" ({} more not logged)", suppressed) : "");
-      }
-      a2c_step_.Forget(it->first);
-      a2c_answers_.erase(it->first);
-      it = workers_.erase(it);
-      forgot = true;
-    } else {
-      ++it;
-    }
-  }
-  {
-    std::lock_guard<std::mutex> lock(stats_mutex_);
-    if (forgot) workers_alive_ = static_cast<int>(workers_.size());
-    // The transport counts on this thread; other threads read the copy.
-    refused_handshakes_ = transport_->denied_handshakes();
-  }
+  peers_.workers_alive = registry_.size();
   // A forgotten worker, or the deadline, may complete the step.
   if (options_.algorithm == Algorithm::kA2c) {
     MaybeStepA2c();
     AnswerPushes();
   }
-  PublishWorkers(now);
-
+  registry_.PublishActivity(now);
+  PublishPeers();
   if (finished_) return;
-  trainer_->SetPeers(Peers());
   trainer_->Periodic();
 }
 
-PeerCounters LearnerService::Peers() const {
-  std::lock_guard<std::mutex> lock(stats_mutex_);
-  return {.workers_alive = workers_alive_,
-          .workers_seen = workers_seen_,
-          .rejected_undecodable = invalid_,
-          .malformed_frames = malformed_,
-          .pushes = pushes_,
-          .a2c_left_out = a2c_left_out_,
-          .rejected_outlier = outliers_,
-          .rejected_implausible = implausible_,
-          .registrations_refused = registrations_refused_,
-          .refused_handshakes = refused_handshakes_};
+void LearnerService::PublishPeers() {
+  peers_.rejected_outlier = admission_.outliers();
+  peers_.rejected_implausible = admission_.implausible();
+  peers_.refused_handshakes = transport_->denied_handshakes();
+  trainer_->SetPeers(peers_);
 }
 
 Status LearnerService::Finish(const std::string& reason) {
   if (finished_) return Status::Ok();
-  trainer_->SetPeers(Peers());
+  PublishPeers();
   trainer_->Stop(reason);
   finished_ = true;
-  LogCost(stats());
+  cost_.Log(stats(), clock_->Now());
   spdlog::info(fmt::runtime("learner: stopping ({}), telling {} workers"), trainer_->stop_reason(),
-               workers_.size());
-  for (const auto& [id, worker] : workers_) SendStop(worker.peer);
-  a2c_answers_.clear();
+               registry_.size());
+  for (const auto& [id, worker] : registry_.workers()) SendStop(worker.peer);
+  a2c_.DropAnswers();
   // Late frames are answered for the drain time, or until no connection is left: the
   // workers told have gone, and nobody else can still ask.
   constexpr std::chrono::milliseconds kDrainSlice{5};
-  const auto drain_end = Clock::now() + learner_.drain;
-  while (Clock::now() < drain_end && transport_->open_connections() != 0) {
-    const auto left =
-        std::chrono::duration_cast<std::chrono::milliseconds>(drain_end - Clock::now());
+  const Clock::TimePoint drain_end = clock_->Now() + learner_.drain;
+  for (Clock::TimePoint now = clock_->Now(); now < drain_end && transport_->open_connections() != 0;
+       now = clock_->Now()) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(drain_end - now);
     auto received = transport_->Receive(std::min(left, kDrainSlice));
     if (!received.ok()) return received.status();
     if (received->has_value()) Handle(**received);
   }
-  trainer_->SetPeers(Peers());
+  PublishPeers();
   // A checkpoint that cannot be written is reported in stats().checkpoint_error.
   if (trainer_->Finish().ok() && !trainer_->checkpoint_path().empty()) {
     spdlog::info(fmt::runtime("learner: checkpoint written to {}"), trainer_->checkpoint_path());
   }
   return Status::Ok();
-}
-
-void LearnerService::PublishWorkers(Clock::time_point now) {
-  constexpr std::chrono::seconds kWorkersPublishPeriod{1};
-  const double seconds = SecondsBetween(workers_published_, now);
-  if (now - workers_published_ < kWorkersPublishPeriod) return;
-  workers_published_ = now;
-  std::vector<WorkerActivity> table;
-  for (auto& [id, worker] : workers_) {
-    const int64_t steps = worker.env_steps - worker.env_steps_published;
-    worker.env_steps_published = worker.env_steps;
-    table.push_back(WorkerActivity{id, worker.seed, worker.pushes, worker.rejected,
-                                   worker.env_steps, static_cast<double>(steps) / seconds,
-                                   worker.last_heard});
-  }
-  std::lock_guard<std::mutex> lock(workers_mutex_);
-  published_workers_ = std::move(table);
-}
-
-std::vector<WorkerActivity> LearnerService::workers() const {
-  std::lock_guard<std::mutex> lock(workers_mutex_);
-  return published_workers_;
-}
-
-void LearnerService::LogCost(const LearnerStats& stats) const {
-  const double cpu = ProcessCpuSeconds() - cpu_seconds_at_start_;
-  const double pushes = static_cast<double>(std::max<int64_t>(stats.pushes, 1));
-  const double live =
-      first_registered_ ? std::max(SecondsBetween(*first_registered_, Clock::now()), 1e-9) : 1e-9;
-  spdlog::info(fmt::runtime("learner: cost: {} pushes in {:.3f} s, {:.3f} s CPU (all threads), "
-                            "{:.2f} us CPU per push; exact checks {:.4f} s ({:.1f}% of the "
-                            "run); {} workers left out of a2c steps"),
-               stats.pushes, live, cpu, 1e6 * cpu / pushes, stats.evaluation_seconds,
-               100.0 * stats.evaluation_seconds / live, stats.a2c_left_out);
-}
-
-LearnerStats LearnerService::stats() const {
-  trainer_->SetPeers(Peers());
-  return trainer_->stats();
-}
-
-void LearnerService::FillStats(wire::StatsReply* reply) const {
-  const LearnerStats s = stats();
-  reply->set_version(static_cast<uint64_t>(s.version));
-  reply->set_workers_alive(s.workers_alive);
-  reply->set_env_steps(s.env_steps);
-  reply->set_episodes(s.episodes);
-  reply->set_updates(s.updates);
-  reply->set_rejected_stale(s.rejected_stale);
-  reply->set_rejected_invalid(s.rejected_invalid);
-  reply->set_malformed_frames(s.malformed_frames);
-  reply->set_seconds(s.seconds);
-  reply->set_steps_per_second(s.steps_per_second);
-  reply->set_sampled_return(s.sampled_return.value_or(NAN));
-  reply->set_score(s.score.score);
-  reply->set_optimal_score(s.score.optimal_score);
-  reply->set_gap(s.score.gap);
-  reply->set_solved(s.score.solved);
-  reply->set_finished(s.finished);
-  reply->set_algorithm(std::string(AlgorithmName(options_.algorithm)));
-  reply->set_game(std::string(GameName(options_.game.game)));
-  reply->set_evaluations(s.evaluations);
-  reply->set_workers_seen(s.workers_seen);
-  reply->set_refused_handshakes(transport_->denied_handshakes());
-  reply->set_rejected_outlier(s.rejected_outlier);
-  reply->set_rejected_implausible(s.rejected_implausible);
-  reply->set_registrations_refused(s.registrations_refused);
-}
-
-std::string PolicyGrid(const TrainOptions& options, const Eigen::VectorXf& weights) {
-  const NetworkShape shape = options.network_shape();
-  ActorCriticNet net(shape, 1);
-  net.SetParameters(std::span<const float>(weights.data(), weights.size()));
-  const NetworkPolicies policies = ComputePolicies(&net, options.masking);
-  constexpr int kFrom = 0, kTo = 3;  // R to B: the longest trip on the map
-  std::string out =
-      "greedy policy (v ^ > < move, P pickup, D dropoff), passenger R -> B:\n"
-      "  waiting at R      aboard\n";
-  for (int line = 0; line < static_cast<int>(kMap.size()); ++line) {
-    out += "  ";
-    for (int passenger : {kFrom, kInTaxi}) {
-      std::string row(kMap[line]);
-      if (line >= 1 && line <= kGridSize) {
-        for (int col = 0; col < kGridSize; ++col) {
-          TaxiState state{line - 1, col, passenger, kTo, 0};
-          row[1 + 2 * col] = ActionSymbol(policies.greedy[EncodeState(state)]);
-        }
-      }
-      out += row + "       ";
-    }
-    out += "\n";
-  }
-  return out;
-}
-
-TrainingStats StatsFromWire(const wire::StatsReply& reply) {
-  TrainingStats stats;
-  stats.version = static_cast<int64_t>(reply.version());
-  stats.workers_alive = reply.workers_alive();
-  stats.workers_seen = reply.workers_seen();
-  stats.env_steps = reply.env_steps();
-  stats.episodes = reply.episodes();
-  stats.updates = reply.updates();
-  stats.rejected_stale = reply.rejected_stale();
-  stats.rejected_invalid = reply.rejected_invalid();
-  stats.malformed_frames = reply.malformed_frames();
-  stats.seconds = reply.seconds();
-  stats.steps_per_second = reply.steps_per_second();
-  if (std::isfinite(reply.sampled_return())) stats.sampled_return = reply.sampled_return();
-  stats.score.score = reply.score();
-  stats.score.optimal_score = reply.optimal_score();
-  stats.score.gap = reply.gap();
-  stats.score.solved = reply.solved();
-  stats.finished = reply.finished();
-  stats.evaluations = reply.evaluations();
-  stats.rejected_outlier = reply.rejected_outlier();
-  stats.rejected_implausible = reply.rejected_implausible();
-  stats.registrations_refused = reply.registrations_refused();
-  stats.refused_handshakes = reply.refused_handshakes();
-  return stats;
-}
-
-std::string ProgressLine(const wire::StatsReply& stats) {
-  return ProgressLine(StatsFromWire(stats));
 }
 
 }  // namespace taxirl

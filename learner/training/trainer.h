@@ -7,46 +7,52 @@
 // takes them off the wire and calls Apply(); RunInProcess() makes them with actors in this
 // process and calls Apply() the same way.
 //
-// It owns the parameter server and everything a run does besides computing gradients:
-//   - Apply(): hands a gradient to the server and keeps what the metrics report about it
-//     (losses, entropy, gradient norm, steps per worker);
-//   - Periodic(): every eval_interval updates an exact check (SPEC 4) of the greedy and the
-//     stochastic policy, one line of metrics.jsonl and the progress line; the stop criteria
-//     (solved, max-steps, max-seconds); a checkpoint every checkpoint_interval_seconds;
+// It owns the parameter server and everything a run does besides computing gradients, each
+// in a piece of its own:
+//   - Apply(): hands a gradient to the server; the window since the last check keeps what
+//     the metrics report about it (learner/training/check_window.h);
+//   - Periodic(): an exact check (SPEC 4) when one is due (learner/training/exact_checks.h),
+//     one line of metrics.jsonl (learner/training/metrics_log.h) and the progress line; the
+//     stop rules (learner/training/stop_rules.h); a checkpoint every
+//     checkpoint_interval_seconds (learner/training/run_checkpoint.h);
 //   - Stop() and Finish(): the last check, the final checkpoint and report.json.
 // The exact check scores a snapshot of the server's state every
-// TrainOptions::updates_per_check() updates, in both modes. In-process it runs on the owner
-// thread, so that a seed gives the same run; the service scores it on a thread of its own
-// (TrainerOptions::checks_on_own_thread), so that updates go on meanwhile. The files live
-// in the run folder (learner/training/run_folder.h).
+// TrainOptions::updates_per_check() updates, in both modes: in-process on the owner thread, so
+// that a seed gives the same run; the service's on a thread of its own
+// (TrainerOptions::checks_on_own_thread), so that updates go on meanwhile. The files live in
+// the run folder (learner/training/run_folder.h).
 //
-// Thread safety: one thread (the owner) calls everything except stats() and
-// MetricsHistory(), which any thread may call at any time (the dashboard does).
+// The run's counters (learner/training/run_counters.h) are the server's, the trainer's (its
+// checks) and the peers' (the service's, which it publishes with SetPeers), added up.
+//
+// Thread safety: one thread (the owner) calls everything except stats(), MetricsHistory(),
+// stop_reason() and finished(), which any thread may call at any time (the dashboard does).
 #pragma once
 
 #include <Eigen/Core>
 #include <atomic>
 #include <chrono>
-#include <condition_variable>
 #include <cstdint>
-#include <fstream>
-#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
 #include <span>
 #include <string>
 #include <string_view>
-#include <thread>
 #include <vector>
 
+#include "common/base/clock.h"
 #include "common/base/status.h"
-#include "common/files/checkpoint.h"
-#include "common/net/actor_critic_net.h"
 #include "common/training/learning_rule.h"
 #include "common/training/train_options.h"
+#include "learner/training/check_window.h"
+#include "learner/training/exact_checks.h"
+#include "learner/training/metrics_log.h"
 #include "learner/training/parameter_server.h"
+#include "learner/training/run_checkpoint.h"
+#include "learner/training/run_counters.h"
 #include "learner/training/run_folder.h"
+#include "learner/training/stop_rules.h"
 #include "learner/training/training_report.h"
 #include "learner/training/training_stats.h"
 
@@ -86,34 +92,20 @@ struct TrainerOptions {
   bool checks_on_own_thread = false;
   // Who runs it, for the report.
   RunDescription description;
-  // A run that cannot learn stops with kCannotLearn (SPEC 7: a non-zero exit): when this
-  // many gradients in a row were refused and none was applied for cannot_learn_seconds
-  // (0: the count alone). 200 refusals in a row never happen to a run that learns (a
-  // stale push means others were applied); in-process, where every refusal is the run's
-  // own, the count alone decides. The service adds the seconds, so that a hostile peer's
-  // refused flood between two real updates cannot stop the run.
+  // The cannot-learn rule (learner/training/stop_rules.h): this many gradients refused in a
+  // row, and none applied for cannot_learn_seconds (0: the count alone).
   int64_t cannot_learn_refusals = 200;
   double cannot_learn_seconds = 0.0;
+  // Where the run's time comes from (its seconds, the stop rules, checkpoints, the checks'
+  // share); must outlive the trainer. Tests give one they drive.
+  const Clock* clock = Clock::Steady();
 };
 
-// The stop reason of a run that cannot learn (every gradient refused).
-inline constexpr char kCannotLearn[] = "cannot-learn";
-
-// The name of in-process actor k: the id `taxi train` gives worker k ("worker-0").
-std::string InProcessActorId(size_t k);
-
-// What the process around the trainer knows about its peers (the service's workers).
-struct PeerCounters {
+// What the process around the trainer counts of its peers (the service's workers): the
+// service's share of the run's counters (its RunCounts; the others' counters stay 0), and
+// how many workers are alive.
+struct PeerCounters : RunCounts {
   int workers_alive = 0;
-  int64_t workers_seen = 0;
-  int64_t rejected_undecodable = 0;  // gradients that did not decode: invalid, not applied
-  int64_t malformed_frames = 0;
-  int64_t pushes = 0;
-  int64_t a2c_left_out = 0;
-  int64_t rejected_outlier = 0;      // of rejected_undecodable: norm outliers
-  int64_t rejected_implausible = 0;  // of rejected_undecodable: not a softmax policy's
-  int64_t registrations_refused = 0;
-  int64_t refused_handshakes = 0;
 };
 
 class Trainer {
@@ -131,12 +123,12 @@ class Trainer {
   // The checkpoint file ("" when none is written) and the run folder ("" when none).
   const std::string& checkpoint_path() const { return checkpoint_; }
   const std::string& run_dir() const { return trainer_.run_dir; }
-  bool resumed() const { return resumed_; }
+  bool resumed() const { return resumed_from_.has_value(); }
 
   // The run's clock starts (the first worker registered, or the in-process loop began).
   // Later calls do nothing.
   void Start();
-  // The peers as they are now; stats() and the metrics lines report them.
+  // The peers as they are now; stats() and the metrics lines report them from here on.
   void SetPeers(const PeerCounters& peers);
 
   // Applies `update` (computed from weight version `version`) to the server and records it;
@@ -147,8 +139,8 @@ class Trainer {
   // server does.
   void Refused(std::string_view reason);
 
-  // The exact check when it is due, the stop criteria and the periodic checkpoint. Returns
-  // true once a stop criterion holds (stats().stop_reason says which).
+  // The exact check when it is due, the stop rules and the periodic checkpoint. Returns
+  // true once a stop rule holds (stats().stop_reason says which).
   bool Periodic();
   // Whether an exact check would run now (the update count and the time share allow it).
   bool CheckDue() const;
@@ -165,112 +157,62 @@ class Trainer {
   // vpg each in turn copies the newest weights, makes one push and has it applied, as a
   // worker with no push in flight does (so no push is ever stale); for a2c every actor
   // makes its push from the same weights and the step applies their mean, as the service
-  // does. Periodic() after every update, until a stop criterion holds or *interrupted
-  // becomes true; then Stop() and Finish(). A resumed run's actors continue from the
-  // checkpoint's actor state.
+  // does. Periodic() after every update, until a stop rule holds or *interrupted becomes
+  // true; then Stop() and Finish(). A resumed run's actors continue from the checkpoint's
+  // actor state.
   Result<TrainingStats> RunInProcess(std::span<LearningRule* const> actors,
                                      const std::atomic<bool>* interrupted);
 
   // Thread-safe snapshots: the stats now, and every line written to metrics.jsonl so far
   // (the header, resumes and checks, as JSON text without the newline).
   TrainingStats stats() const;
-  std::vector<std::string> MetricsHistory() const;
-  // Cheap thread-safe reads of the end: a stop criterion held (the reason, "" before), and
+  std::vector<std::string> MetricsHistory() const { return metrics_.History(); }
+  // Cheap thread-safe reads of the end: a stop rule held (the reason, "" before), and
   // Stop() has run.
   std::string stop_reason() const;
   bool finished() const;
 
  private:
-  using Clock = std::chrono::steady_clock;
-
-  // What a check scores and reports: the server's state and the owner thread's
-  // bookkeeping since the previous check, at one moment.
-  struct CheckSnapshot {
-    ParameterServerState state;
-    double learning_rate = 0.0;
-    Clock::time_point taken;
-    double copy_seconds = 0.0;  // the owner thread's share of the check
-    std::optional<double> sampled_return, policy_loss, entropy, value_loss, gradient_norm;
-    std::map<std::string, double> worker_steps_per_second;
-  };
-
   Trainer(const TrainOptions& options, const TrainerOptions& trainer);
   Status Open();
+  // Restores the server from the checkpoint; resumed_from_ keeps where the run stood.
   Status Resume();
-  // On the owner thread: the check now, or handed to the check thread.
+  // On the owner thread: takes the snapshot and runs the check (here or on its thread).
   void Check();
-  CheckSnapshot TakeCheckSnapshot();
-  // Scores the snapshot with eval_net_ and publishes it (stats, metrics line, progress):
-  // on the check thread, or on the owner thread when no check is in flight.
-  void ScoreAndPublish(CheckSnapshot snapshot);
-  void CheckThreadLoop();
-  // Returns once no check is in flight; then stops the check thread.
-  void StopCheckThread();
-  bool CheckInFlight() const;
-  // The stats with the server's figures of `state` at `at` (requires mutex_).
+  // Publishes a scored check (ExactChecks::Publish): the stats, the metrics line, the
+  // progress line.
+  void Publish(ExactChecks::Snapshot snapshot, const ExactChecks::Scores& scores);
+  // The stats with the server's figures `counters` and `version` at `at` (requires mutex_).
   TrainingStats StatsAt(const TrainingCounters& counters, int64_t version, double learning_rate,
-                        Clock::time_point at) const;
-  void WriteMetricsLine(const nlohmann::ordered_json& line);
-  // Whether the cannot-learn rule holds at `now`; if so *why says so, with the likely
-  // causes.
-  bool CannotLearn(Clock::time_point now, std::string* why) const;
+                        Clock::TimePoint at) const;
+  // The seconds trained at `at`, over every resumed part (requires mutex_).
+  double SecondsAt(Clock::TimePoint at) const;
   Status WriteCheckpoint();
-  // Restores every actor's state from the resumed checkpoint, if it holds one.
-  Status RestoreActors();
-  // The actors' states, each named under its actor's id.
-  std::vector<NamedRngState> SaveActors();
-  double SecondsAt(Clock::time_point at) const;  // requires mutex_
 
   const TrainOptions options_;
   TrainerOptions trainer_;
+  const Clock* clock_;
   std::string checkpoint_;
   std::unique_ptr<ParameterServer> server_;
-  std::unique_ptr<ActorCriticNet> eval_net_;
+  std::optional<SavedRun> resumed_from_;  // without its weights, which are the server's
+  MetricsLog metrics_;
+
+  // The owner thread's: the checks, their window, the stop rules, the in-process actors.
+  std::unique_ptr<ExactChecks> checks_;
+  CheckWindow window_;
+  StopRules stop_rules_;
   std::vector<LearningRule*> actors_;  // the in-process actors, for their state in checkpoints
   size_t next_actor_ = 0;              // whose turn it is: a resumed run goes on with it
-  std::vector<NamedRngState> resumed_actor_state_;
-  bool resumed_ = false;
-  std::ofstream metrics_;
-  std::string metrics_path_;
-  bool metrics_failed_ = false;  // logged once; the run goes on without the file
-
-  // The owner thread's bookkeeping between checks.
-  int64_t updates_at_last_check_ = -1;
-  int64_t episodes_at_last_check_ = 0;
-  double returns_at_last_check_ = 0.0;
-  double seconds_at_last_check_ = 0.0;
-  double last_progress_seconds_ = -1e300;
-  double policy_loss_sum_ = 0.0, value_loss_sum_ = 0.0, entropy_sum_ = 0.0;
-  int64_t policy_losses_ = 0, value_losses_ = 0;
-  double gradient_norm_sum_ = 0.0;
-  int64_t gradient_norms_ = 0;
-  std::map<std::string, int64_t> worker_steps_;  // env steps since the last check
-  Clock::time_point last_checkpoint_;
-  // The cannot-learn rule's state: refusals since the last applied gradient, the last
-  // reason, and when the last one was applied (or the run started).
-  int64_t refused_in_a_row_ = 0;
-  std::string last_refusal_;
-  std::optional<Clock::time_point> last_applied_;
+  Clock::TimePoint last_checkpoint_;
+  double last_progress_seconds_ = -1e300;  // the check's thread's while one is in flight
 
   mutable std::mutex mutex_;  // guards everything below
-  std::optional<Clock::time_point> started_;
-  std::optional<Clock::time_point> stopped_;  // the run's seconds end here, not after a drain
-  double seconds_before_resume_ = 0.0;
-  int64_t env_steps_at_start_ = 0;
+  std::optional<Clock::TimePoint> started_;
+  std::optional<Clock::TimePoint> stopped_;  // the run's seconds end here, not after a drain
   PeerCounters peers_;
   TrainingStats checked_;  // the fields the last check set, and the end
-  std::vector<std::string> history_;
   // The state the first solved check scored, kept until the run stops on it.
   std::optional<ParameterServerState> solved_state_;
-
-  // The check thread (checks_on_own_thread): started with the first check, it owns
-  // eval_net_, the metrics file and the progress clock while a check is in flight.
-  std::thread check_thread_;
-  mutable std::mutex check_mutex_;  // guards the three below
-  std::condition_variable check_changed_;
-  std::optional<CheckSnapshot> posted_check_;
-  bool check_in_flight_ = false;
-  bool check_thread_quit_ = false;
 };
 
 }  // namespace taxirl

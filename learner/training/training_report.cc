@@ -3,8 +3,13 @@
 #include <cmath>
 #include <cstdio>
 #include <optional>
+#include <sstream>
 
 #include "common/base/format.h"
+
+#ifndef TAXIRL_VERSION
+#define TAXIRL_VERSION "unknown"
+#endif
 
 namespace taxirl {
 namespace {
@@ -36,6 +41,24 @@ std::string OrDash(const std::optional<double>& value, int digits) {
   return value ? Fixed(*value, digits) : "-";
 }
 
+// The `key = value` lines of a config text as a JSON object (values as written).
+nlohmann::ordered_json OptionsObject(const std::string& config_text) {
+  nlohmann::ordered_json object = nlohmann::ordered_json::object();
+  std::istringstream in(config_text);
+  std::string line;
+  while (std::getline(in, line)) {
+    const size_t equals = line.find('=');
+    if (line.empty() || line[0] == '#' || equals == std::string::npos) continue;
+    auto trim = [](std::string text) {
+      const size_t first = text.find_first_not_of(" \t\"");
+      const size_t last = text.find_last_not_of(" \t\"");
+      return first == std::string::npos ? std::string() : text.substr(first, last - first + 1);
+    };
+    object[trim(line.substr(0, equals))] = trim(line.substr(equals + 1));
+  }
+  return object;
+}
+
 }  // namespace
 
 nlohmann::ordered_json ReportJson(const TrainOptions& options, const RunDescription& run,
@@ -45,8 +68,7 @@ nlohmann::ordered_json ReportJson(const TrainOptions& options, const RunDescript
   report["game"] = GameName(options.game.game);
   report["gamma"] = options.gamma;
   report["seed"] = options.seed;
-  report["env_steps"] = stats.env_steps;
-  report["updates"] = stats.updates;
+  AddCountsToJson(stats, &report);
   report["seconds"] = stats.seconds;
   report["score"] = ScoreOrNull(stats.score.score, stats);
   report["optimal_score"] = stats.score.optimal_score;
@@ -55,19 +77,10 @@ nlohmann::ordered_json ReportJson(const TrainOptions& options, const RunDescript
   report["solved"] = stats.evaluations > 0 && stats.score.solved;
   report["workers"] = ReportedWorkers(run, stats);
   report["steps_per_second"] = stats.steps_per_second;
-  report["rejected_stale"] = stats.rejected_stale;
   report["checkpoint"] = stats.checkpoint.empty() || !stats.checkpoint_error.empty()
                              ? nlohmann::ordered_json(nullptr)
                              : nlohmann::ordered_json(stats.checkpoint);
-  report["rejected_invalid"] = stats.rejected_invalid;
-  report["rejected_outlier"] = stats.rejected_outlier;
-  report["rejected_implausible"] = stats.rejected_implausible;
-  report["malformed_frames"] = stats.malformed_frames;
-  report["registrations_refused"] = stats.registrations_refused;
-  report["refused_handshakes"] = stats.refused_handshakes;
   report["version"] = stats.version;
-  report["episodes"] = stats.episodes;
-  report["evaluations"] = stats.evaluations;
   report["stochastic_score"] = Maybe(stats.stochastic_score);
   report["stop_reason"] = stats.stop_reason;
   report["run_dir"] = stats.run_dir.empty() ? nlohmann::ordered_json(nullptr)
@@ -107,11 +120,9 @@ void WriteReport(const TrainOptions& options, const RunDescription& run, const T
   out << "  env steps:      " << stats.env_steps << " in " << Fixed(stats.seconds, 2) << " s ("
       << Fixed(stats.steps_per_second, 0) << " steps/s), " << stats.episodes << " episodes\n"
       << "  updates:        " << stats.updates << " (version " << stats.version << ")\n"
-      << "  rejected:       " << stats.rejected_stale << " stale, " << stats.rejected_invalid
-      << " invalid (" << stats.rejected_outlier << " norm outliers, " << stats.rejected_implausible
-      << " not of a softmax policy); " << stats.malformed_frames << " malformed frames\n"
-      << "  refused:        " << stats.registrations_refused << " registrations, "
-      << stats.refused_handshakes << " handshakes\n"
+      << "  rejected:       " << RefusalPhrase(stats, Refusal::kPush) << "; "
+      << RefusalPhrase(stats, Refusal::kFrame) << "\n"
+      << "  refused:        " << RefusalPhrase(stats, Refusal::kConnection) << "\n"
       << "  gamma " << ShortNumber(options.gamma) << ", seed " << options.seed << "\n";
   if (!stats.checkpoint.empty()) {
     out << "  checkpoint:     " << stats.checkpoint
@@ -120,14 +131,40 @@ void WriteReport(const TrainOptions& options, const RunDescription& run, const T
   }
 }
 
+nlohmann::ordered_json MetricsStartLine(const TrainOptions& options, const RunDescription& run,
+                                        const std::string& run_dir, const std::string& config_text,
+                                        const std::string& time) {
+  nlohmann::ordered_json line;
+  line["event"] = "start";
+  line["taxirl_version"] = TAXIRL_VERSION;
+  line["algorithm"] = AlgorithmName(options.algorithm);
+  line["game"] = GameName(options.game.game);
+  line["seed"] = options.seed;
+  line["mode"] = run.mode;
+  line["program"] = run.program;
+  line["run_dir"] =
+      run_dir.empty() ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json(run_dir);
+  line["time"] = time;
+  line["options"] = OptionsObject(config_text);
+  return line;
+}
+
+nlohmann::ordered_json MetricsResumeLine(const TrainingStats& resumed, const std::string& time) {
+  nlohmann::ordered_json line;
+  line["event"] = "resume";
+  line["time"] = time;
+  line["seconds"] = resumed.seconds;
+  line["env_steps"] = resumed.env_steps;
+  line["updates"] = resumed.updates;
+  return line;
+}
+
 nlohmann::ordered_json MetricsCheckLine(const TrainingStats& stats) {
   nlohmann::ordered_json line;
   line["event"] = "check";
   line["seconds"] = stats.seconds;
   line["version"] = stats.version;
-  line["env_steps"] = stats.env_steps;
-  line["episodes"] = stats.episodes;
-  line["updates"] = stats.updates;
+  AddCountsToJson(stats, &line);
   line["workers"] = stats.workers_alive;
   line["steps_per_second"] = stats.steps_per_second;
   line["sampled_return"] = Maybe(stats.sampled_return);
@@ -141,13 +178,6 @@ nlohmann::ordered_json MetricsCheckLine(const TrainingStats& stats) {
   line["entropy"] = Maybe(stats.entropy);
   line["learning_rate"] = stats.learning_rate;
   line["gradient_norm"] = Maybe(stats.gradient_norm);
-  line["rejected_stale"] = stats.rejected_stale;
-  line["rejected_invalid"] = stats.rejected_invalid;
-  line["rejected_outlier"] = stats.rejected_outlier;
-  line["rejected_implausible"] = stats.rejected_implausible;
-  line["malformed_frames"] = stats.malformed_frames;
-  line["registrations_refused"] = stats.registrations_refused;
-  line["refused_handshakes"] = stats.refused_handshakes;
   line["worker_steps_per_second"] = stats.worker_steps_per_second;
   return line;
 }

@@ -23,17 +23,24 @@ struct RunDescription {
   int launched_workers = 0;            // workers the run was launched with; 0: unknown
 };
 
-// The SPEC 7 report: keys algorithm, game, gamma, seed, env_steps, updates, seconds,
+// The SPEC 7 report: keys algorithm, game, gamma, seed, every counter of kRunCounters
+// (learner/training/run_counters.h: env_steps, updates, rejected_stale, ...), seconds,
 // score, optimal_score, gap, optimal_action_share, solved, workers, steps_per_second,
-// rejected_stale, checkpoint, and the extras rejected_invalid, malformed_frames, version,
-// stop_reason, episodes, evaluations, stochastic_score, run_dir, mode.
+// checkpoint, and the extras version, stochastic_score, stop_reason, run_dir, mode.
 nlohmann::ordered_json ReportJson(const TrainOptions& options, const RunDescription& run,
                                   const TrainingStats& stats);
 void WriteReport(const TrainOptions& options, const RunDescription& run, const TrainingStats& stats,
                  ReportFormat format, std::ostream& out);
 
-// One line of metrics.jsonl per exact check ("event": "check"): the counters, the scores,
-// the losses, the rates; null for what is not known yet.
+// The first line of a run's metrics.jsonl ("event": "start"): what is trained, by which
+// program, and the options of `config_text` (the `--config` format) as an object.
+nlohmann::ordered_json MetricsStartLine(const TrainOptions& options, const RunDescription& run,
+                                        const std::string& run_dir, const std::string& config_text,
+                                        const std::string& time);
+// The line a resumed run appends ("event": "resume"): where it goes on from.
+nlohmann::ordered_json MetricsResumeLine(const TrainingStats& resumed, const std::string& time);
+// One line of metrics.jsonl per exact check ("event": "check"): the counters (every one of
+// kRunCounters), the scores, the losses, the rates; null for what is not known yet.
 nlohmann::ordered_json MetricsCheckLine(const TrainingStats& stats);
 
 // "version 1200 | 24000 steps | 8000 steps/s | 2 workers | return -3.1 | score 7.50 |

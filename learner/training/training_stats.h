@@ -1,7 +1,9 @@
 // TrainingStats: what a training run knows about itself at one moment, in-process or
 // distributed. The Trainer (learner/training/trainer.h) fills it; the progress line, the metrics
 // file, the report (learner/training/training_report.h) and the learner's StatsReply read it.
-// A plain value: copy it freely.
+// Its counters are the RunCounts it extends (learner/training/run_counters.h: each counter
+// with its forms); the rest are gauges, scores and the run's story. A plain value: copy it
+// freely.
 #pragma once
 
 #include <chrono>
@@ -11,33 +13,19 @@
 #include <string>
 
 #include "learner/tabular/exact_score.h"
+#include "learner/training/run_counters.h"
 
 namespace taxirl {
 
-struct TrainingStats {
+struct TrainingStats : RunCounts {
   // --- Where the run lives ---
   std::string run_dir;     // the run folder; empty when the run writes no files
   std::string checkpoint;  // the checkpoint file; empty without one
   bool resumed = false;    // continued from a checkpoint
 
-  // --- The parameter server's counters ---
-  int64_t version = 0;
-  int64_t env_steps = 0;
-  int64_t episodes = 0;
-  int64_t updates = 0;
-  int64_t rejected_stale = 0;
-  int64_t rejected_invalid = 0;      // wrong size, not finite, impossible counters, outliers
-  int64_t rejected_outlier = 0;      // of them: a norm far above the recent ones (push_admission.h)
-  int64_t rejected_implausible = 0;  // of them: the policy head's gradients do not sum to zero
-
-  // --- The peers (the service's; in-process: the one learning rule) ---
-  int workers_alive = 0;
-  int64_t workers_seen = 0;           // registrations so far
-  int64_t malformed_frames = 0;       // did not parse, empty, multipart, another protocol, ...
-  int64_t pushes = 0;                 // gradient pushes received from registered workers
-  int64_t a2c_left_out = 0;           // a2c: live workers left out of a step by its deadline
-  int64_t registrations_refused = 0;  // id in use, too many workers, too many at once
-  int64_t refused_handshakes = 0;     // CURVE clients whose key is not on the allowed list
+  // --- Gauges ---
+  int64_t version = 0;    // of the global weights
+  int workers_alive = 0;  // registered and heard from recently (in-process: the actors)
   // Env steps per second of each worker since the previous exact check, by worker id.
   std::map<std::string, double> worker_steps_per_second;
 
@@ -45,8 +33,7 @@ struct TrainingStats {
   double seconds = 0.0;           // trained so far, over every resumed part
   double steps_per_second = 0.0;  // env steps of this part over its seconds
 
-  // --- The exact checks (SPEC 4) ---
-  int64_t evaluations = 0;
+  // --- The exact checks (SPEC 4); their count is RunCounts::evaluations ---
   double evaluation_seconds = 0.0;  // spent in the exact checks
   PolicyScore score;  // of the greedy policy at the last check; meaningless before the first
   std::optional<double> stochastic_score;  // of the stochastic policy at the last check

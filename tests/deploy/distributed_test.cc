@@ -36,6 +36,7 @@
 #include "common/base/random.h"
 #include "common/wire/transport.h"
 #include "common/wire/wire_codec.h"
+#include "learner/service/stats_wire.h"
 #include "tests/testing/json.h"
 
 namespace taxirl {
@@ -222,12 +223,13 @@ class DistributedTest : public ::testing::Test {
     const bool answered = WaitForStats(
         [&](const wire::StatsReply& stats) {
           last = stats;
-          return stats.workers_seen() >= workers || stats.finished();
+          return StatsFromWire(stats).workers_seen >= workers || stats.finished();
         },
         seconds(60));
-    if (answered && last.workers_seen() >= workers) return ::testing::AssertionSuccess();
+    const int64_t seen = StatsFromWire(last).workers_seen;
+    if (answered && seen >= workers) return ::testing::AssertionSuccess();
     return ::testing::AssertionFailure()
-           << last.workers_seen() << " of " << workers << " workers registered before the run "
+           << seen << " of " << workers << " workers registered before the run "
            << (answered ? "ended" : "stopped answering") << "; give it a higher --max-steps";
   }
 
@@ -328,7 +330,8 @@ TEST_F(DistributedTest, LateJoinerAndAKilledWorkerStillSolveAndTheCountFollows) 
                            seconds(20)));
   StartWorker(3);  // joins late
   ASSERT_TRUE(WaitForStats(
-      [](const auto& s) { return s.workers_alive() == 2 && s.workers_seen() == 3; }, seconds(20)));
+      [](const auto& s) { return s.workers_alive() == 2 && StatsFromWire(s).workers_seen == 3; },
+      seconds(20)));
   ASSERT_TRUE(learner->ExitsCleanly(seconds(120))) << learner->err();
   const std::string report = learner->out();
   EXPECT_EQ(JsonField(report, "solved"), "true") << report;
@@ -430,9 +433,10 @@ TEST_F(DistributedTest, MalformedFramesFromAnUnknownPeerAreCountedAndTrainingSti
   }
   auto stats = QueryStats(endpoint_);
   ASSERT_TRUE(stats);  // still serving
-  EXPECT_GE(stats->malformed_frames(), malformed);
-  EXPECT_GE(stats->rejected_invalid(), 3);
-  EXPECT_EQ(stats->updates(), 0);
+  const TrainingStats counted = StatsFromWire(*stats);
+  EXPECT_GE(counted.malformed_frames, malformed);
+  EXPECT_GE(counted.rejected_invalid, 3);
+  EXPECT_EQ(counted.updates, 0);
   intruder.close();
 
   StartWorker(1);

@@ -26,6 +26,7 @@
 #include <zmq.hpp>
 
 #include "common/wire/wire_codec.h"
+#include "learner/service/stats_wire.h"
 #include "proto/taxirl.pb.h"
 #include "tests/testing/json.h"
 #include "tests/testing/process.h"
@@ -258,9 +259,10 @@ TEST_F(HostilePeerProcessTest,
   // The real worker has trained a little: the learner knows what its gradients look like.
   std::optional<wire::StatsReply> stats;
   ASSERT_TRUE(StatsUntil(
-      &hostile, [&](const wire::StatsReply& s) { return s.updates() >= kRealUpdatesFirst; },
+      &hostile,
+      [&](const wire::StatsReply& s) { return StatsFromWire(s).updates >= kRealUpdatesFirst; },
       seconds(60), &stats));
-  const int64_t attacks_began = stats->updates();
+  const int64_t attacks_began = StatsFromWire(*stats).updates;
 
   // The real worker's id, from this connection, every 2 ms.
   std::optional<wire::Envelope> reply;
@@ -310,9 +312,10 @@ TEST_F(HostilePeerProcessTest,
 
   stats = Stats(&hostile);
   ASSERT_TRUE(stats);
-  EXPECT_LT(stats->env_steps(), 20'000'000);
-  EXPECT_GE(stats->rejected_outlier(), 2000);
-  EXPECT_GE(stats->registrations_refused(), 200);
+  const TrainingStats counted = StatsFromWire(*stats);
+  EXPECT_LT(counted.env_steps, 20'000'000);
+  EXPECT_GE(counted.rejected_outlier, 2000);
+  EXPECT_GE(counted.registrations_refused, 200);
 
   EXPECT_FALSE(stats->finished()) << "every attack came while the run trained";
   // The real worker trains to solved next to all that. The run has no step limit and does
@@ -382,9 +385,10 @@ TEST_F(HostilePeerProcessTest, AFloodOfAllOnesGradientsIsRefusedAndTheSolvedMode
   stats = Stats(&hostile);
   ASSERT_TRUE(stats);
   // Exactly the hostile pushes: not one of the real worker's was taken for implausible.
-  EXPECT_EQ(stats->rejected_implausible(), 2100);
-  EXPECT_EQ(stats->rejected_outlier(), 0);
-  EXPECT_GE(stats->rejected_invalid(), 2100);
+  const TrainingStats counted = StatsFromWire(*stats);
+  EXPECT_EQ(counted.rejected_implausible, 2100);
+  EXPECT_EQ(counted.rejected_outlier, 0);
+  EXPECT_GE(counted.rejected_invalid, 2100);
   // The health check shows it, as text and as JSON.
   BackgroundProcess* status = Start({kTaxi, "status", "--quiet", "--connect", endpoint});
   ASSERT_TRUE(status->ExitsCleanly(seconds(30))) << status->Stderr();
@@ -399,11 +403,13 @@ TEST_F(HostilePeerProcessTest, AFloodOfAllOnesGradientsIsRefusedAndTheSolvedMode
   // flood been applied, it would sit at -200, unrecovered 9 s later). Not necessarily the
   // very next check: the real worker's own updates move a freshly solved policy across the
   // bar and back, flood or not.
-  const int64_t checks_after_flood = stats->evaluations();
-  const int64_t updates_after_flood = stats->updates();
+  const int64_t checks_after_flood = StatsFromWire(*stats).evaluations;
+  const int64_t updates_after_flood = StatsFromWire(*stats).updates;
   ASSERT_TRUE(StatsUntil(
       &hostile,
-      [&](const wire::StatsReply& s) { return s.evaluations() > checks_after_flood && s.solved(); },
+      [&](const wire::StatsReply& s) {
+        return StatsFromWire(s).evaluations > checks_after_flood && s.solved();
+      },
       seconds(60), &stats))
       << "solved at " << solved_score << " before the flood, score now " << stats->score()
       << learner->Stderr();
@@ -448,7 +454,7 @@ TEST_F(HostilePeerProcessTest, StaleHugeReturnsAndARegistrationFloodFailAndTheRe
   ASSERT_TRUE(StatsUntil(
       &hostile, [&](const wire::StatsReply& s) { return s.version() > 40; }, seconds(60), &stats))
       << learner->Stderr();
-  const int64_t attacks_began = stats->updates();
+  const int64_t attacks_began = StatsFromWire(*stats).updates;
   for (uint64_t version : {uint64_t{0}, uint64_t{1}, stats->version()}) {
     wire::Envelope push = HostileClient::Push("hostile", version, num_parameters, 0.0f, 20);
     push.mutable_gradient_push()->mutable_counters()->set_episodes(1);
@@ -483,7 +489,7 @@ TEST_F(HostilePeerProcessTest, StaleHugeReturnsAndARegistrationFloodFailAndTheRe
   stats = Stats(&hostile);
   ASSERT_TRUE(stats);
   EXPECT_LE(stats->workers_alive(), 64);
-  EXPECT_GE(stats->registrations_refused(), kFakes - 62);
+  EXPECT_GE(StatsFromWire(*stats).registrations_refused, kFakes - 62);
 
   ASSERT_TRUE(StatsUntil(
       &hostile, [&](const wire::StatsReply& s) { return s.solved(); }, seconds(180), &stats))
@@ -525,10 +531,10 @@ TEST_F(HostilePeerProcessTest, AnA2cPeerThatOnlyHeartbeatsIsWaitedForOnceNotAtEv
     lurker.Send(HostileClient::Heartbeat("lurker"));
     stats = Stats(&lurker);
     ASSERT_TRUE(stats);
-    if (stats->updates() >= 200) break;
+    if (StatsFromWire(*stats).updates >= 200) break;
     std::this_thread::sleep_for(milliseconds(100));  // the lurker's heartbeat pace
   }
-  EXPECT_GE(stats->updates(), 200) << learner->Stderr();
+  EXPECT_GE(StatsFromWire(*stats).updates, 200) << learner->Stderr();
   EXPECT_EQ(stats->workers_alive(), 2) << "the lurker was alive all along";
   learner->Signal(SIGINT);
   ASSERT_TRUE(learner->ExitsCleanly(seconds(60))) << learner->Stderr();

@@ -27,6 +27,7 @@
 #include "common/wire/curve_keys.h"
 #include "common/wire/transport.h"
 #include "common/wire/wire_codec.h"
+#include "learner/service/stats_wire.h"
 #include "tests/testing/json.h"
 #include "tests/testing/process.h"
 #include "tests/testing/program.h"
@@ -244,7 +245,7 @@ TEST_F(TransportDefencesTest, WithCurveAnotherKeyCannotTakeAWorkersIdAndStranger
         EXPECT_TRUE(answer.ok() && !answer->has_value()) << "a stranger got an answer";
         EXPECT_TRUE((*stranger)->Reconnect().ok());
         auto stats = QueryStats(endpoint, hostile);
-        refused_handshakes = stats ? stats->refused_handshakes() : 0;
+        refused_handshakes = stats ? StatsFromWire(*stats).refused_handshakes : 0;
         return refused_handshakes >= 5;
       },
       seconds(60)))
@@ -317,7 +318,7 @@ TEST_F(TransportDefencesTest, IdleConnectionsCannotMakeACheckpointFail) {
   ASSERT_TRUE(WaitFor(
       [&] {
         auto stats = QueryStats(endpoint);
-        return stats && stats->env_steps() > 0;
+        return stats && StatsFromWire(*stats).env_steps > 0;
       },
       seconds(30)))
       << learner->Stderr();

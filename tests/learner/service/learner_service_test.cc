@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "common/wire/wire_codec.h"
+#include "learner/service/stats_wire.h"
 #include "learner/training/training_report.h"
 #include "tests/testing/fake_network.h"
 #include "tests/testing/plausible_gradient.h"
@@ -370,7 +371,7 @@ TEST_F(LearnerServiceTest, GarbageEmptyAndOtherProtocolFramesAreAnsweredWithErro
   Send(client.get(), stats);
   auto reply = Next(client.get());
   ASSERT_TRUE(reply && reply->has_stats_reply());
-  EXPECT_EQ(reply->stats_reply().malformed_frames(), 3);
+  EXPECT_EQ(StatsFromWire(reply->stats_reply()).malformed_frames, 3);
 }
 
 TEST_F(LearnerServiceTest, CorruptedFramesFromTheNetworkNeverBreakTheService) {
@@ -905,7 +906,7 @@ TEST_F(HostilePeerTest, GradientsFarAboveTheRecentNormsAreRefusedAndCounted) {
   Send(hostile.get(), request);
   auto reply = Next(hostile.get());
   ASSERT_TRUE(reply && reply->has_stats_reply());
-  EXPECT_EQ(reply->stats_reply().rejected_outlier(), 3);
+  EXPECT_EQ(StatsFromWire(reply->stats_reply()).rejected_outlier, 3);
 }
 
 // 2,000 all-ones gradients would destroy a solved model. Their norm is a real
@@ -940,7 +941,6 @@ TEST_F(HostilePeerTest, AllOnesGradientsAreRefusedAsNotOfASoftmaxPolicyAndCounte
   Send(hostile.get(), request);
   auto reply = Next(hostile.get());
   ASSERT_TRUE(reply && reply->has_stats_reply());
-  EXPECT_EQ(reply->stats_reply().rejected_implausible(), 100);
   EXPECT_EQ(StatsFromWire(reply->stats_reply()).rejected_implausible, 100);
 }
 
@@ -1033,7 +1033,7 @@ TEST_F(HostilePeerTest, ABurstOfNewIdsIsRefusedBeyondTheRegistrationRate) {
   learner.max_workers = LearnerOptions::kMaxWorkersLimit;
   Start(SmallClassic(), learner);
   auto hostile = network_.Connect();
-  const int burst = static_cast<int>(LearnerService::kRegistrationBurst);
+  const int burst = static_cast<int>(WorkerRegistry::kRegistrationBurst);
   const auto begin = std::chrono::steady_clock::now();
   for (int i = 0; i < 3 * burst; ++i) {
     wire::Envelope request;
@@ -1051,7 +1051,7 @@ TEST_F(HostilePeerTest, ABurstOfNewIdsIsRefusedBeyondTheRegistrationRate) {
       std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
   // The burst, and what the rate refilled meanwhile: no more.
   EXPECT_LE(registered,
-            burst + static_cast<int>(LearnerService::kRegistrationsPerSecond * seconds) + 1);
+            burst + static_cast<int>(WorkerRegistry::kRegistrationsPerSecond * seconds) + 1);
   EXPECT_GE(refused, 1);
   EXPECT_EQ(service_->stats().registrations_refused, refused);
   // A registration from an id already held by the same peer costs no token.

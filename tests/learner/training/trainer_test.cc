@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "common/base/random.h"
+#include "common/files/checkpoint.h"
 #include "worker/rules/learning_rules.h"
 
 namespace taxirl {
