@@ -2,7 +2,10 @@
 // wrong-size and non-finite gradients, malformed frames, liveness, a2c's synchronous step
 // (its deadline, a worker forgotten mid-step), the batch of pushes that arrived together,
 // when weights are sent and the stop. The service is driven one Serve() at a time from the
-// test's thread, so nothing here races.
+// test's thread, so nothing here races, and its time is a ManualClock the test advances:
+// a deadline or a liveness window passes at the line that says so, never by the machine's
+// load. (Loops on the real clock are only a bound on how long a broken service is waited
+// for.)
 
 #include "learner/service/learner_service.h"
 
@@ -10,12 +13,14 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <limits>
 #include <sstream>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -23,6 +28,7 @@
 #include "learner/service/stats_wire.h"
 #include "learner/training/training_report.h"
 #include "tests/testing/fake_network.h"
+#include "tests/testing/manual_clock.h"
 #include "tests/testing/plausible_gradient.h"
 
 namespace taxirl {
@@ -57,6 +63,7 @@ class LearnerServiceTest : public ::testing::Test {
   void Start(const TrainOptions& options, LearnerOptions learner = {}) {
     options_ = options;
     learner.bind = "fake://learner";
+    learner.clock = &clock_;
     auto service = LearnerService::Create(options, learner, network_.Bind());
     ASSERT_TRUE(service.ok()) << service.status().message();
     service_ = std::move(*service);
@@ -202,7 +209,28 @@ class LearnerServiceTest : public ::testing::Test {
     return worst;
   }
 
-  FakeNetwork network_;
+  // Serves one pass with nothing to wait for.
+  void ServeOnce() { ASSERT_TRUE(service_->Serve(milliseconds(0)).ok()); }
+
+  // Whether `client` has a frame other than a heartbeat waiting, without serving.
+  static bool HasAnswer(ClientTransport* client) {
+    while (true) {
+      auto frame = client->Receive(milliseconds(0));
+      EXPECT_TRUE(frame.ok());
+      if (!frame.ok() || !frame->has_value()) return false;
+      wire::Envelope envelope;
+      if (!DecodeEnvelope(**frame, &envelope).ok() || !envelope.has_heartbeat()) return true;
+    }
+  }
+
+  void Heartbeat(ClientTransport* client, const std::string& id) {
+    wire::Envelope heartbeat;
+    heartbeat.mutable_heartbeat()->set_worker_id(id);
+    Send(client, heartbeat);
+  }
+
+  testutil::ManualClock clock_;
+  FakeNetwork network_{&clock_};
   TrainOptions options_;
   std::unique_ptr<LearnerService> service_;
 };
@@ -399,6 +427,44 @@ TEST_F(LearnerServiceTest, CorruptedFramesFromTheNetworkNeverBreakTheService) {
   ASSERT_TRUE(reply && reply->has_stats_reply());
 }
 
+// The service's counters are published by the serving thread alone: read from other
+// threads (the dashboard's) while frames are served, no counter ever steps back, and at the
+// end they are what was served.
+TEST_F(LearnerServiceTest, CountersReadFromOtherThreadsNeverStepBack) {
+  Start(SmallClassic());
+  auto client = network_.Connect();
+  Register(client.get(), "w1");
+  std::atomic<bool> serving{true};
+  std::atomic<int64_t> steps_back{0};
+  const auto read_while_serving = [&] {
+    RunCounts last;
+    do {
+      const LearnerStats now = service_->stats();
+      for (const RunCounter& counter : kRunCounters) {
+        steps_back += now.*counter.member < last.*counter.member ? 1 : 0;
+      }
+      last = now;
+    } while (serving.load());
+  };
+  std::thread first(read_while_serving), second(read_while_serving);
+  constexpr int kRounds = 200;
+  for (int i = 0; i < kRounds; ++i) {
+    EXPECT_TRUE(client->Send(std::string("\xff\x01garbage", 9)).ok());
+    wire::Envelope push = Push("w1", static_cast<uint64_t>(i), SomeGradient());
+    push.mutable_gradient_push()->set_want_weights(false);
+    Send(client.get(), push);
+    EXPECT_TRUE(service_->Serve(milliseconds(0)).ok());
+  }
+  serving = false;
+  first.join();
+  second.join();
+  EXPECT_EQ(steps_back.load(), 0);
+  const LearnerStats stats = service_->stats();
+  EXPECT_EQ(stats.malformed_frames, kRounds);
+  EXPECT_EQ(stats.pushes, kRounds);
+  EXPECT_EQ(stats.updates, kRounds);
+}
+
 TEST_F(LearnerServiceTest, SilentWorkerIsForgotten) {
   LearnerOptions learner;
   learner.heartbeat_interval = milliseconds(10);
@@ -407,10 +473,14 @@ TEST_F(LearnerServiceTest, SilentWorkerIsForgotten) {
   auto client = network_.Connect();
   Register(client.get(), "w1");
   ASSERT_EQ(service_->stats().workers_alive, 1);
-  const auto end = std::chrono::steady_clock::now() + kDeadline;
-  while (service_->stats().workers_alive > 0 && std::chrono::steady_clock::now() < end) {
-    ASSERT_TRUE(service_->Serve(milliseconds(5)).ok());
+  // Silent for the whole liveness time (3 heartbeats of 10 ms): still alive at its end.
+  for (int k = 0; k < 3; ++k) {
+    clock_.Advance(milliseconds(10));
+    ServeOnce();
   }
+  EXPECT_EQ(service_->stats().workers_alive, 1);
+  clock_.Advance(milliseconds(1));
+  ServeOnce();
   EXPECT_EQ(service_->stats().workers_alive, 0);
   // The learner heartbeated it meanwhile (Paranoid Pirate: both ways).
   auto frame = client->Receive(milliseconds(0));
@@ -430,8 +500,11 @@ TEST_F(LearnerServiceTest, A2cAppliesTheMeanOnceEveryWorkerHasSentOne) {
   Register(a.get(), "a");
   Register(b.get(), "b");
   Send(a.get(), Push("a", 0, SomeGradient(), 10));
-  // a waits for b: no answer yet, the version stands.
-  EXPECT_EQ(Next(a.get(), milliseconds(50)), std::nullopt);
+  // a waits for b, up to just before the step's deadline: no answer yet, the version stands.
+  ServeOnce();
+  clock_.Advance(LearnerOptions{}.a2c_step_deadline - milliseconds(1));
+  ServeOnce();
+  EXPECT_FALSE(HasAnswer(a.get()));
   EXPECT_EQ(service_->stats().version, 0);
   Send(b.get(), Push("b", 0, SomeGradient() * 3.0f, 30));
   auto ack_b = Next(b.get());
@@ -450,16 +523,21 @@ TEST_F(LearnerServiceTest, A2cDoesNotWaitForAWorkerThatWasForgotten) {
   learner.heartbeat_interval = milliseconds(10);
   learner.heartbeat_liveness = 3;
   auto [a, b] = StartA2cPair(learner);
-  // a keeps talking; b falls silent; a's step goes through once b is forgotten.
+  // a keeps talking; b falls silent; a's step goes through once b is forgotten, when it
+  // has been silent for longer than the liveness time (30 ms), well before the step's
+  // deadline.
   Send(a.get(), Push("a", 0, SomeGradient()));
-  std::optional<wire::Envelope> ack;
-  const auto end = std::chrono::steady_clock::now() + kDeadline;
-  while (!ack && std::chrono::steady_clock::now() < end) {
-    wire::Envelope heartbeat;
-    heartbeat.mutable_heartbeat()->set_worker_id("a");
-    Send(a.get(), heartbeat);
-    ack = Next(a.get(), milliseconds(5));
+  ServeOnce();
+  for (int k = 0; k < 3; ++k) {
+    clock_.Advance(milliseconds(10));
+    Heartbeat(a.get(), "a");
+    ServeOnce();
   }
+  EXPECT_FALSE(HasAnswer(a.get())) << "b is alive: the step waits for it";
+  clock_.Advance(milliseconds(10));
+  Heartbeat(a.get(), "a");
+  ServeOnce();
+  auto ack = Next(a.get());
   ASSERT_TRUE(ack && ack->has_ack());
   EXPECT_EQ(ack->ack().verdict(), wire::Ack::VERDICT_APPLIED);
   EXPECT_EQ(service_->stats().workers_alive, 1);
@@ -671,8 +749,6 @@ TEST_F(LearnerServiceTest, A2cStepIsTheMeanOfTheWorkersThatRemainAfterOneIsForgo
   TrainOptions options = SmallClassic();
   options.algorithm = Algorithm::kA2c;
   LearnerOptions learner;
-  // a and b heartbeat on every pass of the loop below; the 200 ms window lets this test
-  // be descheduled for a while on a loaded machine without a or b being forgotten too.
   learner.heartbeat_interval = milliseconds(50);
   learner.heartbeat_liveness = 4;
   learner.a2c_step_deadline = std::chrono::hours(1);  // only the forgetting ends this step
@@ -683,17 +759,17 @@ TEST_F(LearnerServiceTest, A2cStepIsTheMeanOfTheWorkersThatRemainAfterOneIsForgo
   Register(a.get(), "a");
   Register(b.get(), "b");
   Register(c.get(), "c");
-  // c pushes, then a; then c falls silent while a and b heartbeat, until c is forgotten.
+  // c pushes, then a; then c falls silent while a and b heartbeat, until c is forgotten:
+  // once silent for longer than 4 heartbeats of 50 ms.
   Send(c.get(), Push("c", 0, GradientNumber(2), 10));
   Send(a.get(), Push("a", 0, GradientNumber(0), 10));
-  const auto end = std::chrono::steady_clock::now() + kDeadline;
-  while (service_->stats().workers_alive > 2 && std::chrono::steady_clock::now() < end) {
-    for (auto [client, id] : {std::pair{a.get(), "a"}, std::pair{b.get(), "b"}}) {
-      wire::Envelope heartbeat;
-      heartbeat.mutable_heartbeat()->set_worker_id(id);
-      Send(client, heartbeat);
-    }
-    ASSERT_TRUE(service_->Serve(milliseconds(2)).ok());
+  ServeOnce();
+  for (int k = 0; k < 5; ++k) {
+    clock_.Advance(milliseconds(50));
+    Heartbeat(a.get(), "a");
+    Heartbeat(b.get(), "b");
+    ServeOnce();
+    EXPECT_EQ(service_->stats().workers_alive, k < 4 ? 3 : 2) << "after " << 50 * (k + 1) << " ms";
   }
   ASSERT_EQ(service_->stats().workers_alive, 2);
   EXPECT_EQ(service_->stats().version, 0);  // still waiting for b
@@ -714,6 +790,12 @@ TEST_F(LearnerServiceTest, A2cStepIsTheMeanOfTheWorkersThatRemainAfterOneIsForgo
 TEST_F(LearnerServiceTest, A2cStepLeavesOutALiveWorkerThatMissesTheDeadline) {
   auto [a, b] = StartA2cPair(WithStepDeadline(milliseconds(30)));
   Send(a.get(), Push("a", 0, GradientNumber(0)));
+  ServeOnce();
+  clock_.Advance(milliseconds(29));
+  ServeOnce();
+  EXPECT_FALSE(HasAnswer(a.get())) << "applied before the deadline";
+  EXPECT_EQ(service_->stats().version, 0);
+  clock_.Advance(milliseconds(1));
   auto ack = Next(a.get());
   ASSERT_TRUE(ack && ack->has_ack());
   EXPECT_EQ(ack->ack().verdict(), wire::Ack::VERDICT_APPLIED);
@@ -728,16 +810,18 @@ TEST_F(LearnerServiceTest, A2cStepLeavesOutALiveWorkerThatMissesTheDeadline) {
 }
 
 TEST_F(LearnerServiceTest, A2cWorkerLeftOutIsNotWaitedForAgainUntilItPushes) {
-  // A deadline long enough that no step below can reach it within one Serve() call.
   auto [a, b] = StartA2cPair(WithStepDeadline(milliseconds(500)));
   // Step 1 waits the deadline for b, then leaves it out.
   Send(a.get(), Push("a", 0, GradientNumber(0)));
+  ServeOnce();
+  clock_.Advance(milliseconds(500));
   auto ack = Next(a.get());
   ASSERT_TRUE(ack && ack->has_ack());
   EXPECT_EQ(service_->stats().version, 1);
-  // Step 2 does not wait for b again: the one Serve() that takes a's push applies it.
+  // Step 2 does not wait for b again: the one Serve() that takes a's push applies it, and
+  // no time passes from here on.
   Send(a.get(), Push("a", 1, GradientNumber(1)));
-  ASSERT_TRUE(service_->Serve(milliseconds(0)).ok());
+  ServeOnce();
   EXPECT_EQ(service_->stats().version, 2);
   ASSERT_TRUE(Next(a.get()).has_value());
   // b pushes: it is waited for again, and the step now waits for a.
@@ -989,11 +1073,10 @@ TEST_F(HostilePeerTest, ALiveWorkersIdCannotBeTakenByAnotherConnection) {
   Send(real.get(), again);
   auto reply = Next(real.get());
   ASSERT_TRUE(reply && reply->has_register_reply());
-  // Once the real worker is silent and forgotten, its id is free.
-  const auto end = std::chrono::steady_clock::now() + kDeadline;
-  while (service_->stats().workers_alive > 0 && std::chrono::steady_clock::now() < end) {
-    ASSERT_TRUE(service_->Serve(milliseconds(5)).ok());
-  }
+  // Once the real worker is silent for longer than the liveness time (3 heartbeats of
+  // 20 ms) and forgotten, its id is free.
+  clock_.Advance(milliseconds(61));
+  ServeOnce();
   ASSERT_EQ(service_->stats().workers_alive, 0);
   wire::Envelope request;
   request.mutable_register_()->set_worker_id("worker-0");
@@ -1033,28 +1116,33 @@ TEST_F(HostilePeerTest, ABurstOfNewIdsIsRefusedBeyondTheRegistrationRate) {
   learner.max_workers = LearnerOptions::kMaxWorkersLimit;
   Start(SmallClassic(), learner);
   auto hostile = network_.Connect();
+  // Registers fake-<first> to fake-<first + count - 1> at once; how many got in.
+  const auto register_ids = [&](int first, int count) {
+    for (int i = first; i < first + count; ++i) {
+      wire::Envelope request;
+      request.mutable_register_()->set_worker_id("fake-" + std::to_string(i));
+      Send(hostile.get(), request);
+    }
+    int registered = 0, refused = 0;
+    while (registered + refused < count) {
+      auto reply = Next(hostile.get());
+      EXPECT_TRUE(reply);
+      if (!reply) break;
+      registered += reply->has_register_reply();
+      refused += reply->has_error();
+    }
+    return registered;
+  };
   const int burst = static_cast<int>(WorkerRegistry::kRegistrationBurst);
-  const auto begin = std::chrono::steady_clock::now();
-  for (int i = 0; i < 3 * burst; ++i) {
-    wire::Envelope request;
-    request.mutable_register_()->set_worker_id("fake-" + std::to_string(i));
-    Send(hostile.get(), request);
-  }
-  int registered = 0, refused = 0;
-  while (registered + refused < 3 * burst) {
-    auto reply = Next(hostile.get());
-    ASSERT_TRUE(reply);
-    registered += reply->has_register_reply();
-    refused += reply->has_error();
-  }
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
-  // The burst, and what the rate refilled meanwhile: no more.
-  EXPECT_LE(registered,
-            burst + static_cast<int>(WorkerRegistry::kRegistrationsPerSecond * seconds) + 1);
-  EXPECT_GE(refused, 1);
-  EXPECT_EQ(service_->stats().registrations_refused, refused);
-  // A registration from an id already held by the same peer costs no token.
+  // The burst at once, no more.
+  EXPECT_EQ(register_ids(0, 3 * burst), burst);
+  EXPECT_EQ(service_->stats().registrations_refused, 2 * burst);
+  // A second later, what the rate refilled in it.
+  clock_.Advance(std::chrono::seconds(1));
+  const int per_second = static_cast<int>(WorkerRegistry::kRegistrationsPerSecond);
+  EXPECT_EQ(register_ids(3 * burst, per_second + 1), per_second);
+  EXPECT_EQ(service_->stats().registrations_refused, 2 * burst + 1);
+  // A registration from an id already held by the same peer costs no token (none is left).
   wire::Envelope again;
   again.mutable_register_()->set_worker_id("fake-0");
   Send(hostile.get(), again);
@@ -1075,11 +1163,17 @@ TEST_F(HostilePeerTest, A2cPushesAreCheckedBeforeTheyJoinTheStep) {
   const wire::Ack ack = PushAndAck(
       hostile.get(), WithCounters(Push("hostile", 0, SomeGradient()), 20'000'000, 0, 0.0));
   EXPECT_EQ(ack.verdict(), wire::Ack::VERDICT_INVALID);
-  // The step waits for the real worker only (the hostile one is left out at the deadline)
-  // and holds the real gradient alone.
-  const wire::Ack real_ack = PushAndAck(real.get(), Push("real", 0, SomeGradient(), 10));
-  EXPECT_EQ(real_ack.verdict(), wire::Ack::VERDICT_APPLIED) << real_ack.reason();
-  EXPECT_EQ(real_ack.version(), 1u);
+  // The step holds the real gradient alone, and the hostile worker is left out at the
+  // deadline.
+  wire::Envelope real_push = Push("real", 0, SomeGradient(), 10);
+  real_push.mutable_gradient_push()->set_want_weights(false);
+  Send(real.get(), real_push);
+  ServeOnce();
+  clock_.Advance(learner.a2c_step_deadline);
+  auto real_ack = Next(real.get());
+  ASSERT_TRUE(real_ack && real_ack->has_ack());
+  EXPECT_EQ(real_ack->ack().verdict(), wire::Ack::VERDICT_APPLIED) << real_ack->ack().reason();
+  EXPECT_EQ(real_ack->ack().version(), 1u);
   EXPECT_EQ(service_->stats().env_steps, 10);
 }
 
@@ -1093,18 +1187,18 @@ TEST_F(HostilePeerTest, ARunWhosePushesAreAllRefusedStopsAsCannotLearn) {
   Register(client.get(), "w");
   Eigen::VectorXf nan = SomeGradient();
   nan[0] = NAN;
-  bool done = false;
-  const auto end = std::chrono::steady_clock::now() + kDeadline;
-  int pushes = 0;
-  while (!done && std::chrono::steady_clock::now() < end) {
+  // The refusals in a row, with no time passing: the count alone does not stop it.
+  for (int64_t i = 0; i < TrainerOptions{}.cannot_learn_refusals; ++i) {
     Send(client.get(), Push("w", 0, nan));
-    ++pushes;
-    auto served = service_->Serve(milliseconds(1));
+    auto served = service_->Serve(milliseconds(0));
     ASSERT_TRUE(served.ok());
-    done = *served;
+    ASSERT_FALSE(*served) << "stopped after " << i + 1 << " refusals";
   }
-  ASSERT_TRUE(done);
-  EXPECT_GE(pushes, TrainerOptions{}.cannot_learn_refusals);
+  // Nothing applied for cannot_learn_seconds: now it stops.
+  clock_.Advance(milliseconds(50));
+  auto served = service_->Serve(milliseconds(0));
+  ASSERT_TRUE(served.ok());
+  ASSERT_TRUE(*served);
   const LearnerStats stats = service_->stats();
   EXPECT_EQ(stats.stop_reason, kCannotLearn);
   EXPECT_NE(stats.stop_detail.find("Likely causes"), std::string::npos) << stats.stop_detail;
@@ -1112,7 +1206,10 @@ TEST_F(HostilePeerTest, ARunWhosePushesAreAllRefusedStopsAsCannotLearn) {
 }
 
 // Over ZeroMQ the learner counts its connections: its drain ends once the workers it told
-// have gone, and lasts its whole time while one is still connected.
+// have gone, and lasts its whole time while one is still connected. The sockets are real;
+// the service's time is a clock that moves 5 ms at every reading (about what a wait of the
+// drain takes), so that the drain's length is counted in the service's own time, whatever
+// the sockets take.
 TEST(LearnerServiceDrainTest, EndsOnceNoConnectionIsLeftAndNotBefore) {
   for (const bool worker_leaves : {true, false}) {
     SCOPED_TRACE(worker_leaves ? "the worker leaves" : "the worker stays");
@@ -1120,9 +1217,11 @@ TEST(LearnerServiceDrainTest, EndsOnceNoConnectionIsLeftAndNotBefore) {
     transport_options.max_connections = 8;
     auto transport = BindZmqServer("tcp://127.0.0.1:*", transport_options);
     ASSERT_TRUE(transport.ok()) << transport.status().message();
+    testutil::ManualClock clock;
     LearnerOptions learner;
     learner.bind = (*transport)->endpoint();
-    learner.drain = worker_leaves ? milliseconds(60000) : milliseconds(200);
+    learner.drain = worker_leaves ? milliseconds(10000) : milliseconds(200);
+    learner.clock = &clock;
     auto service = LearnerService::Create(SmallClassic(), learner, std::move(*transport));
     ASSERT_TRUE(service.ok()) << service.status().message();
     auto client = ConnectZmqClient(learner.bind);
@@ -1142,9 +1241,10 @@ TEST(LearnerServiceDrainTest, EndsOnceNoConnectionIsLeftAndNotBefore) {
     }
     ASSERT_TRUE(registered);
     if (worker_leaves) client->reset();
-    const auto begin = std::chrono::steady_clock::now();
+    clock.set_tick(milliseconds(5));
+    const Clock::TimePoint begin = clock.Now();
     ASSERT_TRUE((*service)->Finish("test").ok());
-    const auto took = std::chrono::steady_clock::now() - begin;
+    const Clock::Duration took = clock.Now() - begin;
     if (worker_leaves) {
       EXPECT_LT(took, learner.drain);
     } else {
