@@ -47,7 +47,9 @@ inline constexpr int kValueOutput = kNumActions;
 struct NetworkShape {
   Game game = Game::kThreePassengers;
   Encoding encoding = Encoding::kFeatures;
-  std::vector<int> hidden = {128, 128};  // widths of the hidden layers, at least one
+  // Widths of the hidden layers, at least one. No default: a run's shape comes from
+  // TrainOptions::network_shape(), where the default widths are written, or from a checkpoint.
+  std::vector<int> hidden;
   Activation activation = Activation::kRelu;
 
   int input_width() const { return ObservationWidth(game, encoding); }

@@ -5,7 +5,8 @@
 // masking, rewards divided by 20, the `features` input, one hidden layer of 256 ReLU units, RMSProp
 // at 1.4e-3, t_max 20, entropy 0.01, gradient clip 40. `taxi train` and `taxi-learner` map the
 // command line onto it with AddTrainOptions() (common/cli/train_flags.h); this struct does not know
-// the command-line library.
+// the command-line library. It is the one place a default is written: the components' option
+// structs (ActorCriticOptions, VpgOptions, ParameterServerOptions) default to these values.
 #pragma once
 
 #include <cstdint>

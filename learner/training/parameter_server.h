@@ -25,16 +25,18 @@
 
 namespace taxirl {
 
+// A default-constructed ParameterServerOptions is From(TrainOptions{}): the defaults are
+// written in TrainOptions only.
 struct ParameterServerOptions {
-  NetworkShape shape;
-  GameConfig game;                 // must agree with shape.game
-  double gamma = 0.99;             // for the exact scorer's Q* (optimal-action share)
-  Masking masking = Masking::kOn;  // of the greedy policy that is scored
-  uint64_t seed = 1;               // initial weights: ActorCriticNet::Initialize(seed)
-  OptimizerOptions optimizer;
-  LearningRateSchedule schedule;
-  double grad_clip = 40.0;  // global-norm clip before the step; 0: off
-  int max_staleness = 16;   // >= 0
+  NetworkShape shape = TrainOptions{}.network_shape();
+  GameConfig game = TrainOptions{}.game;     // must agree with shape.game
+  double gamma = TrainOptions{}.gamma;       // for the exact scorer's Q* (optimal-action share)
+  Masking masking = TrainOptions{}.masking;  // of the greedy policy that is scored
+  uint64_t seed = TrainOptions{}.seed;       // initial weights: ActorCriticNet::Initialize(seed)
+  OptimizerOptions optimizer = TrainOptions{}.optimizer_options();
+  LearningRateSchedule schedule = TrainOptions{}.schedule();
+  double grad_clip = TrainOptions{}.grad_clip;       // global-norm clip before the step; 0: off
+  int max_staleness = TrainOptions{}.max_staleness;  // >= 0
 
   static ParameterServerOptions From(const TrainOptions& options);
   Status Validate() const;

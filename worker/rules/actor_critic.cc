@@ -4,8 +4,6 @@
 #include <cstdlib>
 #include <string>
 
-#include "worker/rules/loss_terms.h"
-
 namespace taxirl {
 
 namespace {
@@ -24,7 +22,7 @@ Status ActorCriticOptions::Validate() const {
     return Status::InvalidArgument("actor-critic: required t_max >= 1, got " +
                                    std::to_string(t_max));
   }
-  return CheckLossTerms("actor-critic", gamma, entropy_beta, value_coefficient, reward_scale);
+  return loss.Validate("actor-critic");
 }
 
 ActorCriticOptions ActorCriticOptionsFrom(const TrainOptions& o) {
@@ -36,11 +34,7 @@ ActorCriticOptions ActorCriticOptionsFrom(const TrainOptions& o) {
     options.num_envs = 1;
     options.t_max = o.t_max;
   }
-  options.gamma = o.gamma;
-  options.entropy_beta = o.entropy_beta;
-  options.value_coefficient = o.value_coefficient;
-  options.reward_scale = o.reward_scale;
-  options.masking = o.masking;
+  options.loss = LossTermsFrom(o);
   return options;
 }
 
@@ -115,7 +109,7 @@ void ActorCritic::ComputeGradient(std::span<const float> weights, RolloutGradien
 
 int ActorCritic::Act(RolloutGradient* out) {
   const int num_envs = options_.num_envs;
-  const float scale = static_cast<float>(options_.reward_scale);
+  const float scale = static_cast<float>(options_.loss.reward_scale);
   const int truncation_column = num_envs * (options_.t_max + 1);
   // A3C's single worker ends its rollout with the episode; A2C's environments go on.
   const bool rollout_ends_with_episode = num_envs == 1;
@@ -131,7 +125,7 @@ int ActorCritic::Act(RolloutGradient* out) {
     for (int e = 0; e < num_envs; ++e) {
       const int column = steps * num_envs + e;
       Env& env = envs_[e];
-      const ActionMask mask = PolicyMask(env.state, options_.masking);
+      const ActionMask mask = PolicyMask(env.state, options_.loss.masking);
       MaskedSoftmax(net_.output(column), mask, probabilities);
       const int action = SampleAction(probabilities, &rng_);
       const StepResult result = env.world.Step(action);
@@ -164,7 +158,7 @@ int ActorCritic::Act(RolloutGradient* out) {
 
 void ActorCritic::LossGradient(int steps, RolloutGradient* out) {
   const int num_envs = options_.num_envs;
-  const float gamma = static_cast<float>(options_.gamma);
+  const float gamma = static_cast<float>(options_.loss.gamma);
   const int bootstrap_column = num_envs * options_.t_max;
   const float inverse_envs = 1.0f / static_cast<float>(num_envs);
   double policy_loss = 0.0, value_loss = 0.0, entropy = 0.0;
@@ -189,10 +183,10 @@ void ActorCritic::LossGradient(int steps, RolloutGradient* out) {
       float log_probability = 0.0f;
       entropy +=
           PolicyLossGradient(net_.output(column), masks_[column], actions_[column], advantage,
-                             static_cast<float>(options_.entropy_beta), g, &log_probability);
+                             static_cast<float>(options_.loss.entropy_beta), g, &log_probability);
       policy_loss -= log_probability * advantage;
       value_loss += 0.5 * advantage * advantage;
-      g[kValueOutput] = -static_cast<float>(options_.value_coefficient) * advantage;
+      g[kValueOutput] = -static_cast<float>(options_.loss.value_coefficient) * advantage;
       if (num_envs > 1) {
         for (int k = 0; k < kNumOutputs; ++k) g[k] *= inverse_envs;
       }

@@ -30,19 +30,20 @@
 #include "common/game/taxi_world.h"
 #include "common/net/actor_critic_net.h"
 #include "common/training/train_options.h"
+#include "worker/rules/loss_terms.h"
 
 namespace taxirl {
 
+// A default-constructed ActorCriticOptions is ActorCriticOptionsFrom(TrainOptions{}): the
+// defaults are written in TrainOptions only.
 struct ActorCriticOptions {
-  int num_envs = 1;  // 1: A3C's worker; more: A2C
-  int t_max = 20;    // steps per environment per rollout
-  double gamma = 0.99;
-  double entropy_beta = 0.01;
-  double value_coefficient = 0.5;
-  double reward_scale = 0.05;
-  Masking masking = Masking::kOn;
+  int num_envs = 1;                  // 1: A3C's worker; more: A2C
+  int t_max = TrainOptions{}.t_max;  // steps per environment per rollout
+  LossTerms loss;
 
   Status Validate() const;
+
+  bool operator==(const ActorCriticOptions&) const = default;
 };
 // a3c: one environment, t_max; a2c: a2c_envs environments, a2c_steps. Other fields as given.
 ActorCriticOptions ActorCriticOptionsFrom(const TrainOptions& options);

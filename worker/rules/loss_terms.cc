@@ -4,8 +4,7 @@
 
 namespace taxirl {
 
-Status CheckLossTerms(std::string_view rule, double gamma, double entropy_beta,
-                      double value_coefficient, double reward_scale) {
+Status LossTerms::Validate(std::string_view rule) const {
   const std::string prefix(rule);
   if (!(gamma > 0.0 && gamma < 1.0)) {
     return Status::InvalidArgument(prefix + ": required gamma in (0, 1), got " +
@@ -16,6 +15,16 @@ Status CheckLossTerms(std::string_view rule, double gamma, double entropy_beta,
         prefix + ": required entropy_beta >= 0, value_coefficient >= 0, reward_scale > 0");
   }
   return Status::Ok();
+}
+
+LossTerms LossTermsFrom(const TrainOptions& options) {
+  LossTerms terms;
+  terms.gamma = options.gamma;
+  terms.entropy_beta = options.entropy_beta;
+  terms.value_coefficient = options.value_coefficient;
+  terms.reward_scale = options.reward_scale;
+  terms.masking = options.masking;
+  return terms;
 }
 
 }  // namespace taxirl

@@ -5,8 +5,6 @@
 #include <limits>
 #include <string>
 
-#include "worker/rules/loss_terms.h"
-
 namespace taxirl {
 
 namespace {
@@ -20,18 +18,14 @@ Status VpgOptions::Validate() const {
   if (episodes < 1) {
     return Status::InvalidArgument("vpg: required episodes >= 1, got " + std::to_string(episodes));
   }
-  return CheckLossTerms("vpg", gamma, entropy_beta, value_coefficient, reward_scale);
+  return loss.Validate("vpg");
 }
 
 VpgOptions VpgOptionsFrom(const TrainOptions& o) {
   VpgOptions options;
   options.episodes = o.vpg_episodes;
   options.baseline = o.vpg_baseline;
-  options.gamma = o.gamma;
-  options.entropy_beta = o.entropy_beta;
-  options.value_coefficient = o.value_coefficient;
-  options.reward_scale = o.reward_scale;
-  options.masking = o.masking;
+  options.loss = LossTermsFrom(o);
   return options;
 }
 
@@ -64,7 +58,7 @@ Vpg::Vpg(const VpgOptions& options, const NetworkShape& shape, const GameConfig&
 
 void Vpg::ComputeGradient(std::span<const float> weights, RolloutGradient* out) {
   net_.SetParameters(weights);
-  const float scale = static_cast<float>(options_.reward_scale);
+  const float scale = static_cast<float>(options_.loss.reward_scale);
   out->env_steps = 0;
   out->episodes_finished = 0;
   out->episode_return_sum = 0.0;
@@ -78,7 +72,7 @@ void Vpg::ComputeGradient(std::span<const float> weights, RolloutGradient* out) 
     double episode_return = 0.0;
     while (true) {
       net_.ForwardAt(column, state);
-      const ActionMask mask = PolicyMask(state, options_.masking);
+      const ActionMask mask = PolicyMask(state, options_.loss.masking);
       MaskedSoftmax(net_.output(column), mask, probabilities);
       const int action = SampleAction(probabilities, &rng_);
       const StepResult result = world_.Step(action);
@@ -94,7 +88,7 @@ void Vpg::ComputeGradient(std::span<const float> weights, RolloutGradient* out) 
     out->episode_return_sum += episode_return;
     // 2. G_t, the discounted return to the end of this episode.
     DiscountedReturns(std::span<const float>(rewards_.data() + first, column - first),
-                      static_cast<float>(options_.gamma),
+                      static_cast<float>(options_.loss.gamma),
                       std::span<float>(returns_.data() + first, column - first));
   }
   out->env_steps = column;
@@ -109,12 +103,14 @@ void Vpg::ComputeGradient(std::span<const float> weights, RolloutGradient* out) 
     const float advantage = returns_[c] - (learned ? value : 0.0f);
     float* g = net_.output_gradient(c);
     float log_probability = 0.0f;
-    entropy += PolicyLossGradient(net_.output(c), masks_[c], actions_[c], advantage,
-                                  static_cast<float>(options_.entropy_beta), g, &log_probability);
+    entropy +=
+        PolicyLossGradient(net_.output(c), masks_[c], actions_[c], advantage,
+                           static_cast<float>(options_.loss.entropy_beta), g, &log_probability);
     policy_loss -= log_probability * advantage;
     value_loss += 0.5 * (returns_[c] - value) * (returns_[c] - value);
     g[kValueOutput] =
-        learned ? -static_cast<float>(options_.value_coefficient) * (returns_[c] - value) : 0.0f;
+        learned ? -static_cast<float>(options_.loss.value_coefficient) * (returns_[c] - value)
+                : 0.0f;
     for (int k = 0; k < kNumOutputs; ++k) g[k] *= inverse_episodes;
   }
 

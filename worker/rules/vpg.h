@@ -20,19 +20,20 @@
 #include "common/game/taxi_world.h"
 #include "common/net/actor_critic_net.h"
 #include "common/training/train_options.h"
+#include "worker/rules/loss_terms.h"
 
 namespace taxirl {
 
+// A default-constructed VpgOptions is VpgOptionsFrom(TrainOptions{}): the defaults are
+// written in TrainOptions only.
 struct VpgOptions {
-  int episodes = 4;  // whole episodes per gradient
-  Baseline baseline = Baseline::kLearned;
-  double gamma = 0.99;
-  double entropy_beta = 0.01;
-  double value_coefficient = 0.5;
-  double reward_scale = 0.05;
-  Masking masking = Masking::kOn;
+  int episodes = TrainOptions{}.vpg_episodes;  // whole episodes per gradient
+  Baseline baseline = TrainOptions{}.vpg_baseline;
+  LossTerms loss;
 
   Status Validate() const;
+
+  bool operator==(const VpgOptions&) const = default;
 };
 VpgOptions VpgOptionsFrom(const TrainOptions& options);
 

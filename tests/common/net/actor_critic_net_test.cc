@@ -162,6 +162,7 @@ INSTANTIATE_TEST_SUITE_P(
 TEST(ActorCriticNetTest, ForwardAtOneColumnMatchesBatchForward) {
   NetworkShape shape;
   shape.game = Game::kThreePassengers;
+  shape.hidden = {128, 128};
   ActorCriticNet batch(shape, 4), single(shape, 4);
   batch.Initialize(3);
   single.Initialize(3);
@@ -191,6 +192,7 @@ TEST(ActorCriticNetTest, ParameterCountAndOffsetsFollowTheLayout) {
 
 TEST(ActorCriticNetTest, InitializeIsDeterministicAndBounded) {
   NetworkShape shape;
+  shape.hidden = {128, 128};
   ActorCriticNet a(shape, 1), b(shape, 1), c(shape, 1);
   a.Initialize(5);
   b.Initialize(5);
@@ -256,6 +258,7 @@ TEST(MaskedSoftmaxTest, SampleActionFollowsTheProbabilities) {
 TEST(ComputePoliciesTest, GreedyIsAllowedAndRowsSumToOne) {
   NetworkShape shape;
   shape.game = Game::kClassic;
+  shape.hidden = {128, 128};
   ActorCriticNet net(shape, 64);
   net.Initialize(11);
   for (Masking masking : {Masking::kOn, Masking::kOff}) {

@@ -31,6 +31,27 @@ RolloutGradient Gradient(int64_t size, float value) {
   return update;
 }
 
+TEST(ParameterServerOptionsTest, TheDefaultsAreTrainOptionsDefaults) {
+  const TrainOptions train;
+  const ParameterServerOptions options;
+  EXPECT_EQ(options.shape, train.network_shape());
+  EXPECT_EQ(options.shape.hidden, train.hidden);
+  EXPECT_EQ(options.game.game, train.game.game);
+  EXPECT_EQ(options.game.time_limit, train.game.time_limit);
+  EXPECT_EQ(options.game.move_success_probability, train.game.move_success_probability);
+  EXPECT_EQ(options.gamma, train.gamma);
+  EXPECT_EQ(options.masking, train.masking);
+  EXPECT_EQ(options.seed, train.seed);
+  EXPECT_EQ(options.optimizer.kind, train.optimizer);
+  EXPECT_EQ(options.optimizer.rmsprop_alpha, train.rmsprop_alpha);
+  EXPECT_EQ(options.optimizer.rmsprop_epsilon, train.rmsprop_epsilon);
+  EXPECT_EQ(options.schedule.kind, train.lr_schedule);
+  EXPECT_EQ(options.schedule.base, train.learning_rate);
+  EXPECT_EQ(options.schedule.decay_steps, train.schedule().decay_steps);
+  EXPECT_EQ(options.grad_clip, train.grad_clip);
+  EXPECT_EQ(options.max_staleness, train.max_staleness);
+}
+
 TEST(ParameterServerTest, StartsFromTheSeededInitialWeights) {
   const ParameterServerOptions options = ClassicOptions();
   ParameterServer server(options);

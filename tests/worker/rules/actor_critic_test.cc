@@ -95,6 +95,7 @@ GameConfig Classic(int time_limit = 200) {
 NetworkShape ShapeFor(const GameConfig& game) {
   NetworkShape shape;
   shape.game = game.game;
+  shape.hidden = {128, 128};
   return shape;
 }
 
@@ -102,6 +103,19 @@ Eigen::VectorXf InitialWeights(const NetworkShape& shape, uint64_t seed) {
   ActorCriticNet net(shape, 1);
   net.Initialize(seed);
   return net.parameters();
+}
+
+TEST(ActorCriticOptionsTest, TheDefaultsAreTrainOptionsDefaults) {
+  const TrainOptions train;
+  const ActorCriticOptions options;
+  EXPECT_EQ(options, ActorCriticOptionsFrom(train));
+  EXPECT_EQ(options.num_envs, 1);
+  EXPECT_EQ(options.t_max, train.t_max);
+  EXPECT_EQ(options.loss.gamma, train.gamma);
+  EXPECT_EQ(options.loss.entropy_beta, train.entropy_beta);
+  EXPECT_EQ(options.loss.value_coefficient, train.value_coefficient);
+  EXPECT_EQ(options.loss.reward_scale, train.reward_scale);
+  EXPECT_EQ(options.loss.masking, train.masking);
 }
 
 TEST(ActorCriticTest, A3cRolloutEndsWithTheEpisode) {

@@ -38,10 +38,24 @@ Eigen::VectorXf InitialWeights(const NetworkShape& shape) {
   return net.parameters();
 }
 
+TEST(VpgOptionsTest, TheDefaultsAreTrainOptionsDefaults) {
+  const TrainOptions train;
+  const VpgOptions options;
+  EXPECT_EQ(options, VpgOptionsFrom(train));
+  EXPECT_EQ(options.episodes, train.vpg_episodes);
+  EXPECT_EQ(options.baseline, train.vpg_baseline);
+  EXPECT_EQ(options.loss.gamma, train.gamma);
+  EXPECT_EQ(options.loss.entropy_beta, train.entropy_beta);
+  EXPECT_EQ(options.loss.value_coefficient, train.value_coefficient);
+  EXPECT_EQ(options.loss.reward_scale, train.reward_scale);
+  EXPECT_EQ(options.loss.masking, train.masking);
+}
+
 TEST(VpgTest, PlaysWholeEpisodes) {
   const GameConfig game = Classic(3);  // no delivery fits in 3 steps
   NetworkShape shape;
   shape.game = Game::kClassic;
+  shape.hidden = {128, 128};
   VpgOptions options;
   options.episodes = 5;
   Vpg rule(options, shape, game, 1);
@@ -58,6 +72,7 @@ TEST(VpgTest, WithoutBaselineTheValueHeadGetsNoGradient) {
   const GameConfig game = Classic(20);
   NetworkShape shape;
   shape.game = Game::kClassic;
+  shape.hidden = {128, 128};
   VpgOptions options;
   options.baseline = Baseline::kNone;
   Vpg rule(options, shape, game, 1);
