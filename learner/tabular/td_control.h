@@ -1,9 +1,12 @@
-// Model-free control from Taxi World samples (SPEC 5): Q-learning, SARSA and expected SARSA.
-// They differ only in the target of the update
+// Model-free control from Taxi World samples (SPEC 5): Q-learning (Watkins 1989), SARSA
+// (Rummery and Niranjan 1994) and expected SARSA (van Seijen et al. 2009). One loop runs
+// them; they differ only in the target of the update
 //   Q(s,a) <- (1 - alpha) Q(s,a) + alpha [r + gamma * next],
-// next = max_a' Q(s',a') (Q-learning), Q(s',a') for the action a' taken next (SARSA), or
-// E_{a' ~ epsilon-greedy} Q(s',a') (expected SARSA); next = 0 when the episode terminated,
-// and a truncated episode bootstraps from its last state (truncation is not termination).
+// next = max_a' Q(s',a') (Q-learning), Q(s',a') for the epsilon-greedy action a' drawn in s'
+// and then taken (SARSA, on-policy), or
+//   sum_a' pi(a'|s') Q(s',a'),  pi(a'|s') = epsilon / |A| + (1 - epsilon) [a' = argmax Q(s',.)]
+// (expected SARSA); next = 0 when the episode terminated, and a truncated episode bootstraps
+// from its last state (truncation is not termination; SARSA still draws a' there).
 // The behaviour policy is epsilon-greedy. Every `check_interval` steps the greedy policy
 // (argmax Q, lowest index on ties) is scored exactly; the run records when it was first
 // solved (gap < kSolvedGap) and the best gap it reached.
