@@ -9,9 +9,8 @@ std::string_view EncodingName(Encoding encoding) {
 }
 
 int ObservationWidth(Game game, Encoding encoding) {
-  const bool three = game == Game::kThreePassengers;
-  if (encoding == Encoding::kOneHot) return three ? 3 * kClassicStates : kClassicStates;
-  return three ? 22 : 19;
+  if (encoding == Encoding::kOneHot) return NumStates(game);
+  return game == Game::kThreePassengers ? 22 : 19;
 }
 
 SparseObservation Observe(Game game, Encoding encoding, int state) {

@@ -106,7 +106,7 @@ constexpr DryOutcome ComputeDryOutcome(int full_state, int action) {
 // The rules tabulated once, at compile time, for the simulator's fast path and for
 // ListOutcomes(). Indexed by the full state (not the classic part), so that a step's
 // chain of dependent operations is one load.
-constexpr int kMaxStates = kThreePassengerDeliveries * kClassicStates;
+constexpr int kMaxStates = NumStates(Game::kThreePassengers);
 constexpr std::array<std::array<DryOutcome, kNumActions>, kMaxStates> ComputeDryTable() {
   std::array<std::array<DryOutcome, kNumActions>, kMaxStates> table{};
   for (int state = 0; state < kMaxStates; ++state) {

@@ -53,6 +53,12 @@ char ActionSymbol(int action);
 enum class Game { kClassic, kThreePassengers };
 std::string_view GameName(Game game);  // "classic" or "three"
 
+// The states of `game`: 500 classic ones, or as many for each number of passengers
+// already delivered (1500).
+constexpr int NumStates(Game game) {
+  return game == Game::kClassic ? kClassicStates : kThreePassengerDeliveries * kClassicStates;
+}
+
 struct Stand {
   int row;
   int col;
@@ -78,7 +84,7 @@ struct GameConfig {
   int time_limit = 200;
 
   bool rainy() const { return move_success_probability < 1.0; }
-  int num_states() const { return game == Game::kClassic ? kClassicStates : 3 * kClassicStates; }
+  int num_states() const { return NumStates(game); }
   // Says which field is wrong and what it accepts.
   Status Validate() const;
   // "three passengers, rainy p=0.8, rewards -1/+20/-10"

@@ -291,7 +291,7 @@ float PolicyLossGradient(const float* logits, ActionMask mask, int action, float
 }
 
 NetworkPolicies ComputePolicies(ActorCriticNet* net, Masking masking) {
-  const int num_states = net->shape().game == Game::kClassic ? kClassicStates : 3 * kClassicStates;
+  const int num_states = NumStates(net->shape().game);
   NetworkPolicies policies;
   policies.greedy.resize(num_states);
   policies.probabilities.resize(static_cast<size_t>(num_states) * kNumActions);

@@ -59,12 +59,14 @@ Result<GamePolicyTable> ReadGamePolicyTable(const std::string& path) {
   while (std::getline(in, line)) {
     rows += !line.empty() && line != "\r" && std::isdigit(static_cast<unsigned char>(line[0]));
   }
-  if (rows != kClassicStates && rows != 3 * kClassicStates) {
-    return Status::InvalidArgument(path + ": required one row per state of a game (500: classic, " +
-                                   "1500: three), got " + std::to_string(rows));
+  const int classic = NumStates(Game::kClassic), three = NumStates(Game::kThreePassengers);
+  if (rows != classic && rows != three) {
+    return Status::InvalidArgument(path + ": required one row per state of a game (" +
+                                   std::to_string(classic) + ": classic, " + std::to_string(three) +
+                                   ": three), got " + std::to_string(rows));
   }
   GamePolicyTable policy;
-  policy.game = rows == kClassicStates ? Game::kClassic : Game::kThreePassengers;
+  policy.game = rows == classic ? Game::kClassic : Game::kThreePassengers;
   Result<PolicyTable> table = ReadPolicyTable(path, rows);
   if (!table.ok()) return table.status();
   policy.table = std::move(*table);

@@ -15,7 +15,8 @@ std::vector<int> Active(Game game, Encoding encoding, int state) {
   return std::vector<int>(obs.active.begin(), obs.active.begin() + obs.size);
 }
 
-int NumStates(Game game) { return game == Game::kClassic ? 500 : 1500; }
+// The states of SPEC 3, written out rather than taken from the code under test.
+int StatesOf(Game game) { return game == Game::kClassic ? 500 : 1500; }
 
 TEST(Observation, WidthsAreThoseOfSpecThree) {
   EXPECT_EQ(ObservationWidth(Game::kClassic, Encoding::kOneHot), 500);
@@ -28,7 +29,7 @@ TEST(Observation, WidthsAreThoseOfSpecThree) {
 
 TEST(Observation, OneHotActivatesTheStateIndexOnly) {
   for (const Game game : {Game::kClassic, Game::kThreePassengers}) {
-    for (int state = 0; state < NumStates(game); ++state) {
+    for (int state = 0; state < StatesOf(game); ++state) {
       ASSERT_EQ(Active(game, Encoding::kOneHot, state), std::vector<int>{state});
     }
   }
@@ -52,7 +53,7 @@ TEST(Observation, FeaturesTellEveryStateApartAndStayInTheirBlocks) {
     // delivered [19,22).
     const std::vector<std::pair<int, int>> blocks = {{0, 5}, {5, 10}, {10, 15}, {15, 19}, {19, 22}};
     std::set<std::vector<int>> seen;
-    for (int state = 0; state < NumStates(game); ++state) {
+    for (int state = 0; state < StatesOf(game); ++state) {
       const std::vector<int> active = Active(game, Encoding::kFeatures, state);
       ASSERT_EQ(static_cast<int>(active.size()), expected_units);
       for (int i = 0; i < expected_units; ++i) {
@@ -70,7 +71,7 @@ TEST(Observation, FeaturesTellEveryStateApartAndStayInTheirBlocks) {
       }
       seen.insert(active);
     }
-    EXPECT_EQ(static_cast<int>(seen.size()), NumStates(game));
+    EXPECT_EQ(static_cast<int>(seen.size()), StatesOf(game));
   }
 }
 
@@ -80,7 +81,7 @@ TEST(Observation, DenseVectorHasOnesExactlyAtTheActiveUnits) {
       const int width = ObservationWidth(game, encoding);
       // One spare slot on each side, filled with a sentinel that must survive.
       std::vector<float> buffer(width + 2, 7.0f);
-      for (int state = 0; state < NumStates(game); state += 37) {
+      for (int state = 0; state < StatesOf(game); state += 37) {
         std::fill(buffer.begin() + 1, buffer.end() - 1, 0.5f);  // stale data to overwrite
         ObserveDense(game, encoding, state, buffer.data() + 1);
         const std::vector<int> active = Active(game, encoding, state);
