@@ -1,8 +1,10 @@
-// LogLimiter: log lines about what the other side sent at most `burst` per period. Unlimited,
+// LogLimiter: the one rate limit of repeated log lines, at most `burst` per period. Unlimited,
 // a flood of registrations writes tens of thousands of lines in seconds, and so does a worker
-// whose every gradient is refused (a line per push). A real fleet's few lines all show; in a
-// flood the first `burst` of each period are logged, and the next one logged says how many
-// were left out since, so nothing is hidden, only counted.
+// whose every gradient is refused (a line per push), a client retrying a refused handshake or
+// a progress line redrawn every 250 ms into a log file. A real fleet's few lines all show; in
+// a flood the first `burst` of each period are logged, and the next one logged says how many
+// were left out since (or a count the caller keeps), so nothing is hidden, only counted. With
+// a burst of 1 it logs the first line, then at most one a period, `period` after the last.
 //
 // Time comes from the caller. Thread safety: not thread-safe; one owner.
 #pragma once
@@ -19,10 +21,10 @@ class LogLimiter {
   explicit LogLimiter(Clock::duration period = std::chrono::seconds(1), int burst = 10)
       : period_(period), burst_(burst) {}
 
-  // Whether a line may be logged at `now`. When it may, *suppressed is the number of lines
-  // left out since the last one logged (and that count starts again); otherwise the line
-  // is counted as left out.
-  bool Allow(Clock::time_point now, int64_t* suppressed) {
+  // Whether a line may be logged at `now`. When it may, *suppressed (unless null) is the
+  // number of lines left out since the last one logged (and that count starts again);
+  // otherwise the line is counted as left out.
+  bool Allow(Clock::time_point now, int64_t* suppressed = nullptr) {
     if (!started_ || now - period_start_ >= period_) {
       started_ = true;
       period_start_ = now;
@@ -33,7 +35,7 @@ class LogLimiter {
       return false;
     }
     ++logged_in_period_;
-    *suppressed = suppressed_;
+    if (suppressed != nullptr) *suppressed = suppressed_;
     suppressed_ = 0;
     return true;
   }

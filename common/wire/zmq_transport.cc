@@ -21,6 +21,7 @@
 #include <thread>
 #include <zmq.hpp>
 
+#include "common/base/log_limiter.h"
 #include "common/wire/transport.h"
 
 namespace taxirl {
@@ -395,9 +396,7 @@ class ZmqServer final : public ServerTransport {
     }
     ::shutdown(fd, SHUT_RDWR);
     const int64_t refused = ++refused_connections_;
-    const auto now = std::chrono::steady_clock::now();
-    if (refused > 1 && now - refused_connections_logged_ < kRefusedLogPeriod) return;
-    refused_connections_logged_ = now;
+    if (!refused_connections_log_.Allow(std::chrono::steady_clock::now())) return;
     spdlog::warn(fmt::runtime("{}: {} connections open, the most allowed: closed a new one; {} "
                               "closed so far"),
                  endpoint_, connections_.size() - 1, refused);
@@ -426,9 +425,7 @@ class ZmqServer final : public ServerTransport {
   // Counts a refused handshake; logs the first, then the count at most once per period.
   void CountRefused(const std::string& address, const std::string& key) {
     const int64_t denied = ++denied_;
-    const auto now = std::chrono::steady_clock::now();
-    if (denied > 1 && now - refused_logged_ < kRefusedLogPeriod) return;
-    refused_logged_ = now;
+    if (!refused_handshakes_log_.Allow(std::chrono::steady_clock::now())) return;
     spdlog::warn(fmt::runtime("{}: refused handshake from {} (key {}): not on the allowed "
                               "list; {} refused so far"),
                  endpoint_, address.empty() ? "an unknown address" : address,
@@ -449,8 +446,9 @@ class ZmqServer final : public ServerTransport {
   zmq::socket_t monitor_;
   zmq::socket_t guard_control_;
   std::set<int> connections_;  // the open connections' descriptors
-  std::chrono::steady_clock::time_point refused_connections_logged_{};
-  std::chrono::steady_clock::time_point refused_logged_{};
+  // The first of each, then the running count at most once per kRefusedLogPeriod.
+  LogLimiter refused_connections_log_{kRefusedLogPeriod, 1};
+  LogLimiter refused_handshakes_log_{kRefusedLogPeriod, 1};
   // Read by the serving thread.
   std::atomic<int64_t> refused_connections_{0};
   std::atomic<int64_t> denied_{0};

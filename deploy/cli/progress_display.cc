@@ -20,7 +20,10 @@ constexpr std::chrono::seconds kLogProgressPeriod{2};
 }  // namespace
 
 ProgressDisplay::ProgressDisplay(const std::string& endpoint, const std::string& run_dir)
-    : terminal_(isatty(STDERR_FILENO)), run_dir_(run_dir), endpoint_(endpoint) {}
+    : terminal_(isatty(STDERR_FILENO)),
+      run_dir_(run_dir),
+      endpoint_(endpoint),
+      log_(kLogProgressPeriod, /*burst=*/1) {}
 
 ProgressDisplay::~ProgressDisplay() {
   if (terminal_ && drawn_) std::fprintf(stderr, "\n");
@@ -59,9 +62,8 @@ void ProgressDisplay::Draw(const wire::StatsReply& stats) {
   if (terminal_) {
     std::fprintf(stderr, "\r\033[K%s", line.c_str());
     drawn_ = true;
-  } else if (Clock::now() - last_logged_ >= kLogProgressPeriod) {
+  } else if (log_.Allow(Clock::now())) {
     std::fprintf(stderr, "%s\n", line.c_str());
-    last_logged_ = Clock::now();
   }
   std::fflush(stderr);
 }

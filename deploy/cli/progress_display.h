@@ -13,6 +13,7 @@
 #include <memory>
 #include <string>
 
+#include "common/base/log_limiter.h"
 #include "common/wire/transport.h"
 #include "proto/taxirl.pb.h"
 
@@ -42,7 +43,7 @@ class ProgressDisplay {
   std::string endpoint_;
   std::unique_ptr<ClientTransport> asking_;  // the connection of the question unanswered
   Clock::time_point last_asked_{};
-  Clock::time_point last_logged_{};
+  LogLimiter log_;  // off a terminal: a line at most every kLogProgressPeriod
 };
 
 }  // namespace taxirl::launcher
