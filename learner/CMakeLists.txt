@@ -14,10 +14,9 @@ endif()
 
 # The dashboard (dashboard.h): cpp-httplib (Debian's build is a shared library whose
 # header must see its own defines, hence pkg-config), and its page with Debian's Chart.js
-# built into the binary.
+# (libjs-chart.js) built into the binary, as learning_curves.h's pages are.
 pkg_check_modules(CPP_HTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib>=0.11)
-find_file(TAXIRL_CHART_JS chart.umd.js chart.min.js
-          PATHS /usr/share/javascript/chart.js NO_DEFAULT_PATH REQUIRED)
+find_file(TAXIRL_CHART_JS chart.min.js PATHS /usr/share/javascript/chart.js NO_DEFAULT_PATH REQUIRED)
 set(TAXIRL_ASSETS_HEADER ${CMAKE_CURRENT_BINARY_DIR}/generated/learner/dashboard_assets.h)
 add_custom_command(
   OUTPUT ${TAXIRL_ASSETS_HEADER}

@@ -12,8 +12,8 @@
 #include <fstream>
 #include <limits>
 #include <nlohmann/json.hpp>
-#include <sstream>
 
+#include "learner/dashboard_assets.h"
 #include "learner/training/run_folder.h"
 
 namespace taxirl {
@@ -130,14 +130,6 @@ std::string HtmlEscape(const std::string& text) {
       out += c;
   }
   return out;
-}
-
-Result<std::string> ReadFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Status::IoError("cannot read " + path);
-  std::stringstream text;
-  text << in.rdbuf();
-  return text.str();
 }
 
 // Runs `argv` (no shell) and waits; true when it exited 0.
@@ -265,12 +257,9 @@ Status WriteCurves(const std::vector<RunCurve>& runs, const std::string& out,
   if (extension != ".html" && extension != ".png") {
     return Status::InvalidArgument("out: required F.html, F.svg or F.png, got " + out);
   }
-  auto chart_js = ReadFile(kChartJsPath);
-  if (!chart_js.ok()) {
-    return Status::IoError("cannot read Chart.js at " + std::string(kChartJsPath) +
-                           " (apt-get install libjs-chart.js)");
-  }
-  const std::string html = CurvesHtml(runs, *chart_js, title);
+  const std::string chart_js(reinterpret_cast<const char*>(assets::kChartJs),
+                             sizeof(assets::kChartJs));
+  const std::string html = CurvesHtml(runs, chart_js, title);
   if (extension == ".html") return WriteTextFile(out, html);
   const std::string page = out + ".html";
   if (Status status = WriteTextFile(page, html); !status.ok()) return status;

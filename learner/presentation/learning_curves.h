@@ -1,6 +1,7 @@
 // Learning curves of finished or running runs (`taxi plot`, `taxi sweep`): the metrics.jsonl
 // of each run folder (learner/training/run_folder.h) drawn as one self-contained HTML page with
-// Chart.js (Debian's libjs-chart.js, inlined: the page needs no network), or as SVG/PNG.
+// Chart.js (Debian's libjs-chart.js, built into the program as the dashboard's is, and inlined:
+// the page needs no network and no file at run time), or as SVG/PNG.
 // Charts: the exact greedy gap on a log scale against env steps and against seconds, the
 // greedy and stochastic scores, steps/s, the losses and the entropy; runs overlaid, and
 // with three runs or more the median and range of the gap over them (a seed sweep).
@@ -13,9 +14,6 @@
 #include "common/base/status.h"
 
 namespace taxirl {
-
-// Where Debian's libjs-chart.js puts the library.
-inline constexpr char kChartJsPath[] = "/usr/share/javascript/chart.js/chart.min.js";
 
 // One run's curve: its name and the check lines of its metrics file.
 struct RunCurve {
@@ -32,7 +30,7 @@ Result<RunCurve> ReadRunCurve(const std::string& run);
 std::string CurvesHtml(const std::vector<RunCurve>& runs, const std::string& chart_js,
                        const std::string& title);
 
-// Writes the curves of `runs` to `out`: .html (CurvesHtml with kChartJsPath inlined), .png
+// Writes the curves of `runs` to `out`: .html (CurvesHtml with the built-in Chart.js), .png
 // (that page rendered by headless chromium) or .svg (gnuplot). The tool that is missing is
 // named in the error.
 Status WriteCurves(const std::vector<RunCurve>& runs, const std::string& out,
