@@ -20,9 +20,9 @@
 #include "common/base/random.h"
 #include "common/cli/cli.h"
 #include "common/cli/train_flags.h"
+#include "common/process/child_process.h"
 #include "common/process/processor_affinity.h"
 #include "common/process/stop_signal.h"
-#include "deploy/cli/child_process.h"
 #include "deploy/cli/progress_display.h"
 #include "learner/training/run_folder.h"
 

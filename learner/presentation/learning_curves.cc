@@ -1,10 +1,6 @@
 #include "learner/presentation/learning_curves.h"
 
-#include <sys/wait.h>
-#include <unistd.h>
-
 #include <algorithm>
-#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -12,7 +8,11 @@
 #include <fstream>
 #include <limits>
 #include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
 
+#include "common/process/child_process.h"
 #include "learner/dashboard_assets.h"
 #include "learner/training/run_folder.h"
 
@@ -132,24 +132,14 @@ std::string HtmlEscape(const std::string& text) {
   return out;
 }
 
-// Runs `argv` (no shell) and waits; true when it exited 0.
+// Runs the tool `argv` (no shell) and waits; true when it exited 0.
 bool RunTool(const std::vector<std::string>& argv) {
-  const pid_t pid = fork();
-  if (pid < 0) return false;
-  if (pid == 0) {
-    std::vector<char*> args;
-    for (const std::string& arg : argv) args.push_back(const_cast<char*>(arg.c_str()));
-    args.push_back(nullptr);
-    // The tools' chatter is not the user's business; failure shows in the exit status.
-    std::freopen("/dev/null", "w", stdout);
-    std::freopen("/dev/null", "w", stderr);
-    execvp(args[0], args.data());
-    _exit(127);
-  }
-  int status = 0;
-  while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
-  }
-  return WIFEXITED(status) && WEXITSTATUS(status) == 0;
+  const Result<pid_t> pid =
+      Spawn(argv.front(), std::vector<std::string>(argv.begin() + 1, argv.end()), ChildKind::kTool);
+  if (!pid.ok()) return false;
+  ChildProcess tool{argv.front(), *pid, std::nullopt};
+  Wait(&tool);
+  return ExitedCleanly(tool);
 }
 
 Status WriteSvg(const std::vector<RunCurve>& runs, const std::string& out,

@@ -1,10 +1,10 @@
-// The launcher's child processes: find a program, start it, reap it without blocking,
-// wait for a group with a deadline, and end the stragglers (SIGTERM, then SIGKILL),
-// always reaped.
+// Child processes, the one fork and exec of the programs: find a program, start it, reap it
+// without blocking or wait for it, wait for a group with a deadline, and end the stragglers
+// (SIGTERM, then SIGKILL), always reaped. The launcher of `taxi train` starts the services
+// with it, `taxi plot` its drawing tools.
 //
 // A child dies with the process that started it (PR_SET_PDEATHSIG), however that process
-// ends, and starts with SIGINT and SIGTERM blocked until its own stop-signal handlers are
-// installed (common/process/stop_signal.h). Not thread-safe: one thread owns the children.
+// ends. Not thread-safe: one thread owns the children.
 #pragma once
 
 #include <sys/types.h>
@@ -16,7 +16,7 @@
 
 #include "common/base/status.h"
 
-namespace taxirl::launcher {
+namespace taxirl {
 
 struct ChildProcess {
   std::string name;           // how messages name it: "taxi-worker 3"
@@ -30,12 +30,27 @@ struct ChildProcess {
 std::string FindProgram(const std::string& program_dir, const std::string& name,
                         const std::string& build_folder);
 
-// Starts `program` with `args` (argv[1]...); the child's pid. A program that cannot be
-// executed exits 127 after a message on stderr.
-Result<pid_t> Spawn(const std::string& program, const std::vector<std::string>& args);
+// What a child is, which says how it starts.
+enum class ChildKind {
+  // One of our services (taxi-learner, taxi-worker): it writes to this process's stdout and
+  // stderr, and starts with SIGINT and SIGTERM blocked until its own stop-signal handlers are
+  // installed (common/process/stop_signal.h), so that an early stop is not lost.
+  kService,
+  // A tool (gnuplot, chromium) whose chatter is not the user's business: its stdout and
+  // stderr go to /dev/null, and its failure shows in its exit status.
+  kTool,
+};
+
+// Starts `program` (looked up on PATH when it has no '/') with `args` (argv[1]...); the
+// child's pid. A program that cannot be executed exits 127 after a message on stderr.
+Result<pid_t> Spawn(const std::string& program, const std::vector<std::string>& args,
+                    ChildKind kind = ChildKind::kService);
 
 // Reaps `child` if it has exited (never blocks); true when it has.
 bool Reap(ChildProcess* child);
+
+// Blocks until `child` has exited, and reaps it.
+void Wait(ChildProcess* child);
 
 // Reaps until every child in `children` has exited (true) or `deadline` passes (false).
 bool WaitAll(const std::vector<ChildProcess*>& children,
@@ -51,4 +66,4 @@ bool ExitedCleanly(const ChildProcess& child);
 // "exit 3", "signal Killed": a wait status for a message.
 std::string DescribeWaitStatus(int status);
 
-}  // namespace taxirl::launcher
+}  // namespace taxirl

@@ -1,5 +1,6 @@
-#include "deploy/cli/child_process.h"
+#include "common/process/child_process.h"
 
+#include <fcntl.h>
 #include <signal.h>
 #include <sys/prctl.h>
 #include <sys/wait.h>
@@ -13,7 +14,7 @@
 
 #include "common/process/stop_signal.h"
 
-namespace taxirl::launcher {
+namespace taxirl {
 namespace {
 
 using Clock = std::chrono::steady_clock;
@@ -50,7 +51,8 @@ std::string FindProgram(const std::string& program_dir, const std::string& name,
   return "";
 }
 
-Result<pid_t> Spawn(const std::string& program, const std::vector<std::string>& args) {
+Result<pid_t> Spawn(const std::string& program, const std::vector<std::string>& args,
+                    ChildKind kind) {
   std::vector<char*> argv;
   argv.push_back(const_cast<char*>(program.c_str()));
   for (const std::string& arg : args) argv.push_back(const_cast<char*>(arg.c_str()));
@@ -59,13 +61,19 @@ Result<pid_t> Spawn(const std::string& program, const std::vector<std::string>& 
   const pid_t pid = fork();
   if (pid < 0) return Status::IoError("fork: " + std::string(std::strerror(errno)));
   if (pid == 0) {
-    // The child dies with the launcher, however the launcher ends.
+    // The child dies with its parent, however the parent ends.
     prctl(PR_SET_PDEATHSIG, SIGKILL);
     if (getppid() != parent) _exit(127);
-    // An early Ctrl-C must not kill the program before it can tell its workers.
-    BlockStopSignalsForExec();
-    execv(program.c_str(), argv.data());
-    std::fprintf(stderr, "taxi train: cannot run %s: %s\n", program.c_str(), std::strerror(errno));
+    if (kind == ChildKind::kService) {
+      // An early Ctrl-C must not kill the program before it can tell its workers.
+      BlockStopSignalsForExec();
+    } else {
+      const int null = open("/dev/null", O_WRONLY);
+      dup2(null, STDOUT_FILENO);
+      dup2(null, STDERR_FILENO);
+    }
+    execvp(program.c_str(), argv.data());
+    std::fprintf(stderr, "taxi: cannot run %s: %s\n", program.c_str(), std::strerror(errno));
     _exit(127);
   }
   return pid;
@@ -77,6 +85,15 @@ bool Reap(ChildProcess* child) {
   const pid_t done = waitpid(child->pid, &status, WNOHANG);
   if (done == child->pid) child->status = status;
   return child->status.has_value();
+}
+
+void Wait(ChildProcess* child) {
+  if (child->status) return;
+  int status = 0;
+  pid_t done;
+  while ((done = waitpid(child->pid, &status, 0)) < 0 && errno == EINTR) {
+  }
+  if (done == child->pid) child->status = status;
 }
 
 bool WaitAll(const std::vector<ChildProcess*>& children, Clock::time_point deadline) {
@@ -106,4 +123,4 @@ std::string DescribeWaitStatus(int status) {
   return "status " + std::to_string(status);
 }
 
-}  // namespace taxirl::launcher
+}  // namespace taxirl
