@@ -4,8 +4,10 @@
 include(GoogleTest)
 
 # One library of test support (fakes and helpers), linked by every test, never by a program.
-add_library(taxirl_testing STATIC ${CMAKE_CURRENT_SOURCE_DIR}/testing/fake_network.cc)
-target_link_libraries(taxirl_testing PUBLIC taxirl_common)
+file(GLOB TAXIRL_TESTING_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/testing/*.cc)
+add_library(taxirl_testing STATIC ${TAXIRL_TESTING_SOURCES})
+target_link_libraries(taxirl_testing PUBLIC taxirl_common GTest::gtest)
+target_compile_definitions(taxirl_testing PRIVATE TAXIRL_BINARY_DIR="${CMAKE_BINARY_DIR}")
 
 set(TAXIRL_TEST_LIBRARIES taxirl_testing taxirl_common)
 foreach(library taxirl_learner taxirl_worker)

@@ -17,6 +17,7 @@
 #include "common/game/taxi_world.h"
 #include "common/net/actor_critic_net.h"
 #include "learner/tabular/exact_score.h"
+#include "tests/testing/files.h"
 #include "tests/testing/json.h"
 #include "tests/testing/program.h"
 
@@ -29,10 +30,7 @@ using ::taxirl::testutil::kTaxiBinary;
 using ::taxirl::testutil::ProgramResult;
 using ::taxirl::testutil::RunProgram;
 
-std::string ReadFile(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-}
+using ::taxirl::testutil::ReadFile;
 
 // Runs `taxi args...`.
 ProgramResult RunTaxi(const std::vector<std::string>& args) {

@@ -1,10 +1,8 @@
 // The `taxi` binary as a user runs it: `taxi model` output in both formats, option
 // sources (command line, TAXIRL_* variables, --config), bad usage, --help, and `taxi play`
 // without a terminal. Every child is killed at a deadline and always reaped: RunTaxi through
-// tests/testing/program.h, PlaySession on a pseudo-terminal.
-#include <fcntl.h>
+// tests/testing/program.h, PlaySession on a pseudo-terminal (tests/testing/terminal.h).
 #include <gtest/gtest.h>
-#include <poll.h>
 #include <signal.h>
 #include <sys/ioctl.h>
 #include <sys/wait.h>
@@ -20,14 +18,16 @@
 #include <fstream>
 #include <map>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
 #include <string>
-#include <variant>
 #include <vector>
 
 #include "common/game/tabular_model.h"
+#include "tests/testing/process.h"
 #include "tests/testing/program.h"
+#include "tests/testing/terminal.h"
 
 namespace taxirl {
 namespace {
@@ -73,117 +73,6 @@ GameConfig Config(Game game, double p = 1.0) {
   return config;
 }
 
-// ---- a small JSON reader, enough to check the shape of `taxi model --format json` ----
-
-struct Json;
-using JsonArray = std::vector<Json>;
-using JsonObject = std::map<std::string, Json>;
-struct Json {
-  std::variant<std::nullptr_t, bool, double, std::string, JsonArray, JsonObject> value;
-  bool is_array() const { return std::holds_alternative<JsonArray>(value); }
-  bool is_object() const { return std::holds_alternative<JsonObject>(value); }
-  const JsonArray& array() const { return std::get<JsonArray>(value); }
-  const JsonObject& object() const { return std::get<JsonObject>(value); }
-  double number() const { return std::get<double>(value); }
-  bool boolean() const { return std::get<bool>(value); }
-  const std::string& string() const { return std::get<std::string>(value); }
-};
-
-class JsonParser {
- public:
-  explicit JsonParser(const std::string& text) : text_(text) {}
-
-  // Nullopt-like: sets error() on malformed input.
-  Json ParseDocument() {
-    Json value = ParseValue();
-    SkipSpace();
-    if (pos_ != text_.size()) Fail("trailing characters");
-    return value;
-  }
-  const std::string& error() const { return error_; }
-
- private:
-  void Fail(const std::string& what) {
-    if (error_.empty()) error_ = what + " at offset " + std::to_string(pos_);
-    pos_ = text_.size();
-  }
-  void SkipSpace() {
-    while (pos_ < text_.size() && std::isspace(static_cast<unsigned char>(text_[pos_]))) ++pos_;
-  }
-  bool Consume(char c) {
-    SkipSpace();
-    if (pos_ < text_.size() && text_[pos_] == c) {
-      ++pos_;
-      return true;
-    }
-    return false;
-  }
-  Json ParseValue() {
-    SkipSpace();
-    if (pos_ >= text_.size()) {
-      Fail("unexpected end");
-      return {};
-    }
-    const char c = text_[pos_];
-    if (c == '{') return ParseObject();
-    if (c == '[') return ParseArray();
-    if (c == '"') return Json{ParseString()};
-    if (text_.compare(pos_, 4, "true") == 0) return pos_ += 4, Json{true};
-    if (text_.compare(pos_, 5, "false") == 0) return pos_ += 5, Json{false};
-    if (text_.compare(pos_, 4, "null") == 0) return pos_ += 4, Json{nullptr};
-    const char* begin = text_.c_str() + pos_;
-    char* end = nullptr;
-    const double number = std::strtod(begin, &end);
-    if (end == begin) {
-      Fail("not a value");
-      return {};
-    }
-    pos_ += static_cast<size_t>(end - begin);
-    return Json{number};
-  }
-  std::string ParseString() {
-    std::string s;
-    ++pos_;  // opening quote
-    while (pos_ < text_.size() && text_[pos_] != '"') {
-      if (text_[pos_] == '\\') ++pos_;  // the model writes no escapes beyond \" and \\.
-      s += text_[pos_++];
-    }
-    if (!Consume('"')) Fail("unterminated string");
-    return s;
-  }
-  Json ParseArray() {
-    JsonArray array;
-    ++pos_;
-    if (Consume(']')) return Json{std::move(array)};
-    do {
-      array.push_back(ParseValue());
-    } while (Consume(','));
-    if (!Consume(']')) Fail("expected ] or ,");
-    return Json{std::move(array)};
-  }
-  Json ParseObject() {
-    JsonObject object;
-    ++pos_;
-    if (Consume('}')) return Json{std::move(object)};
-    do {
-      SkipSpace();
-      if (pos_ >= text_.size() || text_[pos_] != '"') {
-        Fail("expected a key");
-        break;
-      }
-      std::string key = ParseString();
-      if (!Consume(':')) Fail("expected :");
-      object[key] = ParseValue();
-    } while (Consume(','));
-    if (!Consume('}')) Fail("expected } or ,");
-    return Json{std::move(object)};
-  }
-
-  const std::string& text_;
-  size_t pos_ = 0;
-  std::string error_;
-};
-
 // ---- taxi model --------------------------------------------------------------------
 
 TEST(TaxiModelCsv, ClassicHasTheHeaderAndOneRowPerOutcome) {
@@ -224,39 +113,41 @@ TEST(TaxiModelCsv, RainyThreePassengersListsEveryOutcome) {
 TEST(TaxiModelJson, ParsesWithTheExpectedShape) {
   const RunResult r = RunTaxi({"model", "--game", "classic", "--rainy", "0.8", "--format", "json"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  JsonParser parser(r.out);
-  const Json doc = parser.ParseDocument();
-  ASSERT_EQ(parser.error(), "");
+  const nlohmann::json doc = nlohmann::json::parse(r.out, nullptr, /*allow_exceptions=*/false);
+  ASSERT_FALSE(doc.is_discarded()) << "not one JSON document: " << r.out;
   ASSERT_TRUE(doc.is_object());
-  const JsonObject& o = doc.object();
-  EXPECT_EQ(o.at("game").string(), "classic");
-  EXPECT_TRUE(o.at("rainy").boolean());
-  EXPECT_EQ(o.at("num_states").number(), 500);
-  EXPECT_EQ(o.at("num_actions").number(), 6);
-  ASSERT_TRUE(o.at("columns").is_array());
-  std::vector<std::string> columns;
-  for (const Json& c : o.at("columns").array()) columns.push_back(c.string());
-  EXPECT_EQ(columns, (std::vector<std::string>{"state", "action", "probability", "next_state",
-                                               "reward", "terminal"}));
-  const JsonArray& transitions = o.at("transitions").array();
+  EXPECT_EQ(doc.at("game").get<std::string>(), "classic");
+  EXPECT_TRUE(doc.at("rainy").get<bool>());
+  EXPECT_EQ(doc.at("num_states").get<double>(), 500);
+  EXPECT_EQ(doc.at("num_actions").get<double>(), 6);
+  ASSERT_TRUE(doc.at("columns").is_array());
+  EXPECT_EQ(doc.at("columns").get<std::vector<std::string>>(),
+            (std::vector<std::string>{"state", "action", "probability", "next_state", "reward",
+                                      "terminal"}));
+  const nlohmann::json& transitions = doc.at("transitions");
+  ASSERT_TRUE(transitions.is_array());
   const TabularModel model = TabularModel::Build(Config(Game::kClassic, 0.8));
   ASSERT_EQ(static_cast<int>(transitions.size()), model.num_outcomes());
-  for (const Json& t : transitions) ASSERT_EQ(t.array().size(), 6u);
+  for (const nlohmann::json& t : transitions) {
+    ASSERT_TRUE(t.is_array());
+    ASSERT_EQ(t.size(), 6u);
+  }
   // State 248 is (2,2) with passenger Y bound for R; South slips: (3,2) 0.8, (2,3) and
   // (2,1) 0.1 each, in the model's order.
   const int state = EncodeState({2, 2, 2, 0, 0});
   double south_total = 0;
   int south_rows = 0;
-  for (const Json& t : transitions) {
-    const JsonArray& row = t.array();
-    if (row[0].number() != state || row[1].number() != static_cast<double>(kSouth)) continue;
+  for (const nlohmann::json& row : transitions) {
+    if (row[0].get<double>() != state || row[1].get<double>() != static_cast<double>(kSouth)) {
+      continue;
+    }
     ++south_rows;
-    south_total += row[2].number();
-    EXPECT_EQ(row[4].number(), -1);
-    EXPECT_FALSE(row[5].boolean());
-    const int next = static_cast<int>(row[3].number());
+    south_total += row[2].get<double>();
+    EXPECT_EQ(row[4].get<double>(), -1);
+    EXPECT_FALSE(row[5].get<bool>());
+    const int next = static_cast<int>(row[3].get<double>());
     if (next == EncodeState({3, 2, 2, 0, 0})) {
-      EXPECT_DOUBLE_EQ(row[2].number(), 0.8);
+      EXPECT_DOUBLE_EQ(row[2].get<double>(), 0.8);
     }
   }
   EXPECT_EQ(south_rows, 3);
@@ -380,67 +271,37 @@ TEST(TaxiUsage, HelpExitsZero) {
 // `taxi play ...` on a fresh pseudo-terminal, as a person's terminal would run it: the
 // child is a session leader with the pty as its controlling terminal, so Ctrl-C typed
 // into it raises SIGINT. `size`, when given, is the terminal's window size from the start.
-// The destructor kills and reaps the child if the test did not.
+// The child is killed and reaped if the test did not see it end.
 class PlaySession {
  public:
   explicit PlaySession(const std::vector<std::string>& args,
                        const std::vector<std::string>& extra_env = {},
-                       std::optional<winsize> size = std::nullopt) {
-    primary_ = posix_openpt(O_RDWR | O_NOCTTY | O_CLOEXEC);
-    if (primary_ < 0 || grantpt(primary_) != 0 || unlockpt(primary_) != 0) return;
-    if (size && ioctl(primary_, TIOCSWINSZ, &*size) != 0) return;
-    const char* name = ptsname(primary_);
-    if (name == nullptr) return;
-    const std::string secondary_name = name;
-    std::vector<std::string> argv_storage = {kTaxi, "play"};
-    argv_storage.insert(argv_storage.end(), args.begin(), args.end());
-    std::vector<char*> argv;
-    for (std::string& a : argv_storage) argv.push_back(a.data());
-    argv.push_back(nullptr);
+                       std::optional<winsize> size = std::nullopt)
+      : terminal_(size) {
+    if (!terminal_.opened()) return;
+    std::vector<std::string> argv = {kTaxi, "play"};
+    argv.insert(argv.end(), args.begin(), args.end());
+    // The terminal's colours are the test's to choose: TERM, and NO_COLOR only when given.
     std::vector<std::string> extra = extra_env;
     extra.push_back("TERM=xterm-256color");
-    std::vector<std::string> env_storage = ::taxirl::testutil::CleanEnvironment(extra);
-    std::vector<char*> envp;
-    for (std::string& e : env_storage) {
+    std::vector<std::string> env;
+    for (std::string& e : ::taxirl::testutil::CleanEnvironment(extra)) {
       const bool ours = std::find(extra.begin(), extra.end(), e) != extra.end();
       const bool inherited_colour = e.rfind("TERM=", 0) == 0 || e.rfind("NO_COLOR=", 0) == 0;
-      if (ours || !inherited_colour) envp.push_back(e.data());
+      if (ours || !inherited_colour) env.push_back(std::move(e));
     }
-    envp.push_back(nullptr);
-    pid_ = fork();
-    if (pid_ == 0) {  // the child: only async-signal-safe calls until exec
-      setsid();
-      const int secondary = open(secondary_name.c_str(), O_RDWR);
-      if (secondary < 0) _exit(127);
-      ioctl(secondary, TIOCSCTTY, 0);
-      dup2(secondary, STDIN_FILENO);
-      dup2(secondary, STDOUT_FILENO);
-      dup2(secondary, STDERR_FILENO);
-      if (secondary > STDERR_FILENO) close(secondary);
-      execve(kTaxi, argv.data(), envp.data());
-      _exit(127);
-    }
-  }
-  ~PlaySession() {
-    if (pid_ > 0 && !reaped_) {
-      kill(pid_, SIGKILL);
-      int status;
-      waitpid(pid_, &status, 0);
-    }
-    if (primary_ >= 0) close(primary_);
+    process_ = std::make_unique<::taxirl::testutil::BackgroundProcess>(
+        argv, ::taxirl::testutil::ChildStdio::Terminal(terminal_.secondary()), env);
   }
 
-  bool started() const { return pid_ > 0 && primary_ >= 0; }
+  bool started() const { return process_ != nullptr && process_->started(); }
 
   // A new window size; the kernel sends the game SIGWINCH, as a terminal emulator does.
   void Resize(unsigned short rows, unsigned short columns) {
-    const winsize size{rows, columns, 0, 0};
-    ASSERT_EQ(ioctl(primary_, TIOCSWINSZ, &size), 0);
+    ASSERT_TRUE(terminal_.Resize(rows, columns));
   }
 
-  void Type(const std::string& keys) {
-    ASSERT_EQ(write(primary_, keys.data(), keys.size()), static_cast<ssize_t>(keys.size()));
-  }
+  void Type(const std::string& keys) { ASSERT_TRUE(terminal_.Type(keys)); }
 
   // Reads the screen until `text` appears after what was seen before; false at the deadline.
   bool WaitFor(const std::string& text) {
@@ -453,7 +314,9 @@ class PlaySession {
       }
       const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
           deadline - std::chrono::steady_clock::now());
-      if (left.count() <= 0 || !ReadSome(static_cast<int>(left.count()))) return false;
+      if (left.count() <= 0 || terminal_.Read(static_cast<int>(left.count()), &screen_) <= 0) {
+        return false;
+      }
     }
   }
 
@@ -461,41 +324,24 @@ class PlaySession {
   int WaitForExit() {
     const auto deadline = std::chrono::steady_clock::now() + kDeadline;
     while (std::chrono::steady_clock::now() < deadline) {
-      int status = 0;
-      const pid_t done = waitpid(pid_, &status, WNOHANG);
-      if (done == pid_) {
-        reaped_ = true;
-        while (ReadSome(0)) {
+      if (const std::optional<int> status = process_->Wait(std::chrono::seconds(0))) {
+        while (terminal_.Read(0, &screen_) > 0) {
         }
-        return status;
+        return *status;
       }
-      ReadSome(50);  // a poll with a timeout: wakes on output or after 50 ms
+      terminal_.Read(50, &screen_);  // a poll with a timeout: wakes on output or after 50 ms
     }
     return -1;
   }
 
   // The terminal settings as the child left them.
-  termios Settings() const {
-    termios t{};
-    tcgetattr(primary_, &t);
-    return t;
-  }
+  termios Settings() const { return terminal_.Settings(); }
   const std::string& screen() const { return screen_; }
 
  private:
-  bool ReadSome(int timeout_ms) {
-    pollfd fd = {primary_, POLLIN, 0};
-    if (poll(&fd, 1, timeout_ms) <= 0) return false;
-    char buffer[4096];
-    const ssize_t n = read(primary_, buffer, sizeof(buffer));
-    if (n <= 0) return false;  // EIO once the child has closed the terminal
-    screen_.append(buffer, static_cast<size_t>(n));
-    return true;
-  }
-
-  int primary_ = -1;
-  pid_t pid_ = -1;
-  bool reaped_ = false;
+  ::taxirl::testutil::PseudoTerminal terminal_;
+  // Killed and reaped if the test did not see it end, before the terminal closes.
+  std::unique_ptr<::taxirl::testutil::BackgroundProcess> process_;
   std::string screen_;
   size_t seen_ = 0;
 };

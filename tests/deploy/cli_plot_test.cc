@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "tests/testing/files.h"
 #include "tests/testing/program.h"
 
 namespace {
@@ -21,12 +22,7 @@ using ::taxirl::testutil::RunProgram;
 using ::testing::HasSubstr;
 using ::testing::Not;
 
-std::string ReadAll(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  std::stringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
+using ::taxirl::testutil::ReadFile;
 
 class CliPlotTest : public ::testing::Test {
  protected:
@@ -60,15 +56,15 @@ TEST_F(CliPlotTest, SweepWritesOneRunPerSeedAndTheTable) {
     for (const char* file : {"checkpoint", "metrics.jsonl", "report.json"}) {
       EXPECT_TRUE(std::filesystem::exists(run / file)) << run / file;
     }
-    const nlohmann::json report = nlohmann::json::parse(ReadAll(run / "report.json"));
+    const nlohmann::json report = nlohmann::json::parse(ReadFile(run / "report.json"));
     EXPECT_EQ(report["seed"], seed);
   }
-  const std::string markdown = ReadAll(sweep / "results.md");
+  const std::string markdown = ReadFile(sweep / "results.md");
   EXPECT_THAT(markdown,
               HasSubstr("| solved | seconds median (min-max) | env steps median (min-max) |"));
   EXPECT_THAT(markdown, HasSubstr("/3 |"));
   EXPECT_EQ(sweep_->out.find(markdown.substr(0, 40)), 0u) << "the table is printed too";
-  const std::string csv = ReadAll(sweep / "results.csv");
+  const std::string csv = ReadFile(sweep / "results.csv");
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 4) << csv;
   EXPECT_THAT(csv, HasSubstr("seed,solved,gap,score,env_steps,seconds,stop_reason,run_dir\n1,"));
   EXPECT_TRUE(std::filesystem::exists(sweep / "curves.html"));
@@ -82,7 +78,7 @@ TEST_F(CliPlotTest, HtmlHoldsTheDataTheInlinedLibraryAndTheBand) {
       RunProgram({kTaxiBinary, "plot", (sweep / "seed1").string(), (sweep / "seed2").string(),
                   (sweep / "seed3").string(), "--out", out, "--quiet"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  const std::string html = ReadAll(out);
+  const std::string html = ReadFile(out);
   EXPECT_THAT(html, HasSubstr("Chart.js v3")) << "the library is inlined, no network needed";
   EXPECT_THAT(html, Not(HasSubstr("<script src=")));
   for (const char* name : {"\"seed1\"", "\"seed2\"", "\"seed3\""})
@@ -108,8 +104,8 @@ TEST_F(CliPlotTest, SvgComesFromGnuplotAndBadOutputIsRefused) {
   ProgramResult r = RunProgram(
       {kTaxiBinary, "plot", (*folder_ / "sweep" / "seed1").string(), "--out", svg, "--quiet"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_THAT(ReadAll(svg), HasSubstr("<svg"));
-  EXPECT_THAT(ReadAll(svg), HasSubstr("seed1"));
+  EXPECT_THAT(ReadFile(svg), HasSubstr("<svg"));
+  EXPECT_THAT(ReadFile(svg), HasSubstr("seed1"));
 
   r = RunProgram({kTaxiBinary, "plot", (*folder_ / "sweep" / "seed1").string(), "--out",
                   (*folder_ / "x.pdf").string()});

@@ -1,28 +1,32 @@
 // `taxi watch` on a tabular policy from `taxi solve --out`, in another rain, with the
 // agent's view of each state, and its keys on a real pseudo-terminal (pause, one step,
 // quit).
-#include <fcntl.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
-#include <poll.h>
-#include <pty.h>
-#include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <memory>
+#include <optional>
 #include <regex>
 #include <string>
 #include <vector>
 
+#include "tests/testing/process.h"
 #include "tests/testing/program.h"
+#include "tests/testing/terminal.h"
 
 namespace {
 
+using ::taxirl::testutil::BackgroundProcess;
+using ::taxirl::testutil::ChildStdio;
+using ::taxirl::testutil::CleanEnvironment;
 using ::taxirl::testutil::kTaxiBinary;
 using ::taxirl::testutil::ProgramResult;
+using ::taxirl::testutil::PseudoTerminal;
 using ::taxirl::testutil::RunProgram;
 using ::testing::HasSubstr;
 using Clock = std::chrono::steady_clock;
@@ -92,29 +96,14 @@ TEST_F(CliWatchTest, NeedsExactlyOneAgentAndAPolicyFileOfAGame) {
 // The program on a pseudo-terminal: what it wrote so far, keys typed into it, and its end.
 class OnTerminal {
  public:
-  explicit OnTerminal(const std::vector<std::string>& argv) {
-    std::vector<std::string> storage = argv;
-    std::vector<char*> args;
-    for (std::string& a : storage) args.push_back(a.data());
-    args.push_back(nullptr);
-    winsize size{40, 120, 0, 0};
-    pid_ = forkpty(&master_, nullptr, nullptr, &size);
-    if (pid_ == 0) {
-      setenv("TERM", "xterm", 1);
-      execv(args[0], args.data());
-      _exit(127);
+  explicit OnTerminal(const std::vector<std::string>& argv) : terminal_(winsize{40, 120, 0, 0}) {
+    if (terminal_.opened()) {
+      process_ = std::make_unique<BackgroundProcess>(
+          argv, ChildStdio::Terminal(terminal_.secondary()), CleanEnvironment({"TERM=xterm"}));
     }
   }
-  ~OnTerminal() {
-    if (pid_ > 0 && !status_) {
-      kill(pid_, SIGKILL);
-      int status = 0;
-      waitpid(pid_, &status, 0);
-    }
-    if (master_ >= 0) close(master_);
-  }
-  bool started() const { return pid_ > 0; }
-  void Type(char key) { ASSERT_EQ(write(master_, &key, 1), 1); }
+  bool started() const { return process_ != nullptr && process_->started(); }
+  void Type(char key) { ASSERT_TRUE(terminal_.Type(std::string(1, key))); }
   // Reads until `text` has appeared `count` times in the output, or the deadline.
   bool WaitFor(const std::string& text, int count, std::chrono::seconds timeout) {
     const auto deadline = Clock::now() + timeout;
@@ -129,8 +118,7 @@ class OnTerminal {
     const auto deadline = Clock::now() + timeout;
     while (!status_ && Clock::now() < deadline) {
       ReadSome(50);
-      int status = 0;
-      if (waitpid(pid_, &status, WNOHANG) == pid_) status_ = status;
+      status_ = process_->Wait(std::chrono::seconds(0));
     }
     while (status_ && ReadSome(50)) {
     }
@@ -142,17 +130,12 @@ class OnTerminal {
   // Waits up to `ms` for output and appends it; false once the terminal is closed (EOF or
   // EIO after the program exited) or nothing came in time after it exited.
   bool ReadSome(int ms) {
-    pollfd fd{master_, POLLIN, 0};
-    if (poll(&fd, 1, ms) <= 0) return !status_;
-    char buffer[4096];
-    const ssize_t n = read(master_, buffer, sizeof(buffer));
-    if (n <= 0) return false;
-    output_.append(buffer, n);
-    return true;
+    const int read = terminal_.Read(ms, &output_);
+    return read == 0 ? !status_ : read > 0;
   }
 
-  pid_t pid_ = -1;
-  int master_ = -1;
+  PseudoTerminal terminal_;
+  std::unique_ptr<BackgroundProcess> process_;  // killed and reaped before the terminal closes
   std::string output_;
   std::optional<int> status_;
 };

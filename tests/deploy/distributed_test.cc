@@ -1,7 +1,8 @@
 // Distributed A3C end to end: real taxi-learner, taxi-worker and taxi processes on loopback
 // (ipc:// in a private folder, or tcp://127.0.0.1 with a port the OS picks). Every process
-// a test starts is owned by a Process object that kills and reaps it, also when the test
-// fails; waits are polls of a condition with a deadline, never sleeps for luck.
+// a test starts is owned by a BackgroundProcess (tests/testing/process.h) that kills and
+// reaps it, also when the test fails; waits are polls of a condition with a deadline, never
+// sleeps for luck.
 //
 // Budgets, each far above what the runs need: measured 2026-12-17 over 12-40 runs each, with
 // the learner and a worker sharing a processor with a busy loop (bench/RESULTS.md, "VPG's
@@ -36,7 +37,9 @@
 #include "common/base/random.h"
 #include "common/wire/transport.h"
 #include "common/wire/wire_codec.h"
+#include "tests/testing/files.h"
 #include "tests/testing/json.h"
+#include "tests/testing/process.h"
 
 namespace taxirl {
 namespace {
@@ -50,80 +53,9 @@ const std::string kLearner = kBinaryDir + "/learner/taxi-learner";
 const std::string kWorker = kBinaryDir + "/worker/taxi-worker";
 const std::string kTaxi = kBinaryDir + "/deploy/taxi";
 
-std::string ReadFile(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  std::stringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
-
-// Polls `condition` every few milliseconds until it holds or `timeout` passes.
-bool WaitFor(const std::function<bool()>& condition, Clock::duration timeout) {
-  const auto deadline = Clock::now() + timeout;
-  while (!condition()) {
-    if (Clock::now() >= deadline) return false;
-    std::this_thread::sleep_for(milliseconds(5));
-  }
-  return true;
-}
-
-// One child process, its output in files; killed (SIGKILL) and reaped when destroyed.
-class Process {
- public:
-  Process(const std::string& program, const std::vector<std::string>& args,
-          const std::filesystem::path& out, const std::filesystem::path& err)
-      : out_(out), err_(err) {
-    std::vector<char*> argv = {const_cast<char*>(program.c_str())};
-    for (const std::string& arg : args) argv.push_back(const_cast<char*>(arg.c_str()));
-    argv.push_back(nullptr);
-    const pid_t parent = getpid();
-    pid_ = fork();
-    if (pid_ == 0) {
-      prctl(PR_SET_PDEATHSIG, SIGKILL);  // dies with the test, whatever happens to it
-      if (getppid() != parent) _exit(127);
-      const int out_fd = open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-      const int err_fd = open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-      dup2(out_fd, STDOUT_FILENO);
-      dup2(err_fd, STDERR_FILENO);
-      execv(program.c_str(), argv.data());
-      _exit(127);
-    }
-  }
-  ~Process() {
-    if (!Exited()) {
-      kill(pid_, SIGKILL);
-      Wait(seconds(30));
-    }
-  }
-  Process(const Process&) = delete;
-  Process& operator=(const Process&) = delete;
-
-  pid_t pid() const { return pid_; }
-  bool Exited() {
-    if (status_) return true;
-    int status = 0;
-    if (waitpid(pid_, &status, WNOHANG) == pid_) status_ = status;
-    return status_.has_value();
-  }
-  // The wait status once the process exits within `timeout`.
-  std::optional<int> Wait(Clock::duration timeout) {
-    WaitFor([this] { return Exited(); }, timeout);
-    return status_;
-  }
-  // True when it exited by itself with status 0 within `timeout`.
-  bool ExitsCleanly(Clock::duration timeout) {
-    auto status = Wait(timeout);
-    return status && WIFEXITED(*status) && WEXITSTATUS(*status) == 0;
-  }
-  void Signal(int signal_number) { kill(pid_, signal_number); }
-  std::string out() const { return ReadFile(out_); }
-  std::string err() const { return ReadFile(err_); }
-
- private:
-  pid_t pid_ = -1;
-  std::optional<int> status_;
-  std::filesystem::path out_, err_;
-};
+using testutil::BackgroundProcess;
+using testutil::ReadFile;
+using testutil::WaitFor;
 
 // The reports are read with the library that writes them (tests/testing/json.h).
 using testutil::JsonField;
@@ -186,18 +118,20 @@ class DistributedTest : public ::testing::Test {
     std::filesystem::remove_all(folder_);
   }
 
-  Process* Start(const std::string& program, const std::vector<std::string>& args) {
+  BackgroundProcess* Start(const std::string& program, const std::vector<std::string>& args) {
     const std::string name = std::filesystem::path(program).filename().string() + "-" +
                              std::to_string(processes_.size());
-    processes_.push_back(std::make_unique<Process>(program, args, folder_ / (name + ".out"),
-                                                   folder_ / (name + ".err")));
+    std::vector<std::string> argv = {program};
+    argv.insert(argv.end(), args.begin(), args.end());
+    processes_.push_back(std::make_unique<BackgroundProcess>(argv, folder_ / (name + ".out"),
+                                                             folder_ / (name + ".err")));
     return processes_.back().get();
   }
-  Process* StartLearner(std::vector<std::string> args) {
+  BackgroundProcess* StartLearner(std::vector<std::string> args) {
     args.insert(args.end(), {"--bind", endpoint_, "--quiet", "--json", "--progress-interval", "0"});
     return Start(kLearner, args);
   }
-  Process* StartWorker(int seed, std::vector<std::string> args = {}) {
+  BackgroundProcess* StartWorker(int seed, std::vector<std::string> args = {}) {
     args.insert(args.end(),
                 {"--connect", endpoint_, "--seed", std::to_string(seed), "--id",
                  "worker-" + std::to_string(seed), "--quiet", "--json", "--give-up-after", "30"});
@@ -233,25 +167,26 @@ class DistributedTest : public ::testing::Test {
 
   std::filesystem::path folder_;
   std::string endpoint_;
-  std::vector<std::unique_ptr<Process>> processes_;
+  std::vector<std::unique_ptr<BackgroundProcess>> processes_;
 };
 
 TEST_F(DistributedTest, LearnerAndTwoWorkersSolveClassic) {
-  Process* learner = StartLearner({"--game", "classic", "--seed", "1", "--max-steps", "600000"});
-  Process* a = StartWorker(1);
-  Process* b = StartWorker(2);
-  ASSERT_TRUE(learner->ExitsCleanly(seconds(120))) << learner->err();
-  const std::string report = learner->out();
+  BackgroundProcess* learner =
+      StartLearner({"--game", "classic", "--seed", "1", "--max-steps", "600000"});
+  BackgroundProcess* a = StartWorker(1);
+  BackgroundProcess* b = StartWorker(2);
+  ASSERT_TRUE(learner->ExitsCleanly(seconds(120))) << learner->Stderr();
+  const std::string report = learner->Stdout();
   EXPECT_EQ(JsonField(report, "solved"), "true") << report;
   EXPECT_EQ(JsonField(report, "stop_reason"), "solved") << report;
   EXPECT_LT(JsonNumber(report, "gap"), 0.01);
   EXPECT_LE(JsonNumber(report, "env_steps"), 600000 + 1000);
   EXPECT_EQ(JsonNumber(report, "workers"), 2);
   // Both workers hear the stop and exit by themselves.
-  EXPECT_TRUE(a->ExitsCleanly(seconds(10))) << a->err();
-  EXPECT_TRUE(b->ExitsCleanly(seconds(10))) << b->err();
-  EXPECT_EQ(JsonField(a->out(), "stop_reason"), "solved");
-  EXPECT_GT(JsonNumber(a->out(), "applied"), 0);
+  EXPECT_TRUE(a->ExitsCleanly(seconds(10))) << a->Stderr();
+  EXPECT_TRUE(b->ExitsCleanly(seconds(10))) << b->Stderr();
+  EXPECT_EQ(JsonField(a->Stdout(), "stop_reason"), "solved");
+  EXPECT_GT(JsonNumber(a->Stdout(), "applied"), 0);
 }
 
 // With CURVE on, as the deployments run it, a worker trains to
@@ -271,7 +206,7 @@ TEST_F(DistributedTest, WithCurveOnAWorkerSolvesTheHealthCheckPassesAndStrangers
       list << pub.rdbuf();
     }
   }
-  Process* learner =
+  BackgroundProcess* learner =
       StartLearner({"--game", "classic", "--seed", "1", "--max-steps", "600000", "--curve-key",
                     keys + "/learner.key", "--curve-allowed", allowed});
   // The checks first: the learner waits for a worker, so it is still there to be asked.
@@ -280,45 +215,45 @@ TEST_F(DistributedTest, WithCurveOnAWorkerSolvesTheHealthCheckPassesAndStrangers
                          endpoint_, "--curve-key", keys + "/" + key + ".key", "--curve-server-key",
                          keys + "/learner.pub"});
   };
-  Process* health = status("status");
-  ASSERT_TRUE(health->ExitsCleanly(seconds(30))) << health->err();
-  EXPECT_EQ(JsonField(health->out(), "game"), "classic") << health->out();
-  Process* stranger = status("stranger");
+  BackgroundProcess* health = status("status");
+  ASSERT_TRUE(health->ExitsCleanly(seconds(30))) << health->Stderr();
+  EXPECT_EQ(JsonField(health->Stdout(), "game"), "classic") << health->Stdout();
+  BackgroundProcess* stranger = status("stranger");
   const std::optional<int> refused = stranger->Wait(seconds(30));
   ASSERT_TRUE(refused.has_value());
-  EXPECT_TRUE(WIFEXITED(*refused) && WEXITSTATUS(*refused) == 1) << stranger->err();
-  EXPECT_EQ(stranger->out(), "") << "a key not on the list got an answer";
+  EXPECT_TRUE(WIFEXITED(*refused) && WEXITSTATUS(*refused) == 1) << stranger->Stderr();
+  EXPECT_EQ(stranger->Stdout(), "") << "a key not on the list got an answer";
   // The health check counts the stranger's refused handshake, as JSON and as text.
   ASSERT_TRUE(WaitFor(
       [&] {
-        Process* again = status("status");
+        BackgroundProcess* again = status("status");
         return again->ExitsCleanly(seconds(30)) &&
-               JsonNumber(again->out(), "refused_handshakes") >= 1;
+               JsonNumber(again->Stdout(), "refused_handshakes") >= 1;
       },
       seconds(30)));
-  Process* text = Start(
+  BackgroundProcess* text = Start(
       kTaxi, {"status", "--quiet", "--timeout-ms", "1500", "--connect", endpoint_, "--curve-key",
               keys + "/status.key", "--curve-server-key", keys + "/learner.pub"});
-  ASSERT_TRUE(text->ExitsCleanly(seconds(30))) << text->err();
-  EXPECT_THAT(text->out(), ::testing::ContainsRegex("refused [0-9]+ registrations, [1-9][0-9]* "
-                                                    "handshakes"))
-      << text->out();
-  Process* worker = StartWorker(
+  ASSERT_TRUE(text->ExitsCleanly(seconds(30))) << text->Stderr();
+  EXPECT_THAT(text->Stdout(), ::testing::ContainsRegex("refused [0-9]+ registrations, [1-9][0-9]* "
+                                                       "handshakes"))
+      << text->Stdout();
+  BackgroundProcess* worker = StartWorker(
       1, {"--curve-key", keys + "/worker.key", "--curve-server-key", keys + "/learner.pub"});
-  ASSERT_TRUE(learner->ExitsCleanly(seconds(120))) << learner->err();
-  const std::string report = learner->out();
+  ASSERT_TRUE(learner->ExitsCleanly(seconds(120))) << learner->Stderr();
+  const std::string report = learner->Stdout();
   EXPECT_EQ(JsonField(report, "solved"), "true") << report;
-  EXPECT_TRUE(worker->ExitsCleanly(seconds(10))) << worker->err();
+  EXPECT_TRUE(worker->ExitsCleanly(seconds(10))) << worker->Stderr();
 }
 
 TEST_F(DistributedTest, LateJoinerAndAKilledWorkerStillSolveAndTheCountFollows) {
   // Three passengers, one rollout per push: long enough (~9,000 updates) for the kill and the
   // join to happen mid-run (the default 16 rollouts per push can solve before the join).
-  Process* learner =
+  BackgroundProcess* learner =
       StartLearner({"--game", "three", "--seed", "2", "--max-steps", "3000000", "--heartbeat-ms",
                     "100", "--heartbeat-liveness", "3", "--rollouts-per-push", "1"});
   StartWorker(1);
-  Process* doomed = StartWorker(2);
+  BackgroundProcess* doomed = StartWorker(2);
   ASSERT_TRUE(WaitForStats([](const auto& s) { return s.workers_alive() == 2; }, seconds(20)));
   ASSERT_TRUE(WaitForStats([](const auto& s) { return s.version() >= 100; }, seconds(60)));
   doomed->Signal(SIGKILL);
@@ -329,17 +264,19 @@ TEST_F(DistributedTest, LateJoinerAndAKilledWorkerStillSolveAndTheCountFollows) 
   StartWorker(3);  // joins late
   ASSERT_TRUE(WaitForStats(
       [](const auto& s) { return s.workers_alive() == 2 && s.workers_seen() == 3; }, seconds(20)));
-  ASSERT_TRUE(learner->ExitsCleanly(seconds(120))) << learner->err();
-  const std::string report = learner->out();
+  ASSERT_TRUE(learner->ExitsCleanly(seconds(120))) << learner->Stderr();
+  const std::string report = learner->Stdout();
   EXPECT_EQ(JsonField(report, "solved"), "true") << report;
-  EXPECT_NE(learner->err().find("worker 'worker-2' silent"), std::string::npos) << learner->err();
-  EXPECT_NE(learner->err().find("worker 'worker-3' registered"), std::string::npos);
+  EXPECT_NE(learner->Stderr().find("worker 'worker-2' silent"), std::string::npos)
+      << learner->Stderr();
+  EXPECT_NE(learner->Stderr().find("worker 'worker-3' registered"), std::string::npos);
 }
 
 TEST_F(DistributedTest, MalformedFramesFromAnUnknownPeerAreCountedAndTrainingStillSolves) {
   // The garbage comes first and the workers after it: a run solves classic in well under a
   // second, so garbage sent beside the workers could find the run already over.
-  Process* learner = StartLearner({"--game", "classic", "--seed", "3", "--max-steps", "800000"});
+  BackgroundProcess* learner =
+      StartLearner({"--game", "classic", "--seed", "3", "--max-steps", "800000"});
   ASSERT_TRUE(WaitForStats([](const auto&) { return true; }, seconds(20)));
 
   zmq::context_t context;
@@ -438,26 +375,26 @@ TEST_F(DistributedTest, MalformedFramesFromAnUnknownPeerAreCountedAndTrainingSti
   StartWorker(1);
   StartWorker(2);
 
-  ASSERT_TRUE(learner->ExitsCleanly(seconds(120))) << learner->err();
-  const std::string report = learner->out();
+  ASSERT_TRUE(learner->ExitsCleanly(seconds(120))) << learner->Stderr();
+  const std::string report = learner->Stdout();
   EXPECT_EQ(JsonField(report, "solved"), "true") << report;
   EXPECT_GE(JsonNumber(report, "malformed_frames"), malformed);
   EXPECT_GE(JsonNumber(report, "rejected_invalid"), 3);
 }
 
 TEST_F(DistributedTest, StaleGradientsAreRejectedAndCountedOnBothSides) {
-  Process* learner = StartLearner({"--game", "classic", "--max-staleness", "0", "--max-steps",
-                                   "400000", "--stop-when-solved", "no"});
-  Process* a = StartWorker(1);
-  Process* b = StartWorker(2);
+  BackgroundProcess* learner = StartLearner({"--game", "classic", "--max-staleness", "0",
+                                             "--max-steps", "400000", "--stop-when-solved", "no"});
+  BackgroundProcess* a = StartWorker(1);
+  BackgroundProcess* b = StartWorker(2);
   ASSERT_TRUE(EveryWorkerRegistersBeforeTheEnd(2));
-  ASSERT_TRUE(learner->ExitsCleanly(seconds(120))) << learner->err();
+  ASSERT_TRUE(learner->ExitsCleanly(seconds(120))) << learner->Stderr();
   ASSERT_TRUE(a->ExitsCleanly(seconds(10)));
   ASSERT_TRUE(b->ExitsCleanly(seconds(10)));
-  const double learner_count = JsonNumber(learner->out(), "rejected_stale");
+  const double learner_count = JsonNumber(learner->Stdout(), "rejected_stale");
   const double worker_count =
-      JsonNumber(a->out(), "rejected_stale") + JsonNumber(b->out(), "rejected_stale");
-  EXPECT_GT(learner_count, 0) << learner->out();
+      JsonNumber(a->Stdout(), "rejected_stale") + JsonNumber(b->Stdout(), "rejected_stale");
+  EXPECT_GT(learner_count, 0) << learner->Stdout();
   // A worker counts each verdict it receives; a last one may be lost to the stop.
   EXPECT_LE(worker_count, learner_count);
   EXPECT_GE(worker_count, learner_count - 2);
@@ -465,14 +402,14 @@ TEST_F(DistributedTest, StaleGradientsAreRejectedAndCountedOnBothSides) {
 
 TEST_F(DistributedTest, LearnerStopsAtItsLimitAndEveryWorkerExitsByItself) {
   // Over TCP on a port the OS picks: the learner logs the endpoint it bound.
-  Process* learner =
+  BackgroundProcess* learner =
       Start(kLearner, {"--bind", "tcp://127.0.0.1:*", "--quiet", "--json", "--game", "three",
                        "--max-steps", "1500000", "--stop-when-solved", "no"});
   std::string endpoint;
   ASSERT_TRUE(WaitFor(
       [&] {
         std::smatch match;
-        const std::string err = learner->err();
+        const std::string err = learner->Stderr();
         if (!std::regex_search(err, match,
                                std::regex("listening on (tcp://127\\.0\\.0\\.1:[0-9]+)"))) {
           return false;
@@ -481,26 +418,26 @@ TEST_F(DistributedTest, LearnerStopsAtItsLimitAndEveryWorkerExitsByItself) {
         return true;
       },
       seconds(20)));
-  std::vector<Process*> workers;
+  std::vector<BackgroundProcess*> workers;
   for (int seed : {1, 2, 3}) {
     workers.push_back(Start(
         kWorker, {"--connect", endpoint, "--seed", std::to_string(seed), "--quiet", "--json"}));
   }
   endpoint_ = endpoint;
   ASSERT_TRUE(EveryWorkerRegistersBeforeTheEnd(3));
-  ASSERT_TRUE(learner->ExitsCleanly(seconds(120))) << learner->err();
-  EXPECT_EQ(JsonField(learner->out(), "stop_reason"), "max-steps");
-  EXPECT_GE(JsonNumber(learner->out(), "env_steps"), 1500000);
-  for (Process* worker : workers) {
-    EXPECT_TRUE(worker->ExitsCleanly(seconds(10))) << worker->err();
-    EXPECT_EQ(JsonField(worker->out(), "stop_reason"), "max-steps") << worker->out();
+  ASSERT_TRUE(learner->ExitsCleanly(seconds(120))) << learner->Stderr();
+  EXPECT_EQ(JsonField(learner->Stdout(), "stop_reason"), "max-steps");
+  EXPECT_GE(JsonNumber(learner->Stdout(), "env_steps"), 1500000);
+  for (BackgroundProcess* worker : workers) {
+    EXPECT_TRUE(worker->ExitsCleanly(seconds(10))) << worker->Stderr();
+    EXPECT_EQ(JsonField(worker->Stdout(), "stop_reason"), "max-steps") << worker->Stdout();
   }
 }
 
 TEST_F(DistributedTest, WorkerReconnectsAndRegistersAgainWhenTheLearnerRestarts) {
-  Process* first =
+  BackgroundProcess* first =
       StartLearner({"--game", "classic", "--max-steps", "0", "--stop-when-solved", "no"});
-  Process* worker = StartWorker(1);
+  BackgroundProcess* worker = StartWorker(1);
   ASSERT_TRUE(WaitForStats([](const auto& s) { return s.version() >= 20; }, seconds(30)));
   first->Signal(SIGKILL);
   ASSERT_TRUE(first->Wait(seconds(10)));
@@ -508,48 +445,49 @@ TEST_F(DistributedTest, WorkerReconnectsAndRegistersAgainWhenTheLearnerRestarts)
   // back-off: a stand-in on the learner's endpoint sees its Register, which a worker sends
   // only on a new connection. A new learner there then gets it registered again.
   ASSERT_TRUE(RegisterArrivesAt(endpoint_, "worker-1", seconds(20)));
-  Process* second = StartLearner({"--game", "classic", "--max-steps", "5000"});
-  ASSERT_TRUE(second->ExitsCleanly(seconds(60))) << second->err();
-  EXPECT_GE(JsonNumber(second->out(), "env_steps"), 5000) << second->out();
-  ASSERT_TRUE(worker->ExitsCleanly(seconds(10))) << worker->err();
-  EXPECT_EQ(JsonNumber(worker->out(), "registrations"), 2) << worker->out();
-  EXPECT_GE(JsonNumber(worker->out(), "reconnects"), 1);
+  BackgroundProcess* second = StartLearner({"--game", "classic", "--max-steps", "5000"});
+  ASSERT_TRUE(second->ExitsCleanly(seconds(60))) << second->Stderr();
+  EXPECT_GE(JsonNumber(second->Stdout(), "env_steps"), 5000) << second->Stdout();
+  ASSERT_TRUE(worker->ExitsCleanly(seconds(10))) << worker->Stderr();
+  EXPECT_EQ(JsonNumber(worker->Stdout(), "registrations"), 2) << worker->Stdout();
+  EXPECT_GE(JsonNumber(worker->Stdout(), "reconnects"), 1);
 }
 
 TEST_F(DistributedTest, StatusCommandAnswersWhileTheLearnerRunsAndFailsWithoutIt) {
-  Process* learner = StartLearner({"--game", "classic", "--max-steps", "0"});
+  BackgroundProcess* learner = StartLearner({"--game", "classic", "--max-steps", "0"});
   ASSERT_TRUE(WaitForStats([](const auto&) { return true; }, seconds(20)));
-  Process* status = Start(kTaxi, {"status", "--connect", endpoint_, "--json"});
-  ASSERT_TRUE(status->ExitsCleanly(seconds(10))) << status->err();
-  EXPECT_EQ(JsonField(status->out(), "game"), "classic") << status->out();
-  EXPECT_EQ(JsonNumber(status->out(), "workers_alive"), 0);
+  BackgroundProcess* status = Start(kTaxi, {"status", "--connect", endpoint_, "--json"});
+  ASSERT_TRUE(status->ExitsCleanly(seconds(10))) << status->Stderr();
+  EXPECT_EQ(JsonField(status->Stdout(), "game"), "classic") << status->Stdout();
+  EXPECT_EQ(JsonNumber(status->Stdout(), "workers_alive"), 0);
   learner->Signal(SIGTERM);
-  ASSERT_TRUE(learner->ExitsCleanly(seconds(10))) << learner->err();
-  EXPECT_EQ(JsonField(learner->out(), "stop_reason"), "interrupted");
-  Process* orphan = Start(kTaxi, {"status", "--connect", endpoint_, "--timeout-ms", "300"});
+  ASSERT_TRUE(learner->ExitsCleanly(seconds(10))) << learner->Stderr();
+  EXPECT_EQ(JsonField(learner->Stdout(), "stop_reason"), "interrupted");
+  BackgroundProcess* orphan =
+      Start(kTaxi, {"status", "--connect", endpoint_, "--timeout-ms", "300"});
   auto exit = orphan->Wait(seconds(10));
   ASSERT_TRUE(exit);
   EXPECT_TRUE(WIFEXITED(*exit) && WEXITSTATUS(*exit) == 1);
 }
 
 TEST_F(DistributedTest, A2cOverTheServiceSolvesClassicWithinItsBudget) {
-  Process* learner =
+  BackgroundProcess* learner =
       StartLearner({"--algo", "a2c", "--game", "classic", "--seed", "1", "--max-steps", "1500000"});
   StartWorker(1);
   StartWorker(2);
-  ASSERT_TRUE(learner->ExitsCleanly(seconds(120))) << learner->err();
-  EXPECT_EQ(JsonField(learner->out(), "solved"), "true") << learner->out();
-  EXPECT_EQ(JsonField(learner->out(), "algorithm"), "a2c");
+  ASSERT_TRUE(learner->ExitsCleanly(seconds(120))) << learner->Stderr();
+  EXPECT_EQ(JsonField(learner->Stdout(), "solved"), "true") << learner->Stdout();
+  EXPECT_EQ(JsonField(learner->Stdout(), "algorithm"), "a2c");
 }
 
 TEST_F(DistributedTest, VpgOverTheServiceReachesItsGapWithinItsBudget) {
-  Process* learner =
+  BackgroundProcess* learner =
       StartLearner({"--algo", "vpg", "--game", "classic", "--seed", "1", "--max-steps", "2000000"});
   StartWorker(1);
   StartWorker(2);
-  ASSERT_TRUE(learner->ExitsCleanly(seconds(120))) << learner->err();
-  EXPECT_LT(JsonNumber(learner->out(), "gap"), 0.5) << learner->out();
-  EXPECT_EQ(JsonField(learner->out(), "algorithm"), "vpg");
+  ASSERT_TRUE(learner->ExitsCleanly(seconds(120))) << learner->Stderr();
+  EXPECT_LT(JsonNumber(learner->Stdout(), "gap"), 0.5) << learner->Stdout();
+  EXPECT_EQ(JsonField(learner->Stdout(), "algorithm"), "vpg");
 }
 
 // The processes the launcher left: with this test process as the subreaper, orphans of
@@ -606,8 +544,9 @@ TEST_F(DistributedTest, TaxiTrainRunsItsWorkersBelowTheLearnersPriority) {
   ASSERT_EQ(prctl(PR_SET_CHILD_SUBREAPER, 1), 0);
   const int ours = PriorityOf(getpid()).nice;
   const int lowered = std::min(ours + 7, 19);
-  Process* taxi = Start(kTaxi, {"train", "--workers", "2", "--worker-nice", "7", "--game", "three",
-                                "--max-seconds", "100", "--stop-when-solved", "no", "--quiet"});
+  BackgroundProcess* taxi =
+      Start(kTaxi, {"train", "--workers", "2", "--worker-nice", "7", "--game", "three",
+                    "--max-seconds", "100", "--stop-when-solved", "no", "--quiet"});
   // Each worker lowers itself once its options are read: wait until both have.
   ASSERT_TRUE(WaitFor(
       [&] {
@@ -622,31 +561,33 @@ TEST_F(DistributedTest, TaxiTrainRunsItsWorkersBelowTheLearnersPriority) {
       seconds(20)))
       << "want 2 workers at niceness " << lowered << " and the learner at " << ours;
   taxi->Signal(SIGINT);
-  ASSERT_TRUE(taxi->ExitsCleanly(seconds(30))) << taxi->err();
+  ASSERT_TRUE(taxi->ExitsCleanly(seconds(30))) << taxi->Stderr();
   EXPECT_TRUE(OurChildren().empty()) << "processes left behind by taxi train after SIGINT";
   prctl(PR_SET_CHILD_SUBREAPER, 0);
 }
 
 TEST_F(DistributedTest, TaxiTrainWithWorkersLeavesNoProcessBehind) {
   ASSERT_EQ(prctl(PR_SET_CHILD_SUBREAPER, 1), 0);
-  Process* taxi = Start(kTaxi, {"train", "--workers", "2", "--game", "classic", "--seed", "1",
-                                "--max-steps", "600000", "--json", "--quiet"});
-  ASSERT_TRUE(taxi->ExitsCleanly(seconds(120))) << taxi->err();
-  EXPECT_EQ(JsonField(taxi->out(), "solved"), "true") << taxi->out();
-  EXPECT_EQ(JsonNumber(taxi->out(), "workers"), 2);
+  BackgroundProcess* taxi = Start(kTaxi, {"train", "--workers", "2", "--game", "classic", "--seed",
+                                          "1", "--max-steps", "600000", "--json", "--quiet"});
+  ASSERT_TRUE(taxi->ExitsCleanly(seconds(120))) << taxi->Stderr();
+  EXPECT_EQ(JsonField(taxi->Stdout(), "solved"), "true") << taxi->Stdout();
+  EXPECT_EQ(JsonNumber(taxi->Stdout(), "workers"), 2);
   EXPECT_TRUE(OurChildren().empty()) << "processes left behind by taxi train";
   prctl(PR_SET_CHILD_SUBREAPER, 0);
 }
 
 TEST_F(DistributedTest, TaxiTrainInterruptedWithSigintLeavesNoProcessBehind) {
   ASSERT_EQ(prctl(PR_SET_CHILD_SUBREAPER, 1), 0);
-  Process* taxi = Start(kTaxi, {"train", "--workers", "2", "--game", "three", "--max-seconds",
-                                "100", "--stop-when-solved", "no", "--quiet"});
+  BackgroundProcess* taxi =
+      Start(kTaxi, {"train", "--workers", "2", "--game", "three", "--max-seconds", "100",
+                    "--stop-when-solved", "no", "--quiet"});
   // The learner and both workers are running.
   ASSERT_TRUE(WaitFor([&] { return ChildrenOf(taxi->pid()).size() == 3; }, seconds(20)));
   taxi->Signal(SIGINT);
-  ASSERT_TRUE(taxi->ExitsCleanly(seconds(30))) << taxi->err();
-  EXPECT_NE(taxi->out().find("stopped:        interrupted"), std::string::npos) << taxi->out();
+  ASSERT_TRUE(taxi->ExitsCleanly(seconds(30))) << taxi->Stderr();
+  EXPECT_NE(taxi->Stdout().find("stopped:        interrupted"), std::string::npos)
+      << taxi->Stdout();
   // Zombies of reaped children vanish with waitpid; anything still listed was left behind.
   EXPECT_TRUE(OurChildren().empty()) << "processes left behind by taxi train after SIGINT";
   prctl(PR_SET_CHILD_SUBREAPER, 0);

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "tests/testing/files.h"
 #include "tests/testing/program.h"
 
 namespace taxirl {
@@ -28,10 +29,7 @@ constexpr char kLearner[] = TAXIRL_BINARY_DIR "/learner/taxi-learner";
 constexpr int kExitFailure = 1;
 constexpr int kExitUsage = 2;
 
-std::string ReadText(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-}
+using ::taxirl::testutil::ReadFile;
 
 class StartChecksTest : public ::testing::Test {
  protected:
@@ -73,7 +71,7 @@ TEST_F(StartChecksTest, AnExistingCheckpointIsNotOverwrittenWithoutResumeOrForce
   EXPECT_THAT(result.err, HasSubstr("already exists"));
   EXPECT_THAT(result.err, HasSubstr("--resume"));
   EXPECT_THAT(result.err, HasSubstr("--force"));
-  EXPECT_EQ(ReadText(checkpoint), "an earlier run's work");
+  EXPECT_EQ(ReadFile(checkpoint), "an earlier run's work");
 }
 
 // An unwritable checkpoint folder must be reported before the run, not after it.

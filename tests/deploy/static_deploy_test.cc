@@ -25,11 +25,18 @@
 #include <thread>
 #include <vector>
 
+#include "tests/testing/files.h"
+#include "tests/testing/process.h"
+
 extern char** environ;
 
 namespace {
 
 namespace fs = std::filesystem;
+using ::taxirl::testutil::BackgroundProcess;
+using ::taxirl::testutil::ChildStdio;
+using ::taxirl::testutil::ProcessGroup;
+using ::taxirl::testutil::ReadFile;
 using Clock = std::chrono::steady_clock;
 using Environment = std::map<std::string, std::string>;
 using Flat = std::map<std::string, std::string>;
@@ -64,91 +71,35 @@ std::vector<std::string> EnvironmentStrings(const Environment& env) {
   return strings;
 }
 
-// A child process in its own process group, with stdout and stderr sent to files. The
-// destructor kills the group and reaps the child, so a failing test leaves nothing behind.
-class Child {
- public:
-  Child(const std::vector<std::string>& argv, const Environment& env, const fs::path& out,
-        const fs::path& err)
-      : out_(out), err_(err) {
-    std::vector<std::string> env_strings = EnvironmentStrings(env);
-    // The program is looked up on the child's PATH, not the test's.
-    const std::string program = Resolve(argv.at(0), env);
-    std::vector<char*> args, envp;
-    for (const std::string& arg : argv) args.push_back(const_cast<char*>(arg.c_str()));
-    args.push_back(nullptr);
-    for (std::string& entry : env_strings) envp.push_back(entry.data());
-    envp.push_back(nullptr);
-    pid_ = fork();
-    if (pid_ == 0) {
-      setpgid(0, 0);
-      const int in_fd = open("/dev/null", O_RDONLY);
-      const int out_fd = open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-      const int err_fd = open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-      if (in_fd < 0 || out_fd < 0 || err_fd < 0) _exit(126);
-      dup2(in_fd, 0);
-      dup2(out_fd, 1);
-      dup2(err_fd, 2);
-      execve(program.c_str(), args.data(), envp.data());
-      dprintf(2, "exec %s failed\n", args[0]);
-      _exit(127);
-    }
-    if (pid_ > 0) setpgid(pid_, pid_);
+// `program` itself when it has a '/', else the first executable of that name on env's PATH.
+std::string Resolve(const std::string& program, const Environment& env) {
+  if (program.find('/') != std::string::npos) return program;
+  auto path = env.find("PATH");
+  std::stringstream dirs(path == env.end() ? "" : path->second);
+  for (std::string dir; std::getline(dirs, dir, ':');) {
+    const fs::path candidate = fs::path(dir) / program;
+    if (access(candidate.c_str(), X_OK) == 0) return candidate.string();
   }
-  Child(const Child&) = delete;
-  Child& operator=(const Child&) = delete;
-  ~Child() {
-    if (pid_ > 0 && !status_) {
-      kill(-pid_, SIGKILL);
-      kill(pid_, SIGKILL);
-      waitpid(pid_, nullptr, 0);
-    }
-  }
+  return program;
+}
 
-  bool started() const { return pid_ > 0; }
+// `argv` with exactly `env`, stdout and stderr sent to files, in a process group of its own
+// (a tool may start programs of its own), killed with its group and reaped when destroyed,
+// so a failing test leaves nothing behind. The program is looked up on the child's PATH,
+// not the test's.
+std::unique_ptr<BackgroundProcess> StartChild(std::vector<std::string> argv, const Environment& env,
+                                              const fs::path& out, const fs::path& err) {
+  argv.at(0) = Resolve(argv.at(0), env);
+  return std::make_unique<BackgroundProcess>(argv, ChildStdio::Files(out, err),
+                                             EnvironmentStrings(env), ProcessGroup::kOwn);
+}
 
-  // The exit status (128 + signal when killed), or nullopt if still running at `deadline`.
-  std::optional<int> WaitUntil(Clock::time_point deadline) {
-    while (!status_) {
-      int raw = 0;
-      const pid_t done = waitpid(pid_, &raw, WNOHANG);
-      if (done == pid_) {
-        status_ = WIFEXITED(raw) ? WEXITSTATUS(raw) : 128 + WTERMSIG(raw);
-        break;
-      }
-      if (Clock::now() >= deadline) break;
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    }
-    return status_;
-  }
-
-  std::string Stdout() const { return ReadFile(out_); }
-  std::string Stderr() const { return ReadFile(err_); }
-
-  // `program` itself when it has a '/', else the first executable of that name on env's PATH.
-  static std::string Resolve(const std::string& program, const Environment& env) {
-    if (program.find('/') != std::string::npos) return program;
-    auto path = env.find("PATH");
-    std::stringstream dirs(path == env.end() ? "" : path->second);
-    for (std::string dir; std::getline(dirs, dir, ':');) {
-      const fs::path candidate = fs::path(dir) / program;
-      if (access(candidate.c_str(), X_OK) == 0) return candidate.string();
-    }
-    return program;
-  }
-
-  static std::string ReadFile(const fs::path& path) {
-    std::ifstream in(path);
-    std::stringstream text;
-    text << in.rdbuf();
-    return text.str();
-  }
-
- private:
-  pid_t pid_ = -1;
-  std::optional<int> status_;
-  fs::path out_, err_;
-};
+// The exit status (128 + signal when killed), or nullopt if still running after `timeout`.
+std::optional<int> ExitCode(BackgroundProcess& child, Clock::duration timeout) {
+  const std::optional<int> status = child.Wait(timeout);
+  if (!status) return std::nullopt;
+  return WIFEXITED(*status) ? WEXITSTATUS(*status) : 128 + WTERMSIG(*status);
+}
 
 // A temporary folder, removed at the end of the test.
 class TempDir {
@@ -177,12 +128,16 @@ struct RunResult {
 RunResult RunTool(const std::vector<std::string>& argv, const Environment& env = CleanEnvironment(),
                   std::chrono::seconds timeout = kToolTimeout) {
   TempDir logs;
-  Child child(argv, env, logs.path() / "out", logs.path() / "err");
+  const std::unique_ptr<BackgroundProcess> child =
+      StartChild(argv, env, logs.path() / "out", logs.path() / "err");
   RunResult result;
-  if (!child.started()) return result;
-  result.exit_code = child.WaitUntil(Clock::now() + timeout).value_or(-1);
-  result.out = child.Stdout();
-  result.err = child.Stderr();
+  if (!child->started()) {
+    result.err = child->exec_error();
+    return result;
+  }
+  result.exit_code = ExitCode(*child, timeout).value_or(-1);
+  result.out = child->Stdout();
+  result.err = child->Stderr();
   return result;
 }
 
@@ -195,8 +150,6 @@ std::optional<fs::path> FindOnPath(const std::string& program) {
   }
   return std::nullopt;
 }
-
-std::string ReadText(const fs::path& path) { return Child::ReadFile(path); }
 
 void WriteText(const fs::path& path, const std::string& text) {
   std::ofstream out(path);
@@ -215,17 +168,24 @@ std::string ReplaceOnce(const std::string& text, const std::string& from, const 
 // ---------------------------------------------------------------------------------------
 // Tools
 
-#define REQUIRE_TOOL(program, package)                                                 \
-  if (!FindOnPath(program)) {                                                          \
-    FAIL() << program << " is not installed: bash deploy/install-deps.sh installs it " \
-           << "(Debian package " << package << ")";                                    \
-  }
+// Success when `program` is on PATH; else a failure that names the package to install.
+::testing::AssertionResult ToolInstalled(const std::string& program, const std::string& package) {
+  if (FindOnPath(program)) return ::testing::AssertionSuccess();
+  return ::testing::AssertionFailure()
+         << program << " is not installed: bash deploy/install-deps.sh installs it "
+         << "(Debian package " << package << ")";
+}
 
-#define REQUIRE_PYTHON_MODULES()                                                            \
-  if (RunTool({kPython, "-c", "import kubernetes, yaml"}).exit_code != 0) {                 \
-    FAIL() << kPython << " cannot import kubernetes and yaml: bash deploy/install-deps.sh " \
-           << "installs them (Debian packages python3-kubernetes, python3-yaml)";           \
+// Success when kPython imports the modules the manifest checks use; else a failure that
+// names the packages.
+::testing::AssertionResult PythonModulesInstalled() {
+  if (RunTool({kPython, "-c", "import kubernetes, yaml"}).exit_code == 0) {
+    return ::testing::AssertionSuccess();
   }
+  return ::testing::AssertionFailure()
+         << kPython << " cannot import kubernetes and yaml: bash deploy/install-deps.sh "
+         << "installs them (Debian packages python3-kubernetes, python3-yaml)";
+}
 
 // `docker-compose config` of `file` with `overrides` as the shell's variables. An empty
 // --env-file keeps a developer's deploy/.env out of it.
@@ -324,7 +284,7 @@ void ExpectCurveOnForNetworkBinds(const std::map<std::string, std::string>& vari
 // docker-compose
 
 TEST(ComposeFile, ConfigAcceptsTheFile) {
-  REQUIRE_TOOL("docker-compose", "docker-compose");
+  ASSERT_TRUE(ToolInstalled("docker-compose", "docker-compose"));
   RunResult result = ComposeConfig(kCompose, {}, {"-q"});
   EXPECT_EQ(result.exit_code, 0) << result.both();
   result = ComposeConfig(kCompose, {}, {"--services"});
@@ -332,8 +292,8 @@ TEST(ComposeFile, ConfigAcceptsTheFile) {
 }
 
 TEST(ComposeFile, ConfigRejectsBrokenCopies) {
-  REQUIRE_TOOL("docker-compose", "docker-compose");
-  const std::string good = ReadText(kCompose);
+  ASSERT_TRUE(ToolInstalled("docker-compose", "docker-compose"));
+  const std::string good = ReadFile(kCompose);
   struct Broken {
     std::string from, to, complaint;
   };
@@ -362,8 +322,8 @@ TEST(ComposeFile, ConfigRejectsBrokenCopies) {
 }
 
 TEST(ComposeFile, WorkersFindAHealthyLearnerByServiceNameAndScale) {
-  REQUIRE_TOOL("docker-compose", "docker-compose");
-  REQUIRE_PYTHON_MODULES();
+  ASSERT_TRUE(ToolInstalled("docker-compose", "docker-compose"));
+  ASSERT_TRUE(PythonModulesInstalled());
   RunResult config = ComposeConfig(kCompose, {{"TAXIRL_WORKERS", "3"}});
   ASSERT_EQ(config.exit_code, 0) << config.both();
   const Flat flat = FlattenYaml(config.out);
@@ -436,7 +396,7 @@ TEST(ComposeFile, WorkersFindAHealthyLearnerByServiceNameAndScale) {
 // yamllint
 
 TEST(Yamllint, AcceptsComposeAndManifests) {
-  REQUIRE_TOOL("yamllint", "yamllint");
+  ASSERT_TRUE(ToolInstalled("yamllint", "yamllint"));
   RunResult result =
       RunTool({"yamllint", "--strict", "-c", (kSource / "deploy/.yamllint").string(),
                kCompose.string(), kK8s.string(), (kSource / "deploy/.yamllint").string()});
@@ -444,8 +404,8 @@ TEST(Yamllint, AcceptsComposeAndManifests) {
 }
 
 TEST(Yamllint, RejectsBrokenCopies) {
-  REQUIRE_TOOL("yamllint", "yamllint");
-  const std::string good = ReadText(kK8s / "learner.yaml");
+  ASSERT_TRUE(ToolInstalled("yamllint", "yamllint"));
+  const std::string good = ReadFile(kK8s / "learner.yaml");
   const std::vector<std::pair<std::string, std::string>> cases = {
       // A key given twice: most parsers silently keep the last one.
       {ReplaceOnce(good, "  replicas: 1\n", "  replicas: 1\n  replicas: 2\n"),
@@ -479,7 +439,7 @@ RunResult CheckManifests(const std::vector<std::string>& paths) {
 }
 
 TEST(K8sManifests, CheckerAcceptsDeployK8s) {
-  REQUIRE_PYTHON_MODULES();
+  ASSERT_TRUE(PythonModulesInstalled());
   RunResult result = CheckManifests({kK8s.string()});
   EXPECT_EQ(result.exit_code, 0) << result.both();
   for (const char* object : {"Deployment/taxirl-learner: ok", "Deployment/taxirl-worker: ok",
@@ -490,7 +450,7 @@ TEST(K8sManifests, CheckerAcceptsDeployK8s) {
 }
 
 TEST(K8sManifests, CheckerRejectsBrokenManifests) {
-  REQUIRE_PYTHON_MODULES();
+  ASSERT_TRUE(PythonModulesInstalled());
   struct Broken {
     std::string file, from, to, complaint;
   };
@@ -520,7 +480,7 @@ TEST(K8sManifests, CheckerRejectsBrokenManifests) {
     TempDir dir;
     fs::copy(kK8s, dir.path());
     const fs::path file = dir.path() / broken.file;
-    WriteText(file, ReplaceOnce(ReadText(file), broken.from, broken.to));
+    WriteText(file, ReplaceOnce(ReadFile(file), broken.from, broken.to));
     RunResult result = CheckManifests({dir.path().string()});
     EXPECT_EQ(result.exit_code, 1) << result.both();
     EXPECT_NE(result.out.find(broken.complaint), std::string::npos) << result.both();
@@ -533,7 +493,7 @@ TEST(K8sManifests, CheckerRejectsBrokenManifests) {
 }
 
 TEST(K8sManifests, KustomizeRendersValidObjects) {
-  REQUIRE_PYTHON_MODULES();
+  ASSERT_TRUE(PythonModulesInstalled());
   // kubectl is not a Debian package the project can install (Debian's kubernetes-client
   // would clash with an installed kubectl); the raw files are checked above either way.
   if (!FindOnPath("kubectl")) GTEST_SKIP() << "kubectl is not installed";
@@ -550,7 +510,7 @@ TEST(K8sManifests, KustomizeRendersValidObjects) {
 std::map<std::string, Flat> K8sObjects() {
   std::map<std::string, Flat> objects;
   for (const char* file : {"learner.yaml", "worker.yaml", "options.yaml"}) {
-    const Flat flat = FlattenYaml(ReadText(kK8s / file));
+    const Flat flat = FlattenYaml(ReadFile(kK8s / file));
     for (int doc = 0; flat.count(std::to_string(doc) + ".kind"); ++doc) {
       const std::string prefix = std::to_string(doc);
       objects[flat.at(prefix + ".kind") + "/" + flat.at(prefix + ".metadata.name")] =
@@ -561,7 +521,7 @@ std::map<std::string, Flat> K8sObjects() {
 }
 
 TEST(K8sManifests, OneLearnerWithProbesAClaimAndLimitsAndWorkersThatFindIt) {
-  REQUIRE_PYTHON_MODULES();
+  ASSERT_TRUE(PythonModulesInstalled());
   std::map<std::string, Flat> objects = K8sObjects();
   ASSERT_TRUE(objects.count("Deployment/taxirl-learner"));
   ASSERT_TRUE(objects.count("Deployment/taxirl-worker"));
@@ -701,7 +661,7 @@ std::set<std::string> AptPackages(const std::vector<Instruction>& instructions, 
 }
 
 TEST(Dockerfile, TwoStagesOnABaseImageArgumentAndANonRootRuntime) {
-  const std::string text = ReadText(kDockerfile);
+  const std::string text = ReadFile(kDockerfile);
   // BuildKit would fetch a "# syntax=" frontend from a registry.
   EXPECT_FALSE(std::regex_search(
       text, std::regex(R"(^#\s*syntax\s*=)", std::regex::icase | std::regex::multiline)));
@@ -770,26 +730,23 @@ TEST(Dockerfile, TwoStagesOnABaseImageArgumentAndANonRootRuntime) {
   }
 }
 
-// Whether the service programs' sources are in the tree; without them the tests that run
-// them have nothing to run.
-bool ServiceProgramsExist() {
-  return fs::exists(kSource / "learner/main.cc") && fs::exists(kSource / "worker/main.cc");
-}
-
 const fs::path kLearner = kBinary / "learner/taxi-learner";
 const fs::path kWorker = kBinary / "worker/taxi-worker";
 const fs::path kTaxi = kBinary / "deploy/taxi";
 
-#define REQUIRE_SERVICE_PROGRAMS()                                                          \
-  if (!ServiceProgramsExist()) GTEST_SKIP() << "learner/main.cc or worker/main.cc not yet"; \
-  for (const fs::path& program : {kLearner, kWorker, kTaxi}) {                              \
-    ASSERT_TRUE(fs::exists(program)) << program << " is not built";                         \
+// Success when taxi-learner, taxi-worker and taxi are built; else a failure naming the first
+// that is not.
+::testing::AssertionResult ServiceProgramsBuilt() {
+  for (const fs::path& program : {kLearner, kWorker, kTaxi}) {
+    if (!fs::exists(program)) return ::testing::AssertionFailure() << program << " is not built";
   }
+  return ::testing::AssertionSuccess();
+}
 
 TEST(Dockerfile, RuntimeStageInstallsEveryLibraryTheProgramsLink) {
-  REQUIRE_SERVICE_PROGRAMS();
-  REQUIRE_TOOL("readelf", "binutils");
-  const std::set<std::string> installed = AptPackages(ParseDockerfile(ReadText(kDockerfile)), 1);
+  ASSERT_TRUE(ServiceProgramsBuilt());
+  ASSERT_TRUE(ToolInstalled("readelf", "binutils"));
+  const std::set<std::string> installed = AptPackages(ParseDockerfile(ReadFile(kDockerfile)), 1);
   // In every Debian base image (minbase): C, C++ and GCC runtime.
   const std::set<std::string> in_base = {"libc6", "libstdc++6", "libgcc-s1"};
   for (const fs::path& program : {kLearner, kWorker, kTaxi}) {
@@ -870,9 +827,9 @@ std::string OptionOf(const std::string& variable) {  // TAXIRL_MAX_STEPS -> max-
 }
 
 TEST(ComposeTopology, EveryComposeVariableIsAnOptionAndEveryOptionAVariable) {
-  REQUIRE_TOOL("docker-compose", "docker-compose");
-  REQUIRE_PYTHON_MODULES();
-  REQUIRE_SERVICE_PROGRAMS();
+  ASSERT_TRUE(ToolInstalled("docker-compose", "docker-compose"));
+  ASSERT_TRUE(PythonModulesInstalled());
+  ASSERT_TRUE(ServiceProgramsBuilt());
   const Flat config = ComposeRunConfig();
   // Options a compose service must not set for all replicas or that mean nothing there.
   const std::map<std::string, std::set<std::string>> not_in_compose = {
@@ -913,13 +870,12 @@ Environment WithProgramsOnPath(Environment env) {
 }
 
 // Runs a compose service's command with its environment, the build folders on PATH.
-std::unique_ptr<Child> StartService(const ServiceProcess& process, const fs::path& logs,
-                                    const std::string& name) {
+std::unique_ptr<BackgroundProcess> StartService(const ServiceProcess& process, const fs::path& logs,
+                                                const std::string& name) {
   Environment env = CleanEnvironment();
   for (const auto& [variable, value] : process.environment) env[variable] = value;
   env = WithProgramsOnPath(env);
-  return std::make_unique<Child>(process.command, env, logs / (name + ".out"),
-                                 logs / (name + ".err"));
+  return StartChild(process.command, env, logs / (name + ".out"), logs / (name + ".err"));
 }
 
 // `text` with every `from` replaced by `to`.
@@ -973,7 +929,7 @@ Topology PlainProcessTopology(const fs::path& dir) {
 }
 
 // The endpoint a learner started on port 0 logs once it listens, or "" at the deadline.
-std::string WaitForEndpoint(const Child& learner, Clock::time_point deadline) {
+std::string WaitForEndpoint(const BackgroundProcess& learner, Clock::time_point deadline) {
   const std::regex listening(R"(listening on (tcp://127\.0\.0\.1:\d+))");
   while (Clock::now() < deadline) {
     std::smatch match;
@@ -987,17 +943,18 @@ std::string WaitForEndpoint(const Child& learner, Clock::time_point deadline) {
 // Runs the learner and `workers` workers until the learner exits; returns its report.
 std::string TrainToTheEnd(const Topology& topology, int workers, const fs::path& dir,
                           const std::string& name, std::string* learner_log = nullptr) {
-  std::unique_ptr<Child> learner = StartService(topology.learner, dir, name + "-learner");
+  std::unique_ptr<BackgroundProcess> learner =
+      StartService(topology.learner, dir, name + "-learner");
   const std::string endpoint = WaitForEndpoint(*learner, Clock::now() + std::chrono::seconds(30));
   EXPECT_FALSE(endpoint.empty()) << "the learner did not say where it listens:\n"
                                  << learner->Stderr();
   ServiceProcess worker = topology.worker;
   worker.environment["TAXIRL_CONNECT"] = endpoint;
-  std::vector<std::unique_ptr<Child>> worker_processes;
+  std::vector<std::unique_ptr<BackgroundProcess>> worker_processes;
   for (int i = 0; i < workers && !endpoint.empty(); ++i) {
     worker_processes.push_back(StartService(worker, dir, name + "-worker" + std::to_string(i)));
   }
-  std::optional<int> learner_exit = learner->WaitUntil(Clock::now() + kTrainingTimeout);
+  std::optional<int> learner_exit = ExitCode(*learner, kTrainingTimeout);
   if (learner_log) *learner_log = learner->Stderr();
   EXPECT_TRUE(learner_exit.has_value()) << "the learner did not finish in time:\n"
                                         << learner->Stderr();
@@ -1007,8 +964,7 @@ std::string TrainToTheEnd(const Topology& topology, int workers, const fs::path&
   // seed (the effective options each prints at start).
   std::set<std::string> seeds;
   for (auto& worker_process : worker_processes) {
-    std::optional<int> worker_exit =
-        worker_process->WaitUntil(Clock::now() + std::chrono::seconds(30));
+    std::optional<int> worker_exit = ExitCode(*worker_process, std::chrono::seconds(30));
     EXPECT_TRUE(worker_exit.has_value()) << "a worker did not stop:\n" << worker_process->Stderr();
     EXPECT_EQ(worker_exit.value_or(-1), 0) << worker_process->Stderr();
     std::smatch seed;
@@ -1021,9 +977,9 @@ std::string TrainToTheEnd(const Topology& topology, int workers, const fs::path&
 }
 
 TEST(ComposeTopology, LearnerAndTwoWorkersTrainAsPlainProcessesWithTheComposeEnvironment) {
-  REQUIRE_TOOL("docker-compose", "docker-compose");
-  REQUIRE_PYTHON_MODULES();
-  REQUIRE_SERVICE_PROGRAMS();
+  ASSERT_TRUE(ToolInstalled("docker-compose", "docker-compose"));
+  ASSERT_TRUE(PythonModulesInstalled());
+  ASSERT_TRUE(ServiceProgramsBuilt());
   TempDir dir;
   const Topology topology = PlainProcessTopology(dir.path());
   ASSERT_EQ(topology.replicas, 2);
@@ -1043,9 +999,9 @@ long long ReportVersion(const std::string& report) {
 }
 
 TEST(ComposeTopology, RestartedLearnerResumesFromTheCheckpointInTheVolume) {
-  REQUIRE_TOOL("docker-compose", "docker-compose");
-  REQUIRE_PYTHON_MODULES();
-  REQUIRE_SERVICE_PROGRAMS();
+  ASSERT_TRUE(ToolInstalled("docker-compose", "docker-compose"));
+  ASSERT_TRUE(PythonModulesInstalled());
+  ASSERT_TRUE(ServiceProgramsBuilt());
   TempDir dir;
   const Topology topology = PlainProcessTopology(dir.path());
   const std::string first = TrainToTheEnd(topology, topology.replicas, dir.path(), "first");
@@ -1068,9 +1024,9 @@ TEST(ComposeTopology, RestartedLearnerResumesFromTheCheckpointInTheVolume) {
 }
 
 TEST(ComposeTopology, BadVariableStopsTheServiceWithExit2AndSaysWhatItAccepts) {
-  REQUIRE_TOOL("docker-compose", "docker-compose");
-  REQUIRE_PYTHON_MODULES();
-  REQUIRE_SERVICE_PROGRAMS();
+  ASSERT_TRUE(ToolInstalled("docker-compose", "docker-compose"));
+  ASSERT_TRUE(PythonModulesInstalled());
+  ASSERT_TRUE(ServiceProgramsBuilt());
   Environment bad = kRunOverrides;
   bad["TAXIRL_GAME"] = "chess";
   RunResult config = ComposeConfig(kCompose, bad);
@@ -1080,8 +1036,8 @@ TEST(ComposeTopology, BadVariableStopsTheServiceWithExit2AndSaysWhatItAccepts) {
   learner.environment["TAXIRL_BIND"] = "tcp://127.0.0.1:*";
   TempDir dir;
   learner.environment["TAXIRL_CHECKPOINT"] = (dir.path() / "learner.ckpt").string();
-  std::unique_ptr<Child> process = StartService(learner, dir.path(), "learner");
-  std::optional<int> exit_code = process->WaitUntil(Clock::now() + std::chrono::seconds(30));
+  std::unique_ptr<BackgroundProcess> process = StartService(learner, dir.path(), "learner");
+  std::optional<int> exit_code = ExitCode(*process, std::chrono::seconds(30));
   ASSERT_TRUE(exit_code.has_value());
   EXPECT_EQ(*exit_code, 2);
   const std::string message = process->Stderr();
@@ -1092,7 +1048,7 @@ TEST(ComposeTopology, BadVariableStopsTheServiceWithExit2AndSaysWhatItAccepts) {
   ServiceProcess worker = FromCompose(flat, "worker");
   worker.environment["TAXIRL_GIVE_UP_AFTER"] = "-1";
   process = StartService(worker, dir.path(), "worker");
-  exit_code = process->WaitUntil(Clock::now() + std::chrono::seconds(30));
+  exit_code = ExitCode(*process, std::chrono::seconds(30));
   ASSERT_TRUE(exit_code.has_value());
   EXPECT_EQ(*exit_code, 2);
   EXPECT_NE(process->Stderr().find("TAXIRL_GIVE_UP_AFTER"), std::string::npos) << process->Stderr();

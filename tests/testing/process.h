@@ -1,120 +1,96 @@
-// A program a test runs in the background while it talks to it (a learner, its workers, a
-// launcher): the counterpart of RunProgram (program.h) for processes that outlive a call.
+// The processes a test starts (a learner, its workers, a launcher, a tool, a game on a
+// terminal): the one fork, exec and reap of the tests. RunProgram (program.h) runs one to
+// completion on top of it.
 //
 // Contract of BackgroundProcess:
-// - argv[0] is the program's path; stdin is /dev/null; stdout and stderr go to the files
-//   given, which the test reads at any time (Stdout(), Stderr()).
-// - The environment is the test's without TAXIRL_* variables (CleanEnvironment).
+// - argv[0] is the program's path (not searched in PATH). The environment is `env`, by
+//   default the test's without TAXIRL_* variables (CleanEnvironment).
+// - Its standard streams are ChildStdio::Files (stdin /dev/null; stdout and stderr to the
+//   files given, which the test reads at any time: Stdout(), Stderr()) or
+//   ChildStdio::Terminal (all three on a pseudo-terminal's secondary side, which the child,
+//   leading a session of its own, takes as its controlling terminal, so that Ctrl-C typed
+//   into the primary side raises SIGINT in it).
+// - ProcessGroup::kOwn: the child leads a process group of its own, and is killed with its
+//   group (a program that starts programs of its own).
+// - A program that cannot be executed is not started(): the test is told why (exec_error()).
 // - The child dies with the test (PR_SET_PDEATHSIG), and the destructor kills (SIGKILL) and
 //   reaps it if it is still running: no process outlives its test, also on failure.
-#ifndef TAXIRL_TESTS_TESTING_PROCESS_H_
-#define TAXIRL_TESTS_TESTING_PROCESS_H_
+// Not thread-safe: one thread owns a process.
+#pragma once
 
-#include <fcntl.h>
-#include <signal.h>
-#include <sys/prctl.h>
-#include <sys/wait.h>
-#include <unistd.h>
+#include <sys/types.h>
 
 #include <chrono>
 #include <filesystem>
-#include <fstream>
 #include <functional>
 #include <optional>
-#include <sstream>
 #include <string>
-#include <thread>
 #include <vector>
-
-#include "tests/testing/program.h"
 
 namespace taxirl::testutil {
 
-// Polls `condition` every few milliseconds until it holds (true) or `timeout` passes.
-inline bool WaitFor(const std::function<bool()>& condition,
-                    std::chrono::steady_clock::duration timeout) {
-  const auto deadline = std::chrono::steady_clock::now() + timeout;
-  while (!condition()) {
-    if (std::chrono::steady_clock::now() >= deadline) return false;
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  }
-  return true;
-}
+// The test's environment without TAXIRL_* variables (so option sources stay under the
+// test's control), plus `extra` ("NAME=value"), which replaces a variable of the same name.
+std::vector<std::string> CleanEnvironment(const std::vector<std::string>& extra = {});
 
-inline std::string ReadWholeFile(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  std::stringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
+// Polls `condition` every few milliseconds until it holds (true) or `timeout` passes.
+bool WaitFor(const std::function<bool()>& condition, std::chrono::steady_clock::duration timeout);
+
+// Where a child's standard streams go.
+class ChildStdio {
+ public:
+  // stdin from /dev/null; stdout and stderr to these files, created or truncated.
+  static ChildStdio Files(const std::filesystem::path& out, const std::filesystem::path& err);
+  // stdin, stdout and stderr on the pseudo-terminal whose secondary side is `secondary`.
+  static ChildStdio Terminal(const std::string& secondary);
+
+ private:
+  friend class BackgroundProcess;
+  std::filesystem::path out_, err_;
+  std::string terminal_;  // empty: files
+};
+
+enum class ProcessGroup {
+  kTest,  // the child stays in the test's process group
+  kOwn,   // the child leads a group of its own, killed as a whole
+};
 
 class BackgroundProcess {
  public:
+  // Files `out` and `err`, the clean environment, the test's process group.
   BackgroundProcess(const std::vector<std::string>& argv, const std::filesystem::path& out,
-                    const std::filesystem::path& err)
-      : out_(out), err_(err) {
-    std::vector<std::string> env_storage = CleanEnvironment();
-    std::vector<char*> env;
-    for (std::string& e : env_storage) env.push_back(e.data());
-    env.push_back(nullptr);
-    std::vector<std::string> argv_storage = argv;
-    std::vector<char*> args;
-    for (std::string& a : argv_storage) args.push_back(a.data());
-    args.push_back(nullptr);
-    const pid_t parent = getpid();
-    pid_ = fork();
-    if (pid_ == 0) {
-      prctl(PR_SET_PDEATHSIG, SIGKILL);
-      if (getppid() != parent) _exit(127);
-      const int in_fd = open("/dev/null", O_RDONLY);
-      const int out_fd = open(out.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-      const int err_fd = open(err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-      dup2(in_fd, STDIN_FILENO);
-      dup2(out_fd, STDOUT_FILENO);
-      dup2(err_fd, STDERR_FILENO);
-      execve(args[0], args.data(), env.data());
-      _exit(127);
-    }
-  }
-  ~BackgroundProcess() {
-    if (pid_ > 0 && !Exited()) {
-      kill(pid_, SIGKILL);
-      Wait(std::chrono::seconds(30));
-    }
-  }
+                    const std::filesystem::path& err);
+  BackgroundProcess(const std::vector<std::string>& argv, const ChildStdio& stdio,
+                    const std::vector<std::string>& env = CleanEnvironment(),
+                    ProcessGroup group = ProcessGroup::kTest);
+  ~BackgroundProcess();
   BackgroundProcess(const BackgroundProcess&) = delete;
   BackgroundProcess& operator=(const BackgroundProcess&) = delete;
 
+  // True when the program was executed; else exec_error() says why.
   bool started() const { return pid_ > 0; }
+  const std::string& exec_error() const { return exec_error_; }
   pid_t pid() const { return pid_; }
-  bool Exited() {
-    if (status_) return true;
-    int status = 0;
-    if (pid_ > 0 && waitpid(pid_, &status, WNOHANG) == pid_) status_ = status;
-    return status_.has_value();
-  }
+
+  // Reaps the child if it has exited (never blocks); true when it has.
+  bool Exited();
   // The wait status, once it exits within `timeout`.
-  std::optional<int> Wait(std::chrono::steady_clock::duration timeout) {
-    WaitFor([this] { return Exited(); }, timeout);
-    return status_;
-  }
+  std::optional<int> Wait(std::chrono::steady_clock::duration timeout);
   // True when it exited by itself with status 0 within `timeout`.
-  bool ExitsCleanly(std::chrono::steady_clock::duration timeout) {
-    const std::optional<int> status = Wait(timeout);
-    return status && WIFEXITED(*status) && WEXITSTATUS(*status) == 0;
-  }
-  void Signal(int signal_number) {
-    if (pid_ > 0 && !Exited()) kill(pid_, signal_number);
-  }
-  std::string Stdout() const { return ReadWholeFile(out_); }
-  std::string Stderr() const { return ReadWholeFile(err_); }
+  bool ExitsCleanly(std::chrono::steady_clock::duration timeout);
+  // Sends `signal_number` to the child while it runs.
+  void Signal(int signal_number);
+
+  // What it wrote so far to the files of ChildStdio::Files ("" on a terminal).
+  std::string Stdout() const;
+  std::string Stderr() const;
 
  private:
   pid_t pid_ = -1;
+  ProcessGroup group_;
   std::optional<int> status_;
   std::filesystem::path out_, err_;
+  std::string exec_error_;
 };
 
 }  // namespace taxirl::testutil
-
-#endif  // TAXIRL_TESTS_TESTING_PROCESS_H_
