@@ -48,23 +48,8 @@ int DashboardPort(const std::string& log) {
 
 class DashboardTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    std::string pattern = "/tmp/taxirl-dashboard-XXXXXX";
-    ASSERT_NE(mkdtemp(pattern.data()), nullptr);
-    folder_ = pattern;
-  }
-  void TearDown() override {
-    processes_.clear();  // kills and reaps whatever is left
-    std::filesystem::remove_all(folder_);
-  }
-
-  BackgroundProcess* Start(std::vector<std::string> argv) {
-    const std::string name = std::filesystem::path(argv[0]).filename().string() + "-" +
-                             std::to_string(processes_.size());
-    processes_.push_back(std::make_unique<BackgroundProcess>(argv, folder_ / (name + ".out"),
-                                                             folder_ / (name + ".err")));
-    return processes_.back().get();
-  }
+  void SetUp() override { ASSERT_FALSE(folder_.empty()); }
+  BackgroundProcess* Start(const std::vector<std::string>& argv) { return processes_.Start(argv); }
 
   // A learner on classic that keeps training (no stop when solved, no step limit) with a
   // dashboard on a free port, and two workers; returns the dashboard's port.
@@ -136,8 +121,8 @@ class DashboardTest : public ::testing::Test {
     return RunProgram(argv, {}, seconds(150));
   }
 
-  std::filesystem::path folder_;
-  std::vector<std::unique_ptr<BackgroundProcess>> processes_;
+  ::taxirl::testutil::TestProcesses processes_{"dashboard"};  // killed and reaped at the end
+  const std::filesystem::path folder_ = processes_.folder();
   BackgroundProcess* learner_ = nullptr;
   int browsers_ = 0;
 };

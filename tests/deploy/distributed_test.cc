@@ -107,25 +107,12 @@ bool RegisterArrivesAt(const std::string& endpoint, const std::string& worker_id
 
 class DistributedTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    std::string pattern = "/tmp/taxirl-distributed-XXXXXX";
-    ASSERT_NE(mkdtemp(pattern.data()), nullptr);
-    folder_ = pattern;
-    endpoint_ = "ipc://" + (folder_ / "learner.sock").string();
-  }
-  void TearDown() override {
-    processes_.clear();  // kills and reaps whatever is left
-    std::filesystem::remove_all(folder_);
-  }
+  void SetUp() override { ASSERT_FALSE(folder_.empty()); }
 
   BackgroundProcess* Start(const std::string& program, const std::vector<std::string>& args) {
-    const std::string name = std::filesystem::path(program).filename().string() + "-" +
-                             std::to_string(processes_.size());
     std::vector<std::string> argv = {program};
     argv.insert(argv.end(), args.begin(), args.end());
-    processes_.push_back(std::make_unique<BackgroundProcess>(argv, folder_ / (name + ".out"),
-                                                             folder_ / (name + ".err")));
-    return processes_.back().get();
+    return processes_.Start(argv);
   }
   BackgroundProcess* StartLearner(std::vector<std::string> args) {
     args.insert(args.end(), {"--bind", endpoint_, "--quiet", "--json", "--progress-interval", "0"});
@@ -165,9 +152,9 @@ class DistributedTest : public ::testing::Test {
            << (answered ? "ended" : "stopped answering") << "; give it a higher --max-steps";
   }
 
-  std::filesystem::path folder_;
-  std::string endpoint_;
-  std::vector<std::unique_ptr<BackgroundProcess>> processes_;
+  testutil::TestProcesses processes_{"distributed"};  // killed and reaped at the end
+  const std::filesystem::path folder_ = processes_.folder();
+  std::string endpoint_ = "ipc://" + (folder_ / "learner.sock").string();
 };
 
 TEST_F(DistributedTest, LearnerAndTwoWorkersSolveClassic) {

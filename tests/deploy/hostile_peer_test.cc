@@ -139,21 +139,8 @@ class HostileClient {
 
 class HostilePeerProcessTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    std::string pattern = "/tmp/taxirl-hostile-XXXXXX";
-    ASSERT_NE(mkdtemp(pattern.data()), nullptr);
-    folder_ = pattern;
-  }
-  void TearDown() override {
-    processes_.clear();  // kills and reaps whatever is left
-    std::filesystem::remove_all(folder_);
-  }
-  BackgroundProcess* Start(const std::vector<std::string>& argv) {
-    const std::string name = std::to_string(processes_.size());
-    processes_.push_back(std::make_unique<BackgroundProcess>(argv, folder_ / (name + ".out"),
-                                                             folder_ / (name + ".err")));
-    return processes_.back().get();
-  }
+  void SetUp() override { ASSERT_FALSE(folder_.empty()); }
+  BackgroundProcess* Start(const std::vector<std::string>& argv) { return processes_.Start(argv); }
   // Starts a learner of the classic game that neither stops at a step limit nor when
   // solved (every attack then comes while it trains); its endpoint, "" on failure.
   std::string StartLearner(BackgroundProcess** learner, const std::vector<std::string>& more = {}) {
@@ -240,8 +227,8 @@ class HostilePeerProcessTest : public ::testing::Test {
         limit);
   }
 
-  std::filesystem::path folder_;
-  std::vector<std::unique_ptr<BackgroundProcess>> processes_;
+  testutil::TestProcesses processes_{"hostile"};  // killed and reaped at the end
+  const std::filesystem::path folder_ = processes_.folder();
 };
 
 TEST_F(HostilePeerProcessTest,

@@ -88,23 +88,8 @@ int CountOf(const std::string& text, const std::string& what) {
 
 class TransportDefencesTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    std::string pattern = (fs::temp_directory_path() / "taxirl-defences-XXXXXX").string();
-    ASSERT_NE(::mkdtemp(pattern.data()), nullptr);
-    dir_ = pattern;
-  }
-  void TearDown() override {
-    processes_.clear();  // kills and reaps whatever is left
-    fs::remove_all(dir_);
-  }
-
-  BackgroundProcess* Start(const std::vector<std::string>& argv) {
-    const std::string name =
-        fs::path(argv[0]).filename().string() + "-" + std::to_string(processes_.size());
-    processes_.push_back(
-        std::make_unique<BackgroundProcess>(argv, dir_ / (name + ".out"), dir_ / (name + ".err")));
-    return processes_.back().get();
-  }
+  void SetUp() override { ASSERT_FALSE(dir_.empty()); }
+  BackgroundProcess* Start(const std::vector<std::string>& argv) { return processes_.Start(argv); }
 
   // The endpoint a learner bound to tcp://127.0.0.1:* logs, once it has.
   std::string ListeningOn(BackgroundProcess* learner) {
@@ -123,8 +108,8 @@ class TransportDefencesTest : public ::testing::Test {
     return endpoint;
   }
 
-  fs::path dir_;
-  std::vector<std::unique_ptr<BackgroundProcess>> processes_;
+  testutil::TestProcesses processes_{"defences"};  // killed and reaped at the end
+  const fs::path dir_ = processes_.folder();
 };
 
 // With --hidden 4096,4096 every gradient would exceed the frame limit and be dropped with

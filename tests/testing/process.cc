@@ -1,7 +1,9 @@
 #include "tests/testing/process.h"
 
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <signal.h>
+#include <stdlib.h>
 #include <sys/ioctl.h>
 #include <sys/prctl.h>
 #include <sys/wait.h>
@@ -65,7 +67,8 @@ std::vector<std::string> CleanEnvironment(const std::vector<std::string>& extra)
     const std::string entry = *e;
     if (entry.rfind("TAXIRL_", 0) == 0) continue;
     bool replaced = false;
-    for (const std::string& wanted : extra) replaced = replaced || name_of(wanted) == name_of(entry);
+    for (const std::string& wanted : extra)
+      replaced = replaced || name_of(wanted) == name_of(entry);
     if (!replaced) env.push_back(entry);
   }
   env.insert(env.end(), extra.begin(), extra.end());
@@ -174,5 +177,30 @@ void BackgroundProcess::Signal(int signal_number) {
 std::string BackgroundProcess::Stdout() const { return out_.empty() ? "" : ReadFile(out_); }
 
 std::string BackgroundProcess::Stderr() const { return err_.empty() ? "" : ReadFile(err_); }
+
+TestProcesses::TestProcesses(const std::string& name) {
+  std::string pattern =
+      (std::filesystem::temp_directory_path() / ("taxirl-" + name + "-XXXXXX")).string();
+  if (mkdtemp(pattern.data()) == nullptr) {
+    ADD_FAILURE() << "cannot make a folder " << pattern << ": " << std::strerror(errno);
+    return;
+  }
+  folder_ = pattern;
+}
+
+TestProcesses::~TestProcesses() {
+  processes_.clear();  // kills and reaps whatever is left, before its files go
+  std::error_code ignored;
+  if (!folder_.empty()) std::filesystem::remove_all(folder_, ignored);
+}
+
+BackgroundProcess* TestProcesses::Start(const std::vector<std::string>& argv) {
+  const std::string name =
+      (argv.empty() ? std::string("none") : std::filesystem::path(argv[0]).filename().string()) +
+      "-" + std::to_string(processes_.size());
+  processes_.push_back(std::make_unique<BackgroundProcess>(argv, folder_ / (name + ".out"),
+                                                           folder_ / (name + ".err")));
+  return processes_.back().get();
+}
 
 }  // namespace taxirl::testutil

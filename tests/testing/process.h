@@ -16,6 +16,8 @@
 // - The child dies with the test (PR_SET_PDEATHSIG), and the destructor kills (SIGKILL) and
 //   reaps it if it is still running: no process outlives its test, also on failure.
 // Not thread-safe: one thread owns a process.
+//
+// TestProcesses: the processes of one test and a folder of its own for their output.
 #pragma once
 
 #include <sys/types.h>
@@ -23,6 +25,7 @@
 #include <chrono>
 #include <filesystem>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -91,6 +94,27 @@ class BackgroundProcess {
   std::optional<int> status_;
   std::filesystem::path out_, err_;
   std::string exec_error_;
+};
+
+// A folder of a test's own ("taxirl-<name>-XXXXXX" in the temporary directory) and the
+// processes the test starts, each writing its stdout and stderr to files of the folder named
+// after its program and start order ("taxi-learner-0.out", "taxi-learner-0.err"). The
+// destructor kills and reaps every process still running, then removes the folder with all
+// in it. A folder that cannot be made is a test failure, and folder() is empty then.
+class TestProcesses {
+ public:
+  explicit TestProcesses(const std::string& name);
+  ~TestProcesses();
+  TestProcesses(const TestProcesses&) = delete;
+  TestProcesses& operator=(const TestProcesses&) = delete;
+
+  const std::filesystem::path& folder() const { return folder_; }
+  // Starts `argv` (BackgroundProcess, files in folder()); the process lives as long as this.
+  BackgroundProcess* Start(const std::vector<std::string>& argv);
+
+ private:
+  std::filesystem::path folder_;
+  std::vector<std::unique_ptr<BackgroundProcess>> processes_;
 };
 
 }  // namespace taxirl::testutil
