@@ -10,7 +10,6 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
-#include <iterator>
 #include <limits>
 #include <string>
 #include <vector>
@@ -22,16 +21,14 @@
 #include "learner/tabular/exact_score.h"
 #include "learner/training/parameter_server.h"
 #include "proto/checkpoint.pb.h"
+#include "tests/testing/files.h"
 
 namespace taxirl {
 namespace {
 
 using ::testing::HasSubstr;
 
-std::string ReadBytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-}
+using testutil::ReadFile;
 
 void WriteBytes(const std::string& path, const std::string& bytes) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
@@ -366,7 +363,7 @@ TEST_F(CheckpointTest, MissingFileIsRejected) {
 TEST_F(CheckpointTest, EveryTruncationIsRejected) {
   const std::string path = Path("run.ckpt");
   ASSERT_TRUE(SaveCheckpoint(SmallCheckpoint(), path).ok());
-  const std::string bytes = ReadBytes(path);
+  const std::string bytes = ReadFile(path);
   ASSERT_GT(bytes.size(), kCheckpointHeaderSize + 100);
   // Every prefix: empty, inside the magic, inside the header, header only, inside the
   // payload, one byte short.
@@ -391,7 +388,7 @@ TEST_F(CheckpointTest, EveryTruncationIsRejected) {
 TEST_F(CheckpointTest, TrailingBytesAreRejected) {
   const std::string path = Path("run.ckpt");
   ASSERT_TRUE(SaveCheckpoint(SmallCheckpoint(), path).ok());
-  WriteBytes(path, ReadBytes(path) + "x");
+  WriteBytes(path, ReadFile(path) + "x");
   Result<Checkpoint> loaded = LoadCheckpoint(path);
   ASSERT_FALSE(loaded.ok());
   EXPECT_THAT(loaded.status().message(), HasSubstr("1 unexpected bytes after"));
@@ -400,7 +397,7 @@ TEST_F(CheckpointTest, TrailingBytesAreRejected) {
 TEST_F(CheckpointTest, EveryBitFlipIsRejected) {
   const std::string path = Path("run.ckpt");
   ASSERT_TRUE(SaveCheckpoint(SmallCheckpoint(), path).ok());
-  const std::string bytes = ReadBytes(path);
+  const std::string bytes = ReadFile(path);
   for (size_t position = 0; position < bytes.size(); ++position) {
     for (int bit = 0; bit < 8; ++bit) {
       std::string flipped = bytes;
@@ -437,7 +434,7 @@ TEST_F(CheckpointTest, WrongMagicIsRejected) {
 TEST_F(CheckpointTest, AnotherFormatVersionIsRejected) {
   const std::string path = Path("run.ckpt");
   ASSERT_TRUE(SaveCheckpoint(SmallCheckpoint(), path).ok());
-  std::string bytes = ReadBytes(path);
+  std::string bytes = ReadFile(path);
   bytes[8] = 2;  // the version, little-endian
   WriteBytes(path, bytes);
   Result<Checkpoint> loaded = LoadCheckpoint(path);
@@ -496,7 +493,7 @@ TEST_F(CheckpointTest, AnotherGameIsRejectedWhenAGameIsExpected) {
 TEST_F(CheckpointTest, NonFiniteWeightsAreRejectedOnLoadAndOnSave) {
   const std::string path = Path("run.ckpt");
   ASSERT_TRUE(SaveCheckpoint(SmallCheckpoint(), path).ok());
-  const std::string good = ReadBytes(path);
+  const std::string good = ReadFile(path);
   for (float bad : {std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity(),
                     -std::numeric_limits<float>::infinity()}) {
     WriteBytes(path, Reframe(good, [bad](checkpoint::Checkpoint* m) { m->set_weights(5, bad); }));
@@ -529,7 +526,7 @@ TEST_F(CheckpointTest, WeightsOfTheWrongSizeAreRejected) {
   const std::string path = Path("run.ckpt");
   const Checkpoint saved = SmallCheckpoint();
   ASSERT_TRUE(SaveCheckpoint(saved, path).ok());
-  const std::string good = ReadBytes(path);
+  const std::string good = ReadFile(path);
   WriteBytes(path,
              Reframe(good, [](checkpoint::Checkpoint* m) { m->mutable_weights()->RemoveLast(); }));
   Result<Checkpoint> loaded = LoadCheckpoint(path);
@@ -559,7 +556,7 @@ TEST_F(CheckpointTest, WeightsOfTheWrongSizeAreRejected) {
 TEST_F(CheckpointTest, UnknownEnumerationsAndBadRngStatesAreRejected) {
   const std::string path = Path("run.ckpt");
   ASSERT_TRUE(SaveCheckpoint(SmallCheckpoint(), path).ok());
-  const std::string good = ReadBytes(path);
+  const std::string good = ReadFile(path);
   struct Case {
     std::function<void(checkpoint::Checkpoint*)> edit;
     std::string message;
