@@ -1,10 +1,6 @@
 #include "learner/presentation/learning_curves.h"
 
-#include <sys/wait.h>
-#include <unistd.h>
-
 #include <algorithm>
-#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -12,8 +8,12 @@
 #include <fstream>
 #include <limits>
 #include <nlohmann/json.hpp>
-#include <sstream>
+#include <optional>
+#include <string>
+#include <vector>
 
+#include "common/process/child_process.h"
+#include "learner/dashboard_assets.h"
 #include "learner/training/run_folder.h"
 
 namespace taxirl {
@@ -132,32 +132,14 @@ std::string HtmlEscape(const std::string& text) {
   return out;
 }
 
-Result<std::string> ReadFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Status::IoError("cannot read " + path);
-  std::stringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
-
-// Runs `argv` (no shell) and waits; true when it exited 0.
+// Runs the tool `argv` (no shell) and waits; true when it exited 0.
 bool RunTool(const std::vector<std::string>& argv) {
-  const pid_t pid = fork();
-  if (pid < 0) return false;
-  if (pid == 0) {
-    std::vector<char*> args;
-    for (const std::string& arg : argv) args.push_back(const_cast<char*>(arg.c_str()));
-    args.push_back(nullptr);
-    // The tools' chatter is not the user's business; failure shows in the exit status.
-    std::freopen("/dev/null", "w", stdout);
-    std::freopen("/dev/null", "w", stderr);
-    execvp(args[0], args.data());
-    _exit(127);
-  }
-  int status = 0;
-  while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
-  }
-  return WIFEXITED(status) && WEXITSTATUS(status) == 0;
+  const Result<pid_t> pid =
+      Spawn(argv.front(), std::vector<std::string>(argv.begin() + 1, argv.end()), ChildKind::kTool);
+  if (!pid.ok()) return false;
+  ChildProcess tool{argv.front(), *pid, std::nullopt};
+  Wait(&tool);
+  return ExitedCleanly(tool);
 }
 
 Status WriteSvg(const std::vector<RunCurve>& runs, const std::string& out,
@@ -270,12 +252,9 @@ Status WriteCurves(const std::vector<RunCurve>& runs, const std::string& out,
   if (extension != ".html" && extension != ".png") {
     return Status::InvalidArgument("out: required F.html, F.svg or F.png, got " + out);
   }
-  auto chart_js = ReadFile(kChartJsPath);
-  if (!chart_js.ok()) {
-    return Status::IoError("cannot read Chart.js at " + std::string(kChartJsPath) +
-                           " (apt-get install libjs-chart.js)");
-  }
-  const std::string html = CurvesHtml(runs, *chart_js, title);
+  const std::string chart_js(reinterpret_cast<const char*>(assets::kChartJs),
+                             sizeof(assets::kChartJs));
+  const std::string html = CurvesHtml(runs, chart_js, title);
   if (extension == ".html") return WriteTextFile(out, html);
   const std::string page = out + ".html";
   if (Status status = WriteTextFile(page, html); !status.ok()) return status;
