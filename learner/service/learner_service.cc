@@ -289,19 +289,7 @@ void LearnerService::HandleGradient(const PeerId& peer, const wire::GradientPush
   const std::span<const float> gradient(update_.gradient.data(), update_.gradient.size());
   if (status.ok()) status = admission_.CheckGradient(gradient, &norm);
   if (status.ok()) status = admission_.CheckPolicyHead(gradient, norm);
-  if (!status.ok()) {
-    ++peers_.rejected_invalid;
-    if (int64_t suppressed = 0; refused_push_log_.Allow(now, &suppressed)) {
-      spdlog::warn(fmt::runtime("learner: push from worker '{}' refused: {}{}"), push.worker_id(),
-                   status.message(),
-                   suppressed > 0 ? fmt::format(" ({} more refusals not logged)", suppressed) : "");
-    }
-    trainer_->Refused(status.message());
-    answer.verdict = wire::Ack::VERDICT_INVALID;
-    answer.reason = status.message();
-    answers_.push_back(std::move(answer));
-    return;
-  }
+  if (!status.ok()) return RefusePush(std::move(answer), status, now);
   update_.env_steps = counters.env_steps();
   update_.episodes_finished = counters.episodes();
   update_.episode_return_sum = counters.sum_of_returns();
@@ -317,6 +305,19 @@ void LearnerService::HandleGradient(const PeerId& peer, const wire::GradientPush
   }
   answer.verdict = ToVerdict(result.verdict);
   answer.reason = result.reason;
+  answers_.push_back(std::move(answer));
+}
+
+void LearnerService::RefusePush(PushAnswer answer, const Status& why, Clock::TimePoint now) {
+  ++peers_.rejected_invalid;
+  if (int64_t suppressed = 0; refused_push_log_.Allow(now, &suppressed)) {
+    spdlog::warn(fmt::runtime("learner: push from worker '{}' refused: {}{}"), answer.worker_id,
+                 why.message(),
+                 suppressed > 0 ? fmt::format(" ({} more refusals not logged)", suppressed) : "");
+  }
+  trainer_->Refused(why.message());
+  answer.verdict = wire::Ack::VERDICT_INVALID;
+  answer.reason = why.message();
   answers_.push_back(std::move(answer));
 }
 
@@ -340,19 +341,7 @@ void LearnerService::HandleExperience(const PeerId& peer, const wire::Experience
         ", which the learner has not made (it is at " + std::to_string(server_->version()) + ")");
   }
   if (status.ok()) status = DecodeExperience(push, options_, &experience_);
-  if (!status.ok()) {
-    ++peers_.rejected_invalid;
-    if (int64_t suppressed = 0; refused_push_log_.Allow(now, &suppressed)) {
-      spdlog::warn(fmt::runtime("learner: experience from worker '{}' refused: {}{}"),
-                   push.worker_id(), status.message(),
-                   suppressed > 0 ? fmt::format(" ({} more refusals not logged)", suppressed) : "");
-    }
-    trainer_->Refused(status.message());
-    answer.verdict = wire::Ack::VERDICT_INVALID;
-    answer.reason = status.message();
-    answers_.push_back(std::move(answer));
-    return;
-  }
+  if (!status.ok()) return RefusePush(std::move(answer), status, now);
   const ApplyResult result = trainer_->ApplyExperience(
       experience_, static_cast<int64_t>(push.version()), push.worker_id());
   if (result.accepted()) worker->env_steps += experience_.env_steps();

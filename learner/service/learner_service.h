@@ -129,6 +129,9 @@ class LearnerService {
   // An experience push (impala): checked against the game (common/wire/experience_codec.h)
   // and its version, then the trainer makes the update of it.
   void HandleExperience(const PeerId& peer, const wire::ExperiencePush& push);
+  // A push of either kind that broke a rule: counted, logged (rate-limited), told to the
+  // trainer's cannot-learn rule, and answered as invalid with `why`.
+  void RefusePush(PushAnswer answer, const Status& why, Clock::TimePoint now);
   // Applies the a2c step when it is due.
   void MaybeStepA2c();
   // Sends the Acks of the batch, and the weights to the workers that need them.
