@@ -18,8 +18,9 @@ packages=(
   packages+=(python3-pytest docker-compose yamllint python3-kubernetes)
 # The dashboard's tests: a real browser and Prometheus's own checker (promtool).
 [ "${TAXIRL_DEPS:-all}" = build ] || packages+=(chromium prometheus)
-# The fuzz targets of tests/ci-stages.sh: clang and its libFuzzer.
-[ "${TAXIRL_DEPS:-all}" = build ] || packages+=(clang-16 libfuzzer-16-dev)
+# The fuzz targets of tests/ci-stages.sh: clang, its libFuzzer and the sanitizer runtime
+# (ASan and UBSan) the fuzz build links.
+[ "${TAXIRL_DEPS:-all}" = build ] || packages+=(clang-16 libfuzzer-16-dev libclang-rt-16-dev)
 
 missing=()
 for package in "${packages[@]}"; do
