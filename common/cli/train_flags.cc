@@ -13,11 +13,13 @@ void AddAlgorithmOptions(CLI::App* app, TrainOptions* o) {
       {{"a3c", Algorithm::kA3c},
        {"a2c", Algorithm::kA2c},
        {"vpg", Algorithm::kVpg},
-       {"impala", Algorithm::kImpala}},
+       {"impala", Algorithm::kImpala},
+       {"ppo", Algorithm::kPpo}},
       &o->algorithm,
       "a3c: n-step actor-critic, asynchronous; a2c: the same, synchronous over "
       "--a2c-envs environments; vpg: REINFORCE over whole episodes; impala: workers push "
-      "experience, the learner learns from it with V-trace");
+      "experience, the learner learns from it with V-trace; ppo: workers push experience, the "
+      "learner makes --ppo-epochs passes of clipped-surrogate minibatch steps over it");
   app->add_option("--gamma", o->gamma, "Discount of the returns, in (0, 1)")->capture_default_str();
 }
 
@@ -76,14 +78,23 @@ void AddRolloutAndLossOptions(CLI::App* app, TrainOptions* o) {
   cli::AddChoiceOption(app, "--vpg-baseline",
                        {{"learned", Baseline::kLearned}, {"none", Baseline::kNone}},
                        &o->vpg_baseline, "vpg: subtract a learned value baseline, or none");
-  app->add_option("--actor-envs", o->actor_envs,
-                  "impala: environments an actor steps together; a push holds a segment of each")
+  app->add_option(
+         "--actor-envs", o->actor_envs,
+         "impala, ppo: environments an actor steps together; a push holds a segment of each")
       ->capture_default_str();
-  app->add_option("--unroll", o->unroll, "impala: steps per segment")->capture_default_str();
+  app->add_option("--unroll", o->unroll, "impala, ppo: steps per segment")->capture_default_str();
   app->add_option("--rho-bar", o->rho_bar, "impala: V-trace's clip of the TD error's weight")
       ->capture_default_str();
   app->add_option("--c-bar", o->c_bar, "impala: V-trace's clip of the trace's weight")
       ->capture_default_str();
+  app->add_option("--ppo-epochs", o->ppo_epochs, "ppo: passes over each batch")
+      ->capture_default_str();
+  app->add_option("--ppo-minibatches", o->ppo_minibatches,
+                  "ppo: minibatches each pass splits the batch into")
+      ->capture_default_str();
+  app->add_option("--ppo-clip", o->ppo_clip, "ppo: the clipped surrogate's epsilon")
+      ->capture_default_str();
+  app->add_option("--gae-lambda", o->gae_lambda, "ppo: GAE's lambda")->capture_default_str();
   app->add_option("--entropy-beta", o->entropy_beta, "Weight of the entropy bonus")
       ->capture_default_str();
   app->add_option("--value-coefficient", o->value_coefficient,

@@ -65,8 +65,6 @@ std::string Printable(std::span<const char> bytes) {
 
 // --- Names of the enumerations --------------------------------------------------------------
 
-constexpr Algorithm kAlgorithms[] = {Algorithm::kA3c, Algorithm::kA2c, Algorithm::kVpg,
-                                     Algorithm::kImpala};
 constexpr OptimizerKind kOptimizerKinds[] = {OptimizerKind::kRmsProp, OptimizerKind::kAdam,
                                              OptimizerKind::kSgd};
 
@@ -336,7 +334,7 @@ Result<Checkpoint> FromProto(const pb::Checkpoint& message) {
   checkpoint.gamma = message.gamma();
   checkpoint.seed = message.seed();
   const std::optional<Algorithm> algorithm =
-      ByName(kAlgorithms, AlgorithmName, message.algorithm());
+      ByName(kAllAlgorithms, AlgorithmName, message.algorithm());
   if (!algorithm) {
     return Status::InvalidArgument("algorithm: required a3c, a2c, vpg or impala, got '" +
                                    message.algorithm() + "'");

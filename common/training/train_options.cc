@@ -34,7 +34,9 @@ Status CheckRolloutSizes(const TrainOptions& o) {
                    CheckRange("a2c-steps", o.a2c_steps, 1, kMaxA2cSteps),
                    CheckRange("vpg-episodes", o.vpg_episodes, 1, kMaxVpgEpisodes),
                    CheckRange("actor-envs", o.actor_envs, 1, kMaxActorEnvs),
-                   CheckRange("unroll", o.unroll, 1, kMaxUnroll)}) {
+                   CheckRange("unroll", o.unroll, 1, kMaxUnroll),
+                   CheckRange("ppo-epochs", o.ppo_epochs, 1, kMaxPpoEpochs),
+                   CheckRange("ppo-minibatches", o.ppo_minibatches, 1, kMaxPpoMinibatches)}) {
     if (!s.ok()) return s;
   }
   std::string sizes;
@@ -51,9 +53,14 @@ Status CheckRolloutSizes(const TrainOptions& o) {
               std::to_string(o.game.time_limit);
       break;
     case Algorithm::kImpala:
+    case Algorithm::kPpo:
       sizes =
           "actor-envs " + std::to_string(o.actor_envs) + " x unroll " + std::to_string(o.unroll);
       break;
+  }
+  if (o.algorithm == Algorithm::kPpo && o.ppo_minibatches > int64_t{o.actor_envs} * o.unroll) {
+    return Required("ppo-minibatches", "at most the batch's " + sizes + " steps",
+                    std::to_string(o.ppo_minibatches));
   }
   const int64_t columns = o.network_columns();
   if (columns > kMaxNetworkColumns) {
@@ -81,11 +88,15 @@ std::string_view AlgorithmName(Algorithm algorithm) {
       return "vpg";
     case Algorithm::kImpala:
       return "impala";
+    case Algorithm::kPpo:
+      return "ppo";
   }
   return "?";
 }
 
-bool LearnsFromExperience(Algorithm algorithm) { return algorithm == Algorithm::kImpala; }
+bool LearnsFromExperience(Algorithm algorithm) {
+  return algorithm == Algorithm::kImpala || algorithm == Algorithm::kPpo;
+}
 
 std::string_view BaselineName(Baseline baseline) {
   return baseline == Baseline::kLearned ? "learned" : "none";
@@ -136,6 +147,7 @@ int64_t TrainOptions::network_columns() const {
     case Algorithm::kVpg:
       return VpgColumns(vpg_episodes, game.time_limit);
     case Algorithm::kImpala:
+    case Algorithm::kPpo:
       return ImpalaColumns(actor_envs, unroll);
   }
   return 0;
@@ -162,6 +174,11 @@ Status TrainOptions::Validate() const {
   if (!(rho_bar > 0.0) || !(c_bar > 0.0)) {
     return Required(rho_bar > 0.0 ? "c-bar" : "rho-bar", "> 0",
                     ShortNumber(rho_bar > 0.0 ? c_bar : rho_bar));
+  }
+  if (!(ppo_clip > 0.0 && ppo_clip < 1.0))
+    return Required("ppo-clip", "(0, 1)", ShortNumber(ppo_clip));
+  if (!(gae_lambda >= 0.0 && gae_lambda <= 1.0)) {
+    return Required("gae-lambda", "[0, 1]", ShortNumber(gae_lambda));
   }
   if (!(entropy_beta >= 0.0) || !std::isfinite(entropy_beta)) {
     return Required("entropy-beta", ">= 0", ShortNumber(entropy_beta));
@@ -229,6 +246,10 @@ std::map<std::string, std::string> TrainOptions::OptionValues() const {
       {"unroll", std::to_string(unroll)},
       {"rho-bar", ShortNumber(rho_bar)},
       {"c-bar", ShortNumber(c_bar)},
+      {"ppo-epochs", std::to_string(ppo_epochs)},
+      {"ppo-minibatches", std::to_string(ppo_minibatches)},
+      {"ppo-clip", ShortNumber(ppo_clip)},
+      {"gae-lambda", ShortNumber(gae_lambda)},
       {"entropy-beta", ShortNumber(entropy_beta)},
       {"value-coefficient", ShortNumber(value_coefficient)},
       {"reward-scale", ShortNumber(reward_scale)},

@@ -29,8 +29,13 @@ enum class Algorithm {
   // IMPALA (Espeholt et al. 2018): workers only act; the learner computes the update from
   // their experience with V-trace's off-policy correction.
   kImpala,
+  // PPO (Schulman et al. 2017): workers only act; the learner makes K epochs of clipped-
+  // surrogate minibatch steps over each batch of their experience.
+  kPpo,
 };
-std::string_view AlgorithmName(Algorithm algorithm);  // "a3c", "a2c", "vpg", "impala"
+inline constexpr Algorithm kAllAlgorithms[] = {Algorithm::kA3c, Algorithm::kA2c, Algorithm::kVpg,
+                                               Algorithm::kImpala, Algorithm::kPpo};
+std::string_view AlgorithmName(Algorithm algorithm);  // "a3c", "a2c", "vpg", "impala", "ppo"
 // Whether a push of `algorithm` carries experience (common/training/experience.h) rather
 // than a gradient.
 bool LearnsFromExperience(Algorithm algorithm);
@@ -59,6 +64,10 @@ inline constexpr int kMaxPushesInFlight = 8;
 // The largest experience push: 1024 environments of 1000 steps (a batch of a million steps).
 inline constexpr int kMaxActorEnvs = 1024;
 inline constexpr int kMaxUnroll = 1000;
+// PPO's passes over one batch, and the minibatches of each: beyond them one batch would
+// hold the learner for seconds.
+inline constexpr int kMaxPpoEpochs = 100;
+inline constexpr int kMaxPpoMinibatches = 4096;
 
 // Updates between exact checks: a billion is more than any run makes, so larger values
 // would only mean "never".
@@ -77,8 +86,8 @@ inline constexpr int64_t kMaxWorkSpaceBytes = int64_t{1} << 30;
 // The network columns of a rollout: actor-critic's num_envs * t_max steps, num_envs
 // bootstrap values and one scratch column (worker/rules/actor_critic.h); vpg's episodes *
 // time_limit steps (worker/rules/vpg.h); impala's learner, the actor_envs * unroll steps
-// of a batch and at most as many bootstrap states (learner/experience/impala.h). In
-// int64_t, so that an unchecked product cannot wrap.
+// of a batch and at most as many bootstrap states (learner/experience/impala.h, and PPO's
+// learner/experience/ppo.h). In int64_t, so that an unchecked product cannot wrap.
 int64_t ActorCriticColumns(int num_envs, int t_max);
 int64_t VpgColumns(int episodes, int time_limit);
 int64_t ImpalaColumns(int actor_envs, int unroll);
@@ -117,12 +126,16 @@ struct TrainOptions {
   int a2c_steps = 5;     // a2c: steps per environment per update
   int vpg_episodes = 4;  // vpg: whole episodes per gradient
   Baseline vpg_baseline = Baseline::kLearned;  // vpg: learned value baseline or none
-  // impala: environments a worker (or in-process actor) steps together; a push holds one
-  // segment of each, and the learner makes one update of the whole push.
+  // impala, ppo: environments a worker (or in-process actor) steps together; a push holds
+  // one segment of each, and the learner makes one update (one version) of the whole push.
   int actor_envs = 16;
-  int unroll = 20;                 // impala: steps per segment (the paper's unroll length)
+  int unroll = 20;                 // impala, ppo: steps per segment (IMPALA's unroll length)
   double rho_bar = 1.0;            // impala: V-trace's clip of the TD error's importance weight
   double c_bar = 1.0;              // impala: V-trace's clip of the trace's importance weight
+  int ppo_epochs = 4;              // ppo: passes over each batch (the paper's K)
+  int ppo_minibatches = 4;         // ppo: minibatches each pass splits the batch into
+  double ppo_clip = 0.2;           // ppo: the surrogate's clip epsilon
+  double gae_lambda = 0.95;        // ppo: GAE's lambda
   double entropy_beta = 0.01;      // weight of the entropy bonus
   double value_coefficient = 0.5;  // c_v, weight of the value loss (R - V)^2 / 2
   // Rewards are multiplied by this before they enter the returns (the critic's scale);

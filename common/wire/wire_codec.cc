@@ -91,16 +91,16 @@ void TrainOptionsToWire(const TrainOptions& options, wire::TrainOptions* out) {
 
 Status TrainOptionsFromWire(const wire::TrainOptions& in, TrainOptions* options) {
   bool known = false;
-  for (Algorithm algorithm :
-       {Algorithm::kA3c, Algorithm::kA2c, Algorithm::kVpg, Algorithm::kImpala}) {
+  std::string names;
+  for (Algorithm algorithm : kAllAlgorithms) {
     if (in.algorithm() == AlgorithmName(algorithm)) {
       options->algorithm = algorithm;
       known = true;
     }
+    names += (names.empty() ? "" : ", ") + std::string(AlgorithmName(algorithm));
   }
   if (!known) {
-    return Status::InvalidArgument("wanted algorithm a3c, a2c, vpg or impala, got '" +
-                                   in.algorithm() + "'");
+    return Status::InvalidArgument("wanted algorithm " + names + ", got '" + in.algorithm() + "'");
   }
   options->gamma = in.gamma();
   options->t_max = in.t_max();

@@ -9,8 +9,7 @@ namespace taxirl {
 ImpalaLearner::ImpalaLearner(const TrainOptions& options)
     : options_(options), net_(options.network_shape(), 2 * options.actor_envs * options.unroll) {
   const size_t size = static_cast<size_t>(options.actor_envs) * options.unroll;
-  for (std::vector<float>* buffer :
-       {&rewards_, &values_, &next_values_, &log_rhos_, &targets_, &advantages_}) {
+  for (std::vector<float>* buffer : {&log_rhos_, &targets_, &advantages_}) {
     buffer->resize(size);
   }
 }
@@ -25,35 +24,14 @@ void ImpalaLearner::ComputeGradient(std::span<const float> weights, const Experi
     std::abort();
   }
   net_.SetParameters(weights);
-  // 1. V and the policy of the weights held now at every step, in one batched pass; then
-  //    V of the states a segment's last step or a truncation bootstraps from.
-  net_.Forward(batch.states);
-  bootstrap_states_.clear();
-  bootstrap_steps_.clear();
+  // 1. V and the policy of the weights held now at every step, in one batched pass, and
+  //    the values the steps bootstrap from.
+  values_.Compute(batch, static_cast<float>(options_.reward_scale), &net_);
   for (int i = 0; i < n; ++i) {
-    const bool last = (i + 1) % steps == 0;
-    if (batch.ends[i] == SegmentStepEnd::kTruncated ||
-        (last && batch.ends[i] == SegmentStepEnd::kContinues)) {
-      bootstrap_states_.push_back(batch.next_states[i]);
-      bootstrap_steps_.push_back(i);
-    }
-  }
-  if (!bootstrap_states_.empty()) net_.Forward(bootstrap_states_, n);
-  const float scale = static_cast<float>(options_.reward_scale);
-  for (int i = 0; i < n; ++i) {
-    rewards_[i] = batch.rewards[i] * scale;
-    values_[i] = net_.value(i);
     log_rhos_[i] =
         MaskedLogProbability(net_.output(i), PolicyMask(batch.states[i], options_.masking),
                              batch.actions[i]) -
         batch.behaviour_log_probs[i];
-  }
-  for (int i = 0; i < n; ++i) {
-    const bool last = (i + 1) % steps == 0;
-    next_values_[i] = last ? 0.0f : values_[i + 1];  // the bootstrap columns overwrite below
-  }
-  for (size_t k = 0; k < bootstrap_steps_.size(); ++k) {
-    next_values_[bootstrap_steps_[k]] = net_.value(n + static_cast<int>(k));
   }
   // 2. V-trace over each segment.
   const VTraceOptions vtrace{static_cast<float>(options_.gamma),
@@ -61,13 +39,9 @@ void ImpalaLearner::ComputeGradient(std::span<const float> weights, const Experi
                              static_cast<float>(options_.c_bar)};
   for (int e = 0; e < batch.num_envs; ++e) {
     const size_t first = static_cast<size_t>(e) * steps;
-    auto part = [&](const std::vector<float>& v) {
-      return std::span<const float>(v.data() + first, steps);
-    };
-    const SegmentSteps segment{part(rewards_), part(values_), part(next_values_),
-                               std::span<const SegmentStepEnd>(batch.ends.data() + first, steps)};
-    VTrace(segment, part(log_rhos_), vtrace, std::span<float>(targets_.data() + first, steps),
-           std::span<float>(advantages_.data() + first, steps));
+    VTrace(values_.Segment(batch, e), std::span<const float>(log_rhos_).subspan(first, steps),
+           vtrace, std::span<float>(targets_).subspan(first, steps),
+           std::span<float>(advantages_).subspan(first, steps));
   }
   // 3. The loss gradient at the outputs of every step, the mean over segments.
   const float inverse_envs = 1.0f / static_cast<float>(batch.num_envs);
@@ -80,7 +54,7 @@ void ImpalaLearner::ComputeGradient(std::span<const float> weights, const Experi
     entropy += PolicyLossGradient(net_.output(i), PolicyMask(batch.states[i], options_.masking),
                                   batch.actions[i], advantages_[i] * inverse_envs, beta, gradient,
                                   &log_probability);
-    const float error = values_[i] - targets_[i];
+    const float error = values_.values()[i] - targets_[i];
     gradient[kValueOutput] = value_weight * error;
     policy_loss += -static_cast<double>(advantages_[i]) * log_probability;
     value_loss += 0.5 * static_cast<double>(error) * error;

@@ -18,6 +18,7 @@
 #include "common/training/experience.h"
 #include "common/training/train_options.h"
 #include "learner/experience/advantages.h"
+#include "learner/experience/batch_values.h"
 
 namespace taxirl {
 
@@ -36,10 +37,9 @@ class ImpalaLearner {
  private:
   TrainOptions options_;
   ActorCriticNet net_;  // columns: the batch's steps, then the bootstrap states
-  // Per step, in batch order: the scaled reward, V(x_t), the value it bootstraps from,
-  // log pi - log mu, and the V-trace results.
-  std::vector<float> rewards_, values_, next_values_, log_rhos_, targets_, advantages_;
-  std::vector<int> bootstrap_states_, bootstrap_steps_;
+  BatchValues values_;
+  // Per step, in batch order: log pi - log mu, and the V-trace results.
+  std::vector<float> log_rhos_, targets_, advantages_;
 };
 
 }  // namespace taxirl

@@ -29,6 +29,7 @@ PushLimits PushLimits::For(const TrainOptions& options, int max_rollouts_per_pus
       steps_per_rollout = int64_t{options.vpg_episodes} * options.game.time_limit;
       break;
     case Algorithm::kImpala:
+    case Algorithm::kPpo:
       steps_per_rollout = int64_t{options.actor_envs} * options.unroll;
       break;
   }

@@ -11,6 +11,15 @@ namespace {
 // ComputePolicies forwards the states in batches of this size.
 constexpr int kEvaluationBatch = 100;
 
+ApplyResult RefusedNonFinite(int64_t version, int64_t* rejected_invalid) {
+  ApplyResult result;
+  result.verdict = ApplyVerdict::kNonFinite;
+  result.reason = "gradient: required finite values, got NaN or inf";
+  result.version = version;
+  ++*rejected_invalid;
+  return result;
+}
+
 }  // namespace
 
 ParameterServerOptions ParameterServerOptions::From(const TrainOptions& o) {
@@ -62,40 +71,72 @@ ParameterServer::ParameterServer(const ParameterServerOptions& options)
   weights_ = eval_net_->parameters();
 }
 
-ApplyResult ParameterServer::Apply(const RolloutGradient& update, int64_t computed_from_version) {
-  std::lock_guard<std::mutex> lock(mutex_);
+ApplyResult ParameterServer::CheckPush(int64_t gradient_size, int64_t version) {
   ApplyResult result;
-  if (update.gradient.size() != weights_.size()) {
+  if (gradient_size != weights_.size()) {
     result.verdict = ApplyVerdict::kWrongSize;
     result.reason = "gradient: required " + std::to_string(weights_.size()) + " values, got " +
-                    std::to_string(update.gradient.size());
+                    std::to_string(gradient_size);
     ++counters_.rejected_invalid;
-  } else if (computed_from_version < version_ - options_.max_staleness ||
-             computed_from_version > version_) {
+  } else if (version < version_ - options_.max_staleness || version > version_) {
     result.verdict = ApplyVerdict::kStale;
-    result.reason = "gradient from version " + std::to_string(computed_from_version) +
-                    ": required a version in [" +
-                    std::to_string(version_ - options_.max_staleness) + ", " +
-                    std::to_string(version_) + "]";
+    result.reason =
+        "gradient from version " + std::to_string(version) + ": required a version in [" +
+        std::to_string(version_ - options_.max_staleness) + ", " + std::to_string(version_) + "]";
     ++counters_.rejected_stale;
-  } else if (!update.gradient.allFinite()) {
-    result.verdict = ApplyVerdict::kNonFinite;
-    result.reason = "gradient: required finite values, got NaN or inf";
-    ++counters_.rejected_invalid;
-  } else {
-    // Only an accepted push's counters count: a refused one may claim anything (a stale
-    // push's 1e308 return, added, would make every later checkpoint fail).
-    counters_.env_steps += update.env_steps;
-    counters_.episodes += update.episodes_finished;
-    counters_.episode_return_sum += update.episode_return_sum;
-    clipped_ = update.gradient;
-    result.gradient_norm = ClipGlobalNorm(&clipped_, options_.grad_clip);
-    // The rate for the experience counted so far, this gradient's included.
-    const float rate = static_cast<float>(options_.schedule.At(counters_.env_steps));
-    optimizer_.Step(rate, clipped_, &weights_);
-    ++version_;
-    ++counters_.updates;
   }
+  result.version = version_;
+  return result;
+}
+
+float ParameterServer::CountAccepted(const RolloutGradient& update) {
+  // Only an accepted push's counters count: a refused one may claim anything (a stale
+  // push's 1e308 return, added, would make every later checkpoint fail).
+  counters_.env_steps += update.env_steps;
+  counters_.episodes += update.episodes_finished;
+  counters_.episode_return_sum += update.episode_return_sum;
+  ++version_;
+  ++counters_.updates;
+  // The rate for the experience counted so far, this push's included.
+  return static_cast<float>(options_.schedule.At(counters_.env_steps));
+}
+
+ApplyResult ParameterServer::Apply(const RolloutGradient& update, int64_t computed_from_version) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  ApplyResult result = CheckPush(update.gradient.size(), computed_from_version);
+  if (!result.accepted()) return result;
+  if (!update.gradient.allFinite()) return RefusedNonFinite(version_, &counters_.rejected_invalid);
+  clipped_ = update.gradient;
+  result.gradient_norm = ClipGlobalNorm(&clipped_, options_.grad_clip);
+  optimizer_.Step(CountAccepted(update), clipped_, &weights_);
+  result.version = version_;
+  return result;
+}
+
+ApplyResult ParameterServer::ApplySteps(const RolloutGradient& update,
+                                        int64_t computed_from_version, int steps,
+                                        const GradientAt& gradient_at) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  ApplyResult result = CheckPush(weights_.size(), computed_from_version);
+  if (!result.accepted()) return result;
+  // The rate of the counters with this push's, as Apply() takes it.
+  const float rate = static_cast<float>(
+      options_.schedule.At(counters_.env_steps + std::max<int64_t>(0, update.env_steps)));
+  draft_weights_ = weights_;
+  draft_optimizer_ = optimizer_;
+  double norm_sum = 0.0;
+  for (int step = 0; step < steps; ++step) {
+    gradient_at(draft_weights_, &clipped_);
+    if (!clipped_.allFinite()) {
+      return RefusedNonFinite(version_, &counters_.rejected_invalid);
+    }
+    norm_sum += ClipGlobalNorm(&clipped_, options_.grad_clip);
+    draft_optimizer_->Step(rate, clipped_, &draft_weights_);
+  }
+  CountAccepted(update);
+  weights_.swap(draft_weights_);
+  std::swap(optimizer_, *draft_optimizer_);
+  result.gradient_norm = steps > 0 ? norm_sum / steps : 0.0;
   result.version = version_;
   return result;
 }

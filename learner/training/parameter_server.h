@@ -12,8 +12,10 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -83,6 +85,16 @@ class ParameterServer {
   // far) if computed_from_version is at most max_staleness behind, and then adds its
   // counters; a refused update changes nothing but the rejection counts.
   ApplyResult Apply(const RolloutGradient& update, int64_t computed_from_version);
+  // The gradient of the loss at `weights` into *gradient (resized to num_parameters()).
+  using GradientAt = std::function<void(const Eigen::VectorXf& weights, Eigen::VectorXf* gradient)>;
+  // The update of a rule that makes several optimiser steps of one push (PPO's epochs over
+  // a batch). With Apply()'s check of computed_from_version, `steps` times: the gradient at
+  // the weights as they are after the steps before, clipped, one optimiser step. The steps
+  // make one version and one update, and `update`'s counters count once (its gradient is
+  // unused). Under the lock throughout: no one sees the weights between two steps. A
+  // non-finite gradient leaves the server as it was. gradient_norm: the steps' mean.
+  ApplyResult ApplySteps(const RolloutGradient& update, int64_t computed_from_version, int steps,
+                         const GradientAt& gradient_at);
 
   int64_t version() const;
   // Copies the weights into *weights (resized) and returns their version.
@@ -99,6 +111,12 @@ class ParameterServer {
   Status RestoreState(ParameterServerState state);
 
  private:
+  // The refusal of a push of `gradient_size` values computed from `version` (kAccepted when
+  // it may be applied), counted. Requires mutex_.
+  ApplyResult CheckPush(int64_t gradient_size, int64_t version);
+  // Adds the counters of an accepted push and returns the rate its steps use. Requires mutex_.
+  float CountAccepted(const RolloutGradient& update);
+
   ParameterServerOptions options_;
   std::unique_ptr<const ExactScorer> scorer_;
   mutable std::mutex mutex_;  // guards everything below
@@ -107,6 +125,9 @@ class ParameterServer {
   int64_t version_ = 0;
   TrainingCounters counters_;
   Eigen::VectorXf clipped_;  // scratch: the gradient after clipping
+  // ApplySteps()'s scratch: the weights and optimiser the steps move until all are finite.
+  Eigen::VectorXf draft_weights_;
+  std::optional<Optimizer> draft_optimizer_;
   // Evaluate() uses its own network, guarded by its own mutex.
   mutable std::mutex eval_mutex_;
   mutable std::unique_ptr<ActorCriticNet> eval_net_;

@@ -8,10 +8,14 @@
 #include <cstdlib>
 #include <filesystem>
 
+#include "common/base/random.h"
 #include "learner/training/a2c_step.h"
 
 namespace taxirl {
 namespace {
+
+// The stream of PPO's minibatch orders: far from the actors' 0, 1, ...
+constexpr uint64_t kMinibatchStream = 0x6d696e6962617463;  // "minibatc"
 
 double SecondsBetween(Clock::TimePoint from, Clock::TimePoint to) {
   return std::chrono::duration<double>(to - from).count();
@@ -43,7 +47,10 @@ Trainer::Trainer(const TrainOptions& options, const TrainerOptions& trainer)
           })),
       stop_rules_(options_, {.refusals = trainer.cannot_learn_refusals,
                              .seconds = trainer.cannot_learn_seconds}) {
-  if (LearnsFromExperience(options.algorithm)) impala_ = std::make_unique<ImpalaLearner>(options);
+  if (options.algorithm == Algorithm::kImpala) impala_ = std::make_unique<ImpalaLearner>(options);
+  if (options.algorithm == Algorithm::kPpo) ppo_ = std::make_unique<PpoLearner>(options);
+  // Its own stream: the actors' seeds are DeriveSeed(seed, k).
+  minibatch_seed_ = Rng::DeriveSeed(options.seed, kMinibatchStream);
 }
 
 Trainer::~Trainer() { checks_->Stop(); }
@@ -147,7 +154,11 @@ void Trainer::SetPeers(const PeerCounters& peers) {
 
 ApplyResult Trainer::Apply(const RolloutGradient& update, int64_t version,
                            const std::string& worker) {
-  const ApplyResult result = server_->Apply(update, version);
+  return Record(server_->Apply(update, version), update, worker);
+}
+
+ApplyResult Trainer::Record(const ApplyResult& result, const RolloutGradient& update,
+                            const std::string& worker) {
   if (!result.accepted()) {
     Refused(result.reason);
     return result;
@@ -353,14 +364,25 @@ Result<TrainingStats> Trainer::RunInProcess(std::span<ExperienceSource* const> a
 
 ApplyResult Trainer::ApplyExperience(const ExperienceBatch& batch, int64_t version,
                                      const std::string& worker) {
+  const int64_t held = server_->CopyWeights(&learner_weights_);
+  const std::span<const float> weights(learner_weights_.data(), learner_weights_.size());
+  if (ppo_ != nullptr) {
+    // The minibatch order depends on the run's seed and the version only, so that a
+    // resumed run shuffles as the uninterrupted one.
+    ppo_->Prepare(weights, batch, Rng::DeriveSeed(minibatch_seed_, static_cast<uint64_t>(held)));
+    const ApplyResult result =
+        server_->ApplySteps(ppo_->Summary(), version, ppo_->num_steps(),
+                            [this](const Eigen::VectorXf& at, Eigen::VectorXf* gradient) {
+                              ppo_->NextStepGradient(at, gradient);
+                            });
+    return Record(result, ppo_->Summary(), worker);
+  }
   if (impala_ == nullptr) {
     std::fprintf(stderr, "Trainer::ApplyExperience: %s does not learn from experience\n",
                  std::string(AlgorithmName(options_.algorithm)).c_str());
     std::abort();
   }
-  server_->CopyWeights(&learner_weights_);
-  impala_->ComputeGradient(std::span<const float>(learner_weights_.data(), learner_weights_.size()),
-                           batch, &experience_update_);
+  impala_->ComputeGradient(weights, batch, &experience_update_);
   return Apply(experience_update_, version, worker);
 }
 

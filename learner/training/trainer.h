@@ -48,6 +48,7 @@
 #include "common/training/learning_rule.h"
 #include "common/training/train_options.h"
 #include "learner/experience/impala.h"
+#include "learner/experience/ppo.h"
 #include "learner/training/check_window.h"
 #include "learner/training/exact_checks.h"
 #include "learner/training/metrics_log.h"
@@ -137,9 +138,12 @@ class Trainer {
   // Applies `update` (computed from weight version `version`) to the server and records it;
   // `worker` names who computed it (its steps/s), empty when it is several workers' mean.
   ApplyResult Apply(const RolloutGradient& update, int64_t version, const std::string& worker);
-  // Makes the update of an experience push collected with weight version `version`: the
-  // learner's gradient of it at the weights held now (learner/experience/impala.h), applied
-  // as Apply() applies a pushed one. Requires a rule that learns from experience.
+  // Makes the update of an experience push collected with weight version `version`, at the
+  // weights held now: IMPALA's gradient of it (learner/experience/impala.h), applied as
+  // Apply() applies a pushed one, or PPO's epochs of minibatch steps over it
+  // (learner/experience/ppo.h), one version (ParameterServer::ApplySteps). A batch more
+  // than max_staleness versions old is refused as a stale gradient is. Requires a rule that
+  // learns from experience.
   ApplyResult ApplyExperience(const ExperienceBatch& batch, int64_t version,
                               const std::string& worker);
   // A gradient refused before it reached the server (its counters or its norm broke a
@@ -201,6 +205,10 @@ class Trainer {
   // The seconds trained at `at`, over every resumed part (requires mutex_).
   double SecondsAt(Clock::TimePoint at) const;
   Status WriteCheckpoint();
+  // Records the server's answer to `update` from `worker`: a refusal for the stop rules, an
+  // accepted update for the stop rules and the check window. Returns `result`.
+  ApplyResult Record(const ApplyResult& result, const RolloutGradient& update,
+                     const std::string& worker);
   // The in-process loop: `turn(k)` makes actor k's push and applies it (nothing yet while
   // an a2c step waits for the other actors), until a stop rule holds or *interrupted.
   Result<TrainingStats> RunTurns(const std::function<std::optional<ApplyResult>(size_t)>& turn,
@@ -211,8 +219,11 @@ class Trainer {
   const Clock* clock_;
   std::string checkpoint_;
   std::unique_ptr<ParameterServer> server_;
-  // Rules that learn from experience: the learner's half, and its copy of the weights.
+  // Rules that learn from experience: the learner's half (the one of the run's algorithm),
+  // and its copy of the weights.
   std::unique_ptr<ImpalaLearner> impala_;
+  std::unique_ptr<PpoLearner> ppo_;
+  uint64_t minibatch_seed_ = 0;  // PPO's minibatch orders derive from it
   Eigen::VectorXf learner_weights_;
   RolloutGradient experience_update_;
   std::optional<SavedRun> resumed_from_;  // without its weights, which are the server's

@@ -55,7 +55,7 @@ TEST(CliHelp, TrainOptionsAreGroupedUnderTheirHeadings) {
     EXPECT_THAT(Section(help.out, "Game"), HasSubstr("--rainy P|off")) << argv[0];
     EXPECT_THAT(Section(help.out, "Network"), HasSubstr("--hidden N,...")) << argv[0];
     EXPECT_THAT(Section(help.out, "Network"), Not(HasSubstr("--game"))) << argv[0];
-    EXPECT_THAT(Section(help.out, "Learning rule"), HasSubstr("--algo {a3c,a2c,vpg,impala}"))
+    EXPECT_THAT(Section(help.out, "Learning rule"), HasSubstr("--algo {a3c,a2c,vpg,impala,ppo}"))
         << argv[0];
     EXPECT_THAT(Section(help.out, "Learning rule"), HasSubstr("--entropy-beta X")) << argv[0];
     EXPECT_THAT(Section(help.out, "Run"), HasSubstr("--max-steps N")) << argv[0];

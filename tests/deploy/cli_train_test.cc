@@ -207,7 +207,7 @@ TEST_F(CliTrainTest, DistributedHumanReportIsHeadedByTheLearnerAndStatesGapAndBa
 }
 
 TEST_F(CliTrainTest, BadOptionsExitWithUsageStatusAndSayWhatIsAccepted) {
-  ProgramResult r = Train({"--in-process", "--algo", "ppo"});
+  ProgramResult r = Train({"--in-process", "--algo", "no-such-algorithm"});
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_THAT(r.err, HasSubstr("--algo"));
   r = Train({"--in-process", "--t-max", "0"});
@@ -289,20 +289,22 @@ TEST_F(CliTrainTest, DistributedMetricsHaveTheLossesAndTheOptions) {
   }
 }
 
-// IMPALA: workers (or in-process actors) that only act, a learner that learns from their
-// experience with V-trace, solving both games with the defaults in both modes.
-TEST_F(CliTrainTest, ImpalaSolvesBothGamesInBothModes) {
-  for (const char* game : {"classic", "three"}) {
-    for (const char* mode : {"--in-process", "--pin"}) {
-      SCOPED_TRACE(std::string(game) + " " + mode);
-      std::vector<std::string> args = {"--algo",  "impala", "--game",  game, "--max-steps",
-                                       "5000000", "--json", "--quiet", mode};
-      if (std::string(mode) == "--pin") args.push_back("on");
-      const ProgramResult r = Train(args);
-      ASSERT_EQ(r.exit_code, 0) << r.err;
-      const nlohmann::json report = Json(r);
-      EXPECT_EQ(report["algorithm"], "impala");
-      EXPECT_TRUE(report["solved"].get<bool>()) << report.dump();
+// IMPALA and PPO: workers (or in-process actors) that only act, a learner that learns from
+// their experience, solving both games with the defaults in both modes.
+TEST_F(CliTrainTest, ImpalaAndPpoSolveBothGamesInBothModes) {
+  for (const char* algorithm : {"impala", "ppo"}) {
+    for (const char* game : {"classic", "three"}) {
+      for (const char* mode : {"--in-process", "--pin"}) {
+        SCOPED_TRACE(std::string(algorithm) + " " + game + " " + mode);
+        std::vector<std::string> args = {"--algo",  algorithm, "--game",  game, "--max-steps",
+                                         "5000000", "--json",  "--quiet", mode};
+        if (std::string(mode) == "--pin") args.push_back("on");
+        const ProgramResult r = Train(args);
+        ASSERT_EQ(r.exit_code, 0) << r.err;
+        const nlohmann::json report = Json(r);
+        EXPECT_EQ(report["algorithm"], algorithm);
+        EXPECT_TRUE(report["solved"].get<bool>()) << report.dump();
+      }
     }
   }
 }

@@ -146,7 +146,7 @@ TEST(WireCodec, TrainOptionsRoundTrip) {
   EXPECT_DOUBLE_EQ(back.reward_scale, 0.1);
   EXPECT_EQ(back.masking, Masking::kOff);
 
-  message.set_algorithm("ppo");
+  message.set_algorithm("no-such-algorithm");
   EXPECT_FALSE(TrainOptionsFromWire(message, &back).ok());
   TrainOptionsToWire(options, &message);
   message.set_t_max(0);

@@ -1,7 +1,7 @@
-// IMPALA over the service, in this process over the fake transport: a real worker that only
-// acts pushes experience and the learner learns from it, one worker without pushes in
-// flight makes the updates of the in-process run, and a forger's experience is refused and
-// counted while the run still solves.
+// IMPALA and PPO over the service, in this process over the fake transport: a real worker
+// that only acts pushes experience and the learner learns from it, one worker without
+// pushes in flight makes the updates of the in-process run, and a forger's experience is
+// refused and counted while the run still solves.
 
 #include <gtest/gtest.h>
 
@@ -27,9 +27,9 @@ namespace {
 using std::chrono::milliseconds;
 constexpr auto kDeadline = std::chrono::seconds(60);
 
-TrainOptions Impala() {
+TrainOptions Learning(Algorithm algorithm) {
   TrainOptions options;
-  options.algorithm = Algorithm::kImpala;
+  options.algorithm = algorithm;
   options.game.game = Game::kClassic;
   return options;
 }
@@ -75,8 +75,9 @@ void ServeUntilDone(LearnerService* learner, const std::function<void()>& betwee
   ASSERT_TRUE(done) << "the run did not stop in time";
 }
 
-TEST(ExperienceServiceTest, OneWorkerWithoutPushesInFlightMakesTheUpdatesOfTheInProcessRun) {
-  TrainOptions options = Impala();
+void ExpectOneWorkerMakesTheInProcessUpdates(Algorithm algorithm) {
+  SCOPED_TRACE(AlgorithmName(algorithm));
+  TrainOptions options = Learning(algorithm);
   options.hidden = {16};
   options.actor_envs = 4;
   options.pushes_in_flight = 0;
@@ -123,10 +124,16 @@ TEST(ExperienceServiceTest, OneWorkerWithoutPushesInFlightMakesTheUpdatesOfTheIn
   }
 }
 
+TEST(ExperienceServiceTest, OneWorkerWithoutPushesInFlightMakesTheUpdatesOfTheInProcessRun) {
+  for (Algorithm algorithm : {Algorithm::kImpala, Algorithm::kPpo}) {
+    ExpectOneWorkerMakesTheInProcessUpdates(algorithm);
+  }
+}
+
 // A peer that registers and pushes forged experience: every forgery is refused before it is
 // used, counted as invalid, and the run with a real worker beside it still solves.
 TEST(ExperienceServiceTest, ForgedExperienceIsRefusedAndCountedAndTheRunStillSolves) {
-  TrainOptions options = Impala();
+  TrainOptions options = Learning(Algorithm::kImpala);
   options.max_steps = 5'000'000;
   FakeNetwork network;
   LearnerOptions learner_options;

@@ -104,6 +104,80 @@ TEST(ParameterServerTest, RejectsStaleWrongSizeAndNonFiniteGradients) {
   EXPECT_EQ(server.version(), 4);
 }
 
+// PPO's epochs: several optimiser steps, each at the weights the one before made, and one
+// version; Adam's moments carry from step to step as in a loop of Apply() calls.
+TEST(ParameterServerTest, ApplyStepsMakesEveryStepAtTheWeightsBeforeItAndOneVersion) {
+  TrainOptions train;
+  train.optimizer = OptimizerKind::kAdam;
+  train.grad_clip = 0.0;
+  ParameterServer steps(ParameterServerOptions::From(train));
+  ParameterServer loop(ParameterServerOptions::From(train));
+  const int64_t n = steps.num_parameters();
+  // A gradient that depends on where it is taken: w - 0.3.
+  const auto gradient_at = [](const Eigen::VectorXf& weights, Eigen::VectorXf* gradient) {
+    *gradient = weights.array() - 0.3f;
+  };
+  int calls = 0;
+  const ApplyResult result =
+      steps.ApplySteps(Gradient(n, 0.0f), 0, 3, [&](const Eigen::VectorXf& w, Eigen::VectorXf* g) {
+        ++calls;
+        gradient_at(w, g);
+      });
+  ASSERT_TRUE(result.accepted()) << result.reason;
+  EXPECT_EQ(calls, 3);
+  EXPECT_EQ(result.version, 1);
+  EXPECT_GT(result.gradient_norm, 0.0);
+  for (int step = 0; step < 3; ++step) {
+    Eigen::VectorXf weights;
+    const int64_t version = loop.CopyWeights(&weights);
+    RolloutGradient update = Gradient(n, 0.0f);
+    gradient_at(weights, &update.gradient);
+    if (step > 0) update.env_steps = update.episodes_finished = 0;
+    ASSERT_TRUE(loop.Apply(update, version).accepted());
+  }
+  Eigen::VectorXf stepped, looped;
+  steps.CopyWeights(&stepped);
+  loop.CopyWeights(&looped);
+  EXPECT_TRUE(stepped.isApprox(looped, 1e-6f));
+  Eigen::VectorXf initial;
+  ParameterServer(ParameterServerOptions::From(train)).CopyWeights(&initial);
+  EXPECT_GT((stepped - initial).norm(), 1e-3f) << "the steps moved the weights";
+  const TrainingCounters counters = steps.counters();
+  EXPECT_EQ(counters.updates, 1);
+  EXPECT_EQ(counters.env_steps, 20);
+  EXPECT_EQ(counters.episodes, 1);
+  EXPECT_EQ(steps.SaveState().optimizer_steps, 3);
+}
+
+TEST(ParameterServerTest, ApplyStepsRefusesAStaleBatchAndUndoesEveryStepOfANonFiniteOne) {
+  ParameterServer server(ClassicOptions());  // max_staleness 2
+  const int64_t n = server.num_parameters();
+  for (int i = 0; i < 3; ++i) ASSERT_TRUE(server.Apply(Gradient(n, 0.0f), i).accepted());
+  int calls = 0;
+  const auto half = [&](const Eigen::VectorXf&, Eigen::VectorXf* g) {
+    ++calls;
+    *g = Eigen::VectorXf::Constant(n, 0.5f);
+  };
+  EXPECT_EQ(server.ApplySteps(Gradient(n, 0.0f), 0, 4, half).verdict, ApplyVerdict::kStale);
+  EXPECT_EQ(calls, 0) << "a stale batch costs no step";
+  Eigen::VectorXf before, after;
+  server.CopyWeights(&before);
+  const ApplyResult diverged =
+      server.ApplySteps(Gradient(n, 0.0f), 3, 4, [&](const Eigen::VectorXf& w, Eigen::VectorXf* g) {
+        half(w, g);
+        if (calls == 3) (*g)[7] = NAN;
+      });
+  EXPECT_EQ(diverged.verdict, ApplyVerdict::kNonFinite);
+  EXPECT_EQ(calls, 3);
+  EXPECT_EQ(server.CopyWeights(&after), 3);
+  EXPECT_EQ(before, after) << "the two finite steps were undone";
+  const TrainingCounters counters = server.counters();
+  EXPECT_EQ(counters.updates, 3);
+  EXPECT_EQ(counters.env_steps, 60);
+  EXPECT_EQ(counters.rejected_stale, 1);
+  EXPECT_EQ(counters.rejected_invalid, 1);
+}
+
 TEST(ParameterServerTest, ClipsTheGlobalNormBeforeTheStep) {
   ParameterServerOptions options = ClassicOptions();
   options.grad_clip = 1.0;

@@ -102,7 +102,7 @@ class TrainerTest : public ::testing::Test {
 
 TEST_F(TrainerTest, InProcessResumeContinuesBitForBit) {
   for (Algorithm algorithm :
-       {Algorithm::kA3c, Algorithm::kA2c, Algorithm::kVpg, Algorithm::kImpala}) {
+       {Algorithm::kA3c, Algorithm::kA2c, Algorithm::kVpg, Algorithm::kImpala, Algorithm::kPpo}) {
     const std::string name(AlgorithmName(algorithm));
     const Eigen::VectorXf whole = Train(Tiny(algorithm, 4000), InFolder(name + "-whole"));
     Train(Tiny(algorithm, 2000), InFolder(name + "-split"));
