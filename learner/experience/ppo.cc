@@ -21,8 +21,8 @@ void PpoLearner::Prepare(std::span<const float> weights, const ExperienceBatch& 
                          uint64_t shuffle_seed) {
   const int steps = batch.steps;
   if (batch.num_envs != options_.actor_envs || steps != options_.unroll) {
-    std::fprintf(stderr, "PpoLearner: a batch of %d x %d steps, required %d x %d\n",
-                 batch.num_envs, steps, options_.actor_envs, options_.unroll);
+    std::fprintf(stderr, "PpoLearner: a batch of %d x %d steps, required %d x %d\n", batch.num_envs,
+                 steps, options_.actor_envs, options_.unroll);
     std::abort();
   }
   batch_ = &batch;
@@ -83,8 +83,8 @@ void PpoLearner::NextStepGradient(const Eigen::VectorXf& weights, Eigen::VectorX
     const ActionMask mask = PolicyMask(states_[c], options_.masking);
     const float log_probability = MaskedLogProbability(net_.output(c), mask, batch.actions[i]);
     double surrogate_gradient = 0.0;
-    policy_loss_ -= ClippedSurrogate(log_probability, batch.behaviour_log_probs[i],
-                                     normalised_[c], options_.ppo_clip, &surrogate_gradient);
+    policy_loss_ -= ClippedSurrogate(log_probability, batch.behaviour_log_probs[i], normalised_[c],
+                                     options_.ppo_clip, &surrogate_gradient);
     float* output_gradient = net_.output_gradient(c);
     entropy_ += PolicyLossGradient(net_.output(c), mask, batch.actions[i],
                                    static_cast<float>(surrogate_gradient) * inverse_size, beta,

@@ -37,8 +37,7 @@ class PpoLearner {
   // The advantages and value targets of `batch` at `weights`, and a fresh minibatch order
   // from `shuffle_seed`. `batch` must have the options' size and valid states and actions
   // (the caller checks what came over the wire), and outlive the steps.
-  void Prepare(std::span<const float> weights, const ExperienceBatch& batch,
-               uint64_t shuffle_seed);
+  void Prepare(std::span<const float> weights, const ExperienceBatch& batch, uint64_t shuffle_seed);
   // Optimiser steps per batch: epochs x minibatches.
   int num_steps() const { return options_.ppo_epochs * options_.ppo_minibatches; }
   // The gradient of the next minibatch's loss at `weights` into *gradient.
