@@ -262,6 +262,54 @@ TEST_F(DistributedTest, LateJoinerAndAKilledWorkerStillSolveAndTheCountFollows) 
   EXPECT_NE(learner->Stderr().find("worker 'worker-3' registered"), std::string::npos);
 }
 
+// Workers that only act, killed mid-run: the learner forgets the dead one and learns on
+// from the other's experience to the end of the run.
+TEST_F(DistributedTest, AKilledExperienceWorkerIsForgottenAndTheRunGoesOnToItsEnd) {
+  for (const char* algorithm : {"impala", "ppo"}) {
+    SCOPED_TRACE(algorithm);
+    BackgroundProcess* learner =
+        StartLearner({"--algo", algorithm, "--game", "three", "--seed", "2", "--max-steps",
+                      "1500000", "--stop-when-solved", "no", "--heartbeat-ms", "100",
+                      "--heartbeat-liveness", "3"});
+    StartWorker(1);
+    BackgroundProcess* doomed = StartWorker(2);
+    ASSERT_TRUE(WaitForStats([](const auto& s) { return s.workers_alive() == 2; }, seconds(20)));
+    ASSERT_TRUE(WaitForStats([](const auto& s) { return s.version() >= 20; }, seconds(60)));
+    doomed->Signal(SIGKILL);
+    ASSERT_TRUE(doomed->Wait(seconds(10)));
+    ASSERT_TRUE(WaitForStats(
+        [](const auto& s) { return s.workers_alive() == 1 && !s.finished(); }, seconds(20)))
+        << "the run ended before the dead worker was forgotten: give it a higher --max-steps";
+    ASSERT_TRUE(learner->ExitsCleanly(seconds(120))) << learner->Stderr();
+    const std::string report = learner->Stdout();
+    EXPECT_EQ(JsonField(report, "stop_reason"), "max-steps") << report;
+    EXPECT_GE(JsonNumber(report, "env_steps"), 1500000) << report;
+    EXPECT_NE(learner->Stderr().find("worker 'worker-2' silent"), std::string::npos)
+        << learner->Stderr();
+  }
+}
+
+// The learner killed mid-run: the experience worker reconnects and acts for the next one.
+TEST_F(DistributedTest, AnExperienceWorkerRegistersAgainWhenTheLearnerIsKilledAndRestarts) {
+  for (const char* algorithm : {"impala", "ppo"}) {
+    SCOPED_TRACE(algorithm);
+    BackgroundProcess* first = StartLearner({"--algo", algorithm, "--game", "classic",
+                                             "--max-steps", "0", "--stop-when-solved", "no"});
+    BackgroundProcess* worker = StartWorker(1);
+    ASSERT_TRUE(WaitForStats([](const auto& s) { return s.version() >= 20; }, seconds(30)));
+    first->Signal(SIGKILL);
+    ASSERT_TRUE(first->Wait(seconds(10)));
+    ASSERT_TRUE(RegisterArrivesAt(endpoint_, "worker-1", seconds(20)));
+    BackgroundProcess* second =
+        StartLearner({"--algo", algorithm, "--game", "classic", "--max-steps", "50000"});
+    ASSERT_TRUE(second->ExitsCleanly(seconds(60))) << second->Stderr();
+    EXPECT_GE(JsonNumber(second->Stdout(), "env_steps"), 50000) << second->Stdout();
+    EXPECT_EQ(JsonField(second->Stdout(), "algorithm"), algorithm);
+    ASSERT_TRUE(worker->ExitsCleanly(seconds(10))) << worker->Stderr();
+    EXPECT_EQ(JsonNumber(worker->Stdout(), "registrations"), 2) << worker->Stdout();
+  }
+}
+
 TEST_F(DistributedTest, MalformedFramesFromAnUnknownPeerAreCountedAndTrainingStillSolves) {
   // The garbage comes first and the workers after it: a run solves classic in well under a
   // second, so garbage sent beside the workers could find the run already over.
