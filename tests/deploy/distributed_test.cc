@@ -267,18 +267,17 @@ TEST_F(DistributedTest, LateJoinerAndAKilledWorkerStillSolveAndTheCountFollows) 
 TEST_F(DistributedTest, AKilledExperienceWorkerIsForgottenAndTheRunGoesOnToItsEnd) {
   for (const char* algorithm : {"impala", "ppo"}) {
     SCOPED_TRACE(algorithm);
-    BackgroundProcess* learner =
-        StartLearner({"--algo", algorithm, "--game", "three", "--seed", "2", "--max-steps",
-                      "1500000", "--stop-when-solved", "no", "--heartbeat-ms", "100",
-                      "--heartbeat-liveness", "3"});
+    BackgroundProcess* learner = StartLearner(
+        {"--algo", algorithm, "--game", "three", "--seed", "2", "--max-steps", "1500000",
+         "--stop-when-solved", "no", "--heartbeat-ms", "100", "--heartbeat-liveness", "3"});
     StartWorker(1);
     BackgroundProcess* doomed = StartWorker(2);
     ASSERT_TRUE(WaitForStats([](const auto& s) { return s.workers_alive() == 2; }, seconds(20)));
     ASSERT_TRUE(WaitForStats([](const auto& s) { return s.version() >= 20; }, seconds(60)));
     doomed->Signal(SIGKILL);
     ASSERT_TRUE(doomed->Wait(seconds(10)));
-    ASSERT_TRUE(WaitForStats(
-        [](const auto& s) { return s.workers_alive() == 1 && !s.finished(); }, seconds(20)))
+    ASSERT_TRUE(WaitForStats([](const auto& s) { return s.workers_alive() == 1 && !s.finished(); },
+                             seconds(20)))
         << "the run ended before the dead worker was forgotten: give it a higher --max-steps";
     ASSERT_TRUE(learner->ExitsCleanly(seconds(120))) << learner->Stderr();
     const std::string report = learner->Stdout();
@@ -293,8 +292,8 @@ TEST_F(DistributedTest, AKilledExperienceWorkerIsForgottenAndTheRunGoesOnToItsEn
 TEST_F(DistributedTest, AnExperienceWorkerRegistersAgainWhenTheLearnerIsKilledAndRestarts) {
   for (const char* algorithm : {"impala", "ppo"}) {
     SCOPED_TRACE(algorithm);
-    BackgroundProcess* first = StartLearner({"--algo", algorithm, "--game", "classic",
-                                             "--max-steps", "0", "--stop-when-solved", "no"});
+    BackgroundProcess* first = StartLearner(
+        {"--algo", algorithm, "--game", "classic", "--max-steps", "0", "--stop-when-solved", "no"});
     BackgroundProcess* worker = StartWorker(1);
     ASSERT_TRUE(WaitForStats([](const auto& s) { return s.version() >= 20; }, seconds(30)));
     first->Signal(SIGKILL);
