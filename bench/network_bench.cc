@@ -3,12 +3,18 @@
 //   BM_Update:        forward, loss gradient, backward, clip and RMSProp step for a batch of
 //                     20 states, with the FLOP rate of the matrix work against the peak;
 //   BM_Forward1:      one state forward (what acting costs per step);
+//   BM_PeakGemm:      Eigen's float matrix product on this core: the peak the others are
+//                     measured against (the FLOP rate a dense product reaches here);
+//   BM_BatchedUpdate: the learner's update of one experience batch of 256 steps (16
+//                     segments of 16), IMPALA's and PPO's, with its FLOP rate against
+//                     that peak;
 //   BM_TrainSolve:    the loop of `taxi train --in-process` with the default TrainOptions
 //                     until solved, per algorithm, game and seed: env steps per second and
 //                     seconds until solved, exact checks included.
 
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <string>
@@ -17,15 +23,37 @@
 #include "common/net/actor_critic_net.h"
 #include "common/net/optimizer.h"
 #include "common/training/train_options.h"
+#include "learner/experience/impala.h"
+#include "learner/experience/ppo.h"
 #include "learner/training/parameter_server.h"
 #include "worker/rules/actor_critic.h"
+#include "worker/rules/experience_actor.h"
 
 namespace taxirl {
 namespace {
 
-// 2 FMA units x 16 floats x 2 FLOP per cycle at 2.6 GHz (AVX-512).
-constexpr double kPeakFlops = 64.0 * 2.6e9;
 constexpr int kBatch = 20;
+constexpr int kGemmSize = 512;
+
+// FLOP per second of one kGemmSize^2 float product, the best of a few timed runs.
+double MeasuredPeakFlops() {
+  static const double peak = [] {
+    const Eigen::MatrixXf a = Eigen::MatrixXf::Random(kGemmSize, kGemmSize);
+    const Eigen::MatrixXf b = Eigen::MatrixXf::Random(kGemmSize, kGemmSize);
+    Eigen::MatrixXf c(kGemmSize, kGemmSize);
+    double best = 0.0;
+    for (int run = 0; run < 20; ++run) {
+      const auto start = std::chrono::steady_clock::now();
+      c.noalias() = a * b;
+      benchmark::DoNotOptimize(c.data());
+      const double seconds =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      best = std::max(best, 2.0 * kGemmSize * kGemmSize * kGemmSize / seconds);
+    }
+    return best;
+  }();
+  return peak;
+}
 
 // Body 0: 128x128, the shape the update targets are set for; body 1: TrainOptions' default.
 NetworkShape ClassicShape(Encoding encoding, int body = 0) {
@@ -83,8 +111,8 @@ void BM_Update(benchmark::State& state) {
   const double flops = UpdateFlops(shape, kBatch);
   state.counters["GFLOP/s"] =
       benchmark::Counter(flops, benchmark::Counter::kIsIterationInvariantRate);
-  state.counters["peak_share"] =
-      benchmark::Counter(flops / kPeakFlops, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["peak_share"] = benchmark::Counter(flops / MeasuredPeakFlops(),
+                                                    benchmark::Counter::kIsIterationInvariantRate);
   state.SetLabel(shape.Describe());
 }
 BENCHMARK(BM_Update)
@@ -111,6 +139,80 @@ BENCHMARK(BM_Forward1)
     ->Args({static_cast<int>(Encoding::kFeatures), 0})
     ->Args({static_cast<int>(Encoding::kFeatures), 1})
     ->Unit(benchmark::kNanosecond);
+
+void BM_PeakGemm(benchmark::State& state) {
+  const Eigen::MatrixXf a = Eigen::MatrixXf::Random(kGemmSize, kGemmSize);
+  const Eigen::MatrixXf b = Eigen::MatrixXf::Random(kGemmSize, kGemmSize);
+  Eigen::MatrixXf c(kGemmSize, kGemmSize);
+  for (auto _ : state) {
+    c.noalias() = a * b;
+    benchmark::DoNotOptimize(c.data());
+  }
+  state.counters["GFLOP/s"] = benchmark::Counter(2.0 * kGemmSize * kGemmSize * kGemmSize,
+                                                 benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK(BM_PeakGemm)->Unit(benchmark::kMicrosecond);
+
+// The learner's whole update of one batch an actor collected with the initial weights:
+// IMPALA's gradient, clip and RMSProp step; PPO's forward pass for GAE and its 4 epochs of
+// 4 minibatch steps (each a gradient, clip and step). Arguments: encoding, body (as
+// ClassicShape), algorithm.
+void BM_BatchedUpdate(benchmark::State& state) {
+  TrainOptions options;
+  options.algorithm = static_cast<Algorithm>(state.range(2));
+  options.game.game = Game::kClassic;
+  options.encoding = static_cast<Encoding>(state.range(0));
+  options.hidden = ClassicShape(options.encoding, static_cast<int>(state.range(1))).hidden;
+  options.actor_envs = 16;
+  options.unroll = 16;
+  const NetworkShape shape = options.network_shape();
+  ExperienceActor actor(options, 3);
+  ActorCriticNet initial(shape, 1);
+  initial.Initialize(1);
+  *actor.weights_buffer() = initial.parameters();
+  ExperienceBatch batch;
+  actor.Collect(&batch);
+  Eigen::VectorXf weights = initial.parameters();
+  Optimizer optimizer(OptimizerOptions{}, initial.num_parameters());
+  ImpalaLearner impala(options);
+  PpoLearner ppo(options);
+  RolloutGradient update;
+  const int n = static_cast<int>(batch.env_steps());
+  for (auto _ : state) {
+    if (options.algorithm == Algorithm::kImpala) {
+      impala.ComputeGradient(std::span<const float>(weights.data(), weights.size()), batch,
+                             &update);
+      ClipGlobalNorm(&update.gradient, 40.0);
+      optimizer.Step(1e-7f, update.gradient, &weights);
+    } else {
+      ppo.Prepare(std::span<const float>(weights.data(), weights.size()), batch, 5);
+      for (int step = 0; step < ppo.num_steps(); ++step) {
+        ppo.NextStepGradient(weights, &update.gradient);
+        ClipGlobalNorm(&update.gradient, 40.0);
+        optimizer.Step(1e-7f, update.gradient, &weights);
+      }
+    }
+    benchmark::DoNotOptimize(weights.data());
+  }
+  // A forward pass is a third of UpdateFlops; PPO's Prepare() is one over the batch.
+  const double flops = options.algorithm == Algorithm::kImpala
+                           ? UpdateFlops(shape, n)
+                           : UpdateFlops(shape, n) * (options.ppo_epochs + 1.0 / 3.0);
+  state.counters["steps/s"] = benchmark::Counter(n, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["GFLOP/s"] =
+      benchmark::Counter(flops, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["peak_share"] = benchmark::Counter(flops / MeasuredPeakFlops(),
+                                                    benchmark::Counter::kIsIterationInvariantRate);
+  state.SetLabel(std::string(AlgorithmName(options.algorithm)) + " " + shape.Describe());
+}
+BENCHMARK(BM_BatchedUpdate)
+    ->ArgsProduct({{static_cast<int>(Encoding::kFeatures)},
+                   {1},
+                   {static_cast<int>(Algorithm::kImpala), static_cast<int>(Algorithm::kPpo)}})
+    ->ArgsProduct({{static_cast<int>(Encoding::kOneHot)},
+                   {0},
+                   {static_cast<int>(Algorithm::kImpala), static_cast<int>(Algorithm::kPpo)}})
+    ->Unit(benchmark::kMicrosecond);
 
 // One training run per iteration: copy, compute, apply; an exact check every eval_interval
 // updates; stop when solved (or at max_steps). The time is the run's wall time, as the
