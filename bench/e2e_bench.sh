@@ -20,7 +20,9 @@
 # from the first worker's registration to the solved exact check, exact checks included
 # (in-process: from the start of training). "cpu_seconds" is user+system CPU of every
 # process of the run (getrusage through /usr/bin/time), the figure to trust on a loaded
-# machine; "learner_us_per_push" is the learner's own CPU per push (its log). Prints one
+# machine; "learner_cpu_us_per_step" is the learner process's CPU (in-process: the whole run's)
+# per env step, exact checks included; "learner_us_per_push" is the learner's own CPU per
+# push (its log). Prints one
 # JSON object per run, then one summary object per (game, workers, rollouts) with medians.
 set -euo pipefail
 
@@ -86,11 +88,14 @@ import glob, json, re, sys
 folder, workers, game, seed, rollouts = sys.argv[1], int(sys.argv[2]), sys.argv[3], int(sys.argv[4]), sys.argv[5]
 worker_args, pin, nice, learner_args = sys.argv[6], sys.argv[7], int(sys.argv[8]), sys.argv[9]
 learner = json.loads(open(f"{folder}/learner.json").read().strip().splitlines()[-1])
-cpu = sum(sum(map(float, open(t).read().split()[-2:])) for t in glob.glob(f"{folder}/*.time"))
+cpu_of = lambda t: sum(map(float, open(t).read().split()[-2:]))
+cpu = sum(cpu_of(t) for t in glob.glob(f"{folder}/*.time"))
+learner_cpu = cpu_of(f"{folder}/learner.time")
 run = {"game": game, "workers": workers, "rollouts_per_push": rollouts, "seed": seed,
        "solved": learner["solved"], "seconds": learner["seconds"], "env_steps": learner["env_steps"],
        "updates": learner["updates"], "steps_per_second": learner["steps_per_second"],
-       "cpu_seconds": round(cpu, 3), "cpu_us_per_step": round(1e6 * cpu / max(learner["env_steps"], 1), 3)}
+       "cpu_seconds": round(cpu, 3), "cpu_us_per_step": round(1e6 * cpu / max(learner["env_steps"], 1), 3),
+       "learner_cpu_us_per_step": round(1e6 * learner_cpu / max(learner["env_steps"], 1), 3)}
 if learner_args:
     run["learner_args"] = learner_args
 if workers > 0:
@@ -131,6 +136,7 @@ for (game, workers, rollouts, worker_args, pin, nice, learner_args), group in gr
                       "median_env_steps": int(median(group, "env_steps")),
                       "median_steps_per_second": int(median(group, "steps_per_second")),
                       "median_cpu_us_per_step": median(group, "cpu_us_per_step"),
+                      "median_learner_cpu_us_per_step": median(group, "learner_cpu_us_per_step"),
                       "median_learner_us_per_push": median(group, "learner_us_per_push"),
                       "median_exact_check_share": median(group, "exact_check_share"),
                       "median_worker_waiting_share": median(group, "worker_waiting_share")}))
