@@ -40,7 +40,9 @@ PYTHONPATH="$BUILD_DIR/python" "$PYTHON" -c "import taxirl, torch" 2> /dev/null 
     "(apt-get install python3-torch libopenblas0-pthread)" >&2
   exit 2
 }
-peer_env=(PYTHONPATH="$BUILD_DIR/python")
+# One thread, as the recipe was measured: torch.set_num_threads(1) does not reach OpenBLAS's
+# own threads, which numpy's and torch's small products would otherwise spread over the cores.
+peer_env=(PYTHONPATH="$BUILD_DIR/python" OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1)
 if [[ -d $OPENBLAS_DIR ]]; then
   peer_env+=(LD_LIBRARY_PATH="$OPENBLAS_DIR${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}")
 else

@@ -2,6 +2,8 @@
 
 #include <spdlog/spdlog.h>
 
+#include <array>
+
 #include "common/files/checkpoint.h"
 
 namespace taxirl {
@@ -77,9 +79,13 @@ Result<size_t> RestoreActors(const std::string& path, const std::vector<NamedRng
     const std::string prefix = InProcessActorId(k) + "/";
     std::vector<NamedRngState> own;
     for (const NamedRngState& state : saved) {
-      if (state.name.rfind(prefix, 0) == 0) {
-        own.push_back({state.name.substr(prefix.size()), state.state});
+      if (state.name.rfind(prefix, 0) != 0) continue;
+      // xoshiro256** never reaches the all-zero state, and from it draws only zeros.
+      if (state.state == std::array<uint64_t, 4>{}) {
+        return Status::InvalidArgument("resume: " + path + ": random stream '" + state.name +
+                                       "': required a state a generator can be in, got all zeros");
       }
+      own.push_back({state.name.substr(prefix.size()), state.state});
     }
     if (own.empty()) {
       return Status::InvalidArgument("resume: " + path + " holds no state of actor " +

@@ -82,7 +82,26 @@ py::array_t<T, py::array::c_style> IntegerArray(const char* name, py::handle val
     throw py::value_error(std::string(name) + ": required shape " +
                           ShapeText(shape.data(), shape.size()) + ", got " + ShapeText(array));
   }
-  return py::array_t<T, py::array::c_style>::ensure(array);
+  auto converted = py::array_t<T, py::array::c_style>::ensure(array);
+  if (converted) return converted;
+  // numpy casts only what always fits (not uint64 to int64): values within T's range are
+  // converted one by one, others refused.
+  if (array.size() > 0) {
+    const py::int_ lowest(std::numeric_limits<T>::min()), highest(std::numeric_limits<T>::max());
+    if (array.attr("min")().cast<py::int_>() < lowest ||
+        array.attr("max")().cast<py::int_>() > highest) {
+      throw py::type_error(std::string(name) + ": required integers in [" +
+                           std::to_string(std::numeric_limits<T>::min()) + ", " +
+                           std::to_string(std::numeric_limits<T>::max()) + "], got dtype " +
+                           DtypeText(array) + " with values outside");
+    }
+  }
+  converted = py::array_t<T, py::array::c_style>::ensure(array.attr("astype")(py::dtype::of<T>()));
+  if (!converted) {
+    throw py::type_error(std::string(name) + ": cannot convert dtype " + DtypeText(array) + " to " +
+                         std::string(py::str(py::dtype::of<T>())));
+  }
+  return converted;
 }
 
 // A seed as Gymnasium takes it: None, or an integer in [0, 2^64).

@@ -129,3 +129,18 @@ def test_solver_options_are_checked():
         taxirl.value_iteration(model, max_iterations=2)
     with pytest.raises(TypeError, match="model: required a taxirl.Model"):
         taxirl.value_iteration("classic")
+
+
+def test_every_integer_dtype_is_converted_or_refused():
+    # numpy will not cast uint64 to int64 on its own; valid values are taken, others refused.
+    for dtype in (np.uint8, np.uint16, np.uint32, np.uint64, np.int8, np.int16, np.int32):
+        vec = taxirl.vector("classic", 4, seed=0)
+        vec.reset()
+        vec.step(np.array([0, 1, 2, 3], dtype=dtype))
+        assert taxirl.score(np.zeros(500, dtype=dtype))["score"] < 0  # always south: never delivers
+    vec = taxirl.vector("classic", 4, seed=0)
+    vec.reset()
+    with pytest.raises(TypeError, match=r"actions: required integers in \[.*\], got dtype uint64 with values outside"):
+        vec.step(np.array([0, 1, 2, 2**64 - 1], dtype=np.uint64))
+    with pytest.raises(TypeError, match="policy: required integers in"):
+        taxirl.score(np.full(500, 2**63, dtype=np.uint64))

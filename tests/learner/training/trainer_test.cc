@@ -206,6 +206,32 @@ TEST_F(TrainerTest, ResumeRefusesACheckpointOfAnotherAlgorithmNamingBoth) {
       << resumed.status().message();
 }
 
+// A generator in the all-zero state draws only zeros: a checkpoint that says so is refused,
+// not resumed into a run that never explores.
+TEST_F(TrainerTest, ResumeRefusesARandomStreamInTheAllZeroState) {
+  Train(Tiny(Algorithm::kA3c, 500), InFolder("zeros"));
+  const std::string path = (folder_ / "zeros" / "checkpoint").string();
+  auto checkpoint = LoadCheckpoint(path);
+  ASSERT_TRUE(checkpoint.ok()) << checkpoint.status().message();
+  bool zeroed = false;
+  for (NamedRngState& state : checkpoint->rng_states) {
+    if (state.name.rfind("worker-1/", 0) != 0 || zeroed) continue;
+    state.state = {};
+    zeroed = true;
+  }
+  ASSERT_TRUE(zeroed);
+  ASSERT_TRUE(SaveCheckpoint(*checkpoint, path).ok());
+  auto trainer =
+      Trainer::Create(Tiny(Algorithm::kA3c, 1000), InFolder("zeros", ResumeMode::kContinue));
+  ASSERT_TRUE(trainer.ok()) << trainer.status().message();
+  const Result<TrainingStats> resumed = RunActors(trainer->get());
+  ASSERT_FALSE(resumed.ok());
+  EXPECT_NE(
+      resumed.status().message().find("required a state a generator can be in, got all zeros"),
+      std::string::npos)
+      << resumed.status().message();
+}
+
 TEST_F(TrainerTest, MetricsHistoryIsTheFileLineForLine) {
   auto trainer = Trainer::Create(Tiny(Algorithm::kA3c, 1500), InFolder("run"));
   ASSERT_TRUE(trainer.ok());
