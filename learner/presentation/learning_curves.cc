@@ -1,6 +1,7 @@
 #include "learner/presentation/learning_curves.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -10,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "common/process/child_process.h"
@@ -142,26 +144,52 @@ bool RunTool(const std::vector<std::string>& argv) {
   return ExitedCleanly(tool);
 }
 
+// `text` as a gnuplot string literal. Inside single quotes gnuplot knows one escape, '' for
+// ', and nothing else; a line break would end the command, so control characters become
+// spaces. Run names and titles come from folder names and options: none may reach the
+// script as code.
+std::string GnuplotString(std::string_view text) {
+  std::string quoted = "'";
+  for (const char c : text) {
+    if (c == '\'') {
+      quoted += "''";
+    } else {
+      quoted += std::iscntrl(static_cast<unsigned char>(c)) ? ' ' : c;
+    }
+  }
+  return quoted + "'";
+}
+
+bool HasControlCharacters(std::string_view text) {
+  return std::any_of(text.begin(), text.end(),
+                     [](char c) { return std::iscntrl(static_cast<unsigned char>(c)) != 0; });
+}
+
 Status WriteSvg(const std::vector<RunCurve>& runs, const std::string& out,
                 const std::string& title) {
+  // A path is used as it is, so one gnuplot cannot be given exactly is refused.
+  if (HasControlCharacters(out)) {
+    return Status::InvalidArgument("out: required a path without control characters, got " +
+                                   GnuplotString(out));
+  }
   const std::string data = out + ".dat";
   std::ostringstream table;
   std::string plot;
   for (size_t r = 0; r < runs.size(); ++r) {
-    table << "# " << runs[r].name << "\n";
+    table << "# " << GnuplotString(runs[r].name) << "\n";
     for (size_t k = 0; k < runs[r].env_steps.size(); ++k) {
       if (std::isfinite(runs[r].gap[k])) {
         table << runs[r].env_steps[k] << " " << std::max(runs[r].gap[k], kGapFloor) << "\n";
       }
     }
     table << "\n\n";
-    plot += std::string(r ? ", " : "") + "'" + data + "' index " + std::to_string(r) +
-            " with lines title '" + runs[r].name + "'";
+    plot += std::string(r ? ", " : "") + GnuplotString(data) + " index " + std::to_string(r) +
+            " with lines title " + GnuplotString(runs[r].name);
   }
   const std::string script = out + ".gp";
   std::ostringstream gp;
-  gp << "set terminal svg size 900,500 dynamic\nset output '" << out << "'\n"
-     << "set title '" << title << ": exact greedy gap'\nset xlabel 'env steps'\n"
+  gp << "set terminal svg size 900,500 dynamic\nset output " << GnuplotString(out) << "\n"
+     << "set title " << GnuplotString(title + ": exact greedy gap") << "\nset xlabel 'env steps'\n"
      << "set ylabel 'gap'\nset logscale y\nset key outside right\nplot " << plot << "\n";
   Status written = WriteTextFile(data, table.str());
   if (written.ok()) written = WriteTextFile(script, gp.str());

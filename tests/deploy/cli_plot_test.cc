@@ -2,6 +2,7 @@
 // curves, from the real binary.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <filesystem>
@@ -96,6 +97,29 @@ TEST_F(CliPlotTest, HtmlHoldsTheDataTheInlinedLibraryAndTheBand) {
        {"gap-steps", "gap-seconds", "gap-band", "score", "rate", "losses", "entropy"}) {
     EXPECT_THAT(html, HasSubstr(std::string("'") + chart + "'"));
   }
+}
+
+// Run names come from folder names and the title from an option: gnuplot gets them as
+// strings, never as commands.
+TEST_F(CliPlotTest, AFolderNameOrTitleNeverRunsAsAGnuplotCommand) {
+  ASSERT_EQ(sweep_->exit_code, 0) << sweep_->err;
+  const std::string marker = "GNUPLOT_PWNED_" + std::to_string(::getpid());
+  const std::filesystem::path hostile = *folder_ / ("gp1a'; system \"touch " + marker + "\"; #");
+  std::filesystem::copy(*folder_ / "sweep" / "seed1", hostile,
+                        std::filesystem::copy_options::recursive);
+  const std::filesystem::path title_marker = *folder_ / "TITLE_PWNED";
+  const std::string title = "t'\nsystem \"touch " + title_marker.string() + "\"\n#";
+  const std::string svg = (*folder_ / "hostile.svg").string();
+  const ProgramResult r = RunProgram(
+      {kTaxiBinary, "plot", hostile.string(), "--out", svg, "--title", title, "--quiet"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(std::filesystem::current_path() / marker));
+  EXPECT_FALSE(std::filesystem::exists(*folder_ / marker));
+  EXPECT_FALSE(std::filesystem::exists(title_marker));
+  EXPECT_THAT(ReadFile(svg), HasSubstr("system"))
+      << "the name is drawn as the legend, text and all";
+  std::filesystem::remove_all(hostile);
+  std::filesystem::remove(std::filesystem::current_path() / marker);  // had the attack worked
 }
 
 TEST_F(CliPlotTest, SvgComesFromGnuplotAndBadOutputIsRefused) {
