@@ -85,6 +85,18 @@ Status Trainer::Open() {
                                      " already holds a run; required a new folder, or --resume " +
                                      trainer_.run_dir + " to continue it");
     }
+    // A run killed before its first checkpoint has metrics but nothing to continue from:
+    // starting it over would truncate them.
+    if (trainer_.resume == ResumeMode::kContinue && *has_metrics) {
+      const Result<bool> resumable = checkpoint_.empty() ? false : PathExists(checkpoint_);
+      if (!resumable.ok()) return resumable.status();
+      if (!*resumable) {
+        return Status::InvalidArgument(
+            "resume: " + trainer_.run_dir + " holds no checkpoint (the run stopped before it " +
+            "wrote one), so it cannot continue; its metrics.jsonl is kept. Required a run with " +
+            "a checkpoint, or a new --run-dir to start over");
+      }
+    }
     if (!trainer_.config_text.empty() && trainer_.config_file == ConfigFile::kWrite) {
       if (Status status = WriteTextFile(paths.config(), trainer_.config_text); !status.ok()) {
         return status;

@@ -16,6 +16,7 @@
 
 #include "common/base/random.h"
 #include "common/files/checkpoint.h"
+#include "tests/testing/files.h"
 #include "worker/rules/experience_actor.h"
 #include "worker/rules/learning_rules.h"
 
@@ -230,6 +231,22 @@ TEST_F(TrainerTest, ResumeRefusesARandomStreamInTheAllZeroState) {
       resumed.status().message().find("required a state a generator can be in, got all zeros"),
       std::string::npos)
       << resumed.status().message();
+}
+
+// Killed before its first checkpoint, a run has metrics but nothing to continue from:
+// resuming it is refused and what it wrote stays.
+TEST_F(TrainerTest, ResumeWithoutACheckpointIsRefusedAndKeepsTheMetrics) {
+  Train(Tiny(Algorithm::kA3c, 500), InFolder("killed"));
+  const std::filesystem::path run = folder_ / "killed";
+  std::filesystem::remove(run / "checkpoint");
+  const std::string before = testutil::ReadFile(run / "metrics.jsonl");
+  ASSERT_FALSE(before.empty());
+  auto resumed =
+      Trainer::Create(Tiny(Algorithm::kA3c, 1000), InFolder("killed", ResumeMode::kContinue));
+  ASSERT_FALSE(resumed.ok());
+  EXPECT_NE(resumed.status().message().find("holds no checkpoint"), std::string::npos)
+      << resumed.status().message();
+  EXPECT_EQ(testutil::ReadFile(run / "metrics.jsonl"), before);
 }
 
 TEST_F(TrainerTest, MetricsHistoryIsTheFileLineForLine) {
