@@ -7,6 +7,7 @@
 #include <string_view>
 
 #include "common/base/format.h"
+#include "common/base/text.h"
 #include "common/cli/cli_environment.h"
 #include "common/cli/config_file.h"
 #include "common/cli/help_formatter.h"
@@ -136,6 +137,10 @@ std::optional<std::string> ConfigPath(int argc, const char* const* argv) {
 Status CheckConfigFile(const CLI::App& app, int argc, const char* const* argv) {
   const std::optional<std::string> path = ConfigPath(argc, argv);
   if (!path) return Status::Ok();
+  if (!IsValidUtf8(*path)) {
+    return Status::InvalidArgument("--config: required UTF-8 text, got '" +
+                                   PrintableExcerpt(*path, kWholeText) + "'");
+  }
   Result<std::string> text = ReadConfigFile(*path);
   if (!text.ok()) return text.status();
   std::set<std::string> known;
@@ -144,6 +149,19 @@ Status CheckConfigFile(const CLI::App& app, int argc, const char* const* argv) {
     for (const std::string& name : option->get_lnames()) known.insert(name);
   }
   return CheckConfigText(*text, "config file '" + *path + "'", known);
+}
+
+// Option values reach JSON (the metrics header, report.json, the pages), which requires
+// UTF-8: a value that is not is a usage error naming the option, whichever source gave it.
+// A transform runs before the option's other validators, so none of them sees the bytes.
+void RequireUtf8Values(CLI::App* app) {
+  const CLI::Validator utf8(
+      [](const std::string& value) -> std::string {
+        if (IsValidUtf8(value)) return "";
+        return "required UTF-8 text, got '" + PrintableExcerpt(value, kWholeText) + "'";
+      },
+      "");
+  for (CLI::Option* option : app->get_options()) option->transform(utf8);
 }
 
 }  // namespace
@@ -170,6 +188,7 @@ std::string ShortenHugeNumbers(const std::string& message) {
 }
 
 std::optional<int> Parse(CLI::App* app, int argc, const char* const* argv) {
+  RequireUtf8Values(app);
   BindEnvironment(app);
   for (const Status& status : {CheckConfigFile(*app, argc, argv), CheckEnvironment(*app)}) {
     if (!status.ok()) {
@@ -187,7 +206,7 @@ std::optional<int> Parse(CLI::App* app, int argc, const char* const* argv) {
     std::cout << app->help("", CLI::AppFormatMode::All);
     return kExitOk;
   } catch (const CLI::ExtrasError& error) {
-    std::cerr << app->get_name() << ": error: " << error.what()
+    std::cerr << app->get_name() << ": error: " << PrintableExcerpt(error.what(), kWholeText)
               << UnknownOptionSuggestion(*app, argc, argv) << "\n"
               << "Run '" << app->get_name() << " --help' for the options and what they accept.\n";
     return kExitUsage;

@@ -87,7 +87,9 @@ CLI::Option* AddChoiceOption(CLI::App* app, const std::string& name,
 // Before CLI11 reads them, the --config file is checked line by line (common/
 // config_file.h: an unknown key or a malformed line is a usage error naming file and
 // line) and the environment is checked: an unknown TAXIRL_* variable is a warning on
-// stderr, a list option's variable with an empty item (TAXIRL_HIDDEN=,,) an error.
+// stderr, a list option's variable with an empty item (TAXIRL_HIDDEN=,,) an error. Every
+// value, from any source and positional ones too, must be UTF-8 text: one that is not is a
+// usage error naming the option and showing the value escaped ('runs/bad\xFF').
 std::optional<int> Parse(CLI::App* app, int argc, const char* const* argv);
 
 // `message` with every run of more than 20 digits written as "the largest number": no

@@ -7,7 +7,7 @@
 #include <map>
 #include <string_view>
 
-#include "common/cli/config_file.h"
+#include "common/base/text.h"
 #include "common/cli/program_variables.h"
 
 extern char** environ;
@@ -100,7 +100,7 @@ std::string EnvironmentSource(const CLI::App& app, const CLI::ParseError& error,
     const char* value = std::getenv(variable.c_str());
     const std::string flag = "--" + option->get_lnames().front();
     if (value != nullptr && message.rfind(flag + ":", 0) == 0 && !on_command_line(flag)) {
-      return " (from " + variable + "=" + value + ")";
+      return " (from " + variable + "=" + PrintableExcerpt(value, kWholeText) + ")";
     }
   }
   return "";

@@ -1,9 +1,9 @@
 #include "common/cli/config_file.h"
 
 #include <algorithm>
-#include <cstdio>
 #include <vector>
 
+#include "common/base/text.h"
 #include "common/cli/suggest.h"
 #include "common/files/file_system.h"
 
@@ -29,23 +29,6 @@ std::string Suggestion(std::string_view key, const std::set<std::string>& known_
 }
 
 }  // namespace
-
-std::string PrintableExcerpt(std::string_view text, size_t limit) {
-  std::string out;
-  size_t used = 0;
-  for (; used < text.size() && out.size() < limit; ++used) {
-    const char c = text[used];
-    if (c >= 0x20 && c < 0x7F) {
-      out += c;
-    } else {
-      char escaped[5];
-      std::snprintf(escaped, sizeof escaped, "\\x%02X", static_cast<unsigned char>(c));
-      out += escaped;
-    }
-  }
-  if (used < text.size()) out += "...";
-  return out;
-}
 
 Status CheckConfigText(std::string_view text, const std::string& origin,
                        const std::set<std::string>& known_options) {
@@ -84,6 +67,12 @@ Status CheckConfigText(std::string_view text, const std::string& origin,
     if (!known_options.contains(std::string(key))) {
       return Status::InvalidArgument(where + "unknown option '" + PrintableExcerpt(key) + "'" +
                                      Suggestion(key, known_options));
+    }
+    const std::string_view value = Trim(line.substr(equals + 1));
+    if (!IsValidUtf8(value)) {
+      return Status::InvalidArgument(where + "--" + std::string(key) +
+                                     ": required UTF-8 text, got '" + PrintableExcerpt(value) +
+                                     "'");
     }
   }
   return Status::Ok();

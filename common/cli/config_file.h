@@ -22,17 +22,13 @@ namespace taxirl {
 inline constexpr uint64_t kMaxConfigFileBytes = uint64_t{1} << 20;
 
 // OK when every line of `text` is empty, a comment, "[default]", or `key = value` with a
-// key in `known_options`. Otherwise InvalidArgument: "<origin> line N: ..." saying what was
-// found (printable, at most 60 characters of it) and, for an unknown key, the closest known
-// one when it is near.
+// key in `known_options` and a value that is UTF-8 text. Otherwise InvalidArgument:
+// "<origin> line N: ..." saying what was found (printable, at most 60 characters of it) and,
+// for an unknown key, the closest known one when it is near.
 Status CheckConfigText(std::string_view text, const std::string& origin,
                        const std::set<std::string>& known_options);
 
 // The content of the config file at `path`: a regular file of at most kMaxConfigFileBytes.
 Result<std::string> ReadConfigFile(const std::string& path);
-
-// `text` with non-printable bytes as \xNN, cut after about `limit` characters of output
-// ("..." marks the cut), for messages.
-std::string PrintableExcerpt(std::string_view text, size_t limit = 60);
 
 }  // namespace taxirl
