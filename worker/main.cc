@@ -11,6 +11,7 @@
 #include <string>
 #include <string_view>
 
+#include "common/base/json_text.h"
 #include "common/cli/cli.h"
 #include "common/process/process_priority.h"
 #include "common/process/processor_affinity.h"
@@ -77,7 +78,7 @@ void WriteJsonReport(const std::string& id, const WorkerStats& s, double waiting
   report["seconds"] = s.seconds;
   report["seconds_waiting"] = s.seconds_waiting;
   report["waiting_share"] = waiting_share;
-  std::cout << report.dump() << std::endl;
+  std::cout << JsonText(report) << std::endl;
 }
 
 }  // namespace

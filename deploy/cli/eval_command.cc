@@ -11,6 +11,7 @@
 #include <string>
 
 #include "common/base/format.h"
+#include "common/base/json_text.h"
 #include "common/cli/cli.h"
 #include "common/files/checkpoint.h"
 #include "common/game/taxi_world.h"
@@ -122,7 +123,7 @@ void WriteJson(const EvalFlags& flags, const ScoredPolicy& scored, const PolicyS
   } else {
     report["policy"] = flags.source.policy;
   }
-  std::cout << report.dump() << "\n";
+  std::cout << JsonText(report) << "\n";
 }
 
 void WriteText(const EvalFlags& flags, const ScoredPolicy& scored, const PolicyScores& scores) {

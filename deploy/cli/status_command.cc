@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 
+#include "common/base/json_text.h"
 #include "common/cli/cli.h"
 #include "common/wire/curve_setup.h"
 #include "common/wire/transport.h"
@@ -35,7 +36,7 @@ void PrintJson(const wire::StatsReply& reply) {
   report["steps_per_second"] = s.steps_per_second;
   report["algorithm"] = reply.algorithm();
   report["game"] = reply.game();
-  std::cout << report.dump() << std::endl;
+  std::cout << JsonText(report) << std::endl;
 }
 
 void PrintText(const std::string& endpoint, const wire::StatsReply& reply) {

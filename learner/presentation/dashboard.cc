@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "common/base/json_text.h"
 #include "common/net/actor_critic_net.h"
 #include "learner/dashboard_assets.h"
 #include "learner/presentation/curve_history.h"
@@ -32,11 +33,6 @@ constexpr time_t kKeepAliveSeconds = 1;
 // The situation the page shows first: the passenger waiting at R, bound for B (the
 // longest trip on the map, as the learner's text report draws it).
 constexpr GridSituation kFirstSituation{0, 3, 0};
-
-// Invalid UTF-8 (a worker id is whatever the peer sent) is replaced, never thrown.
-std::string Dump(const Json& json) {
-  return json.dump(-1, ' ', false, Json::error_handler_t::replace);
-}
 
 Json StatsJson(const LearnerStats& s) {
   Json json;
@@ -145,7 +141,7 @@ Result<GridSituation> SituationFromQuery(const httplib::Request& request, const 
 }
 
 void SendJson(httplib::Response& response, const Json& json) {
-  response.set_content(Dump(json), "application/json");
+  response.set_content(JsonText(json), "application/json");
 }
 
 std::string_view Asset(const unsigned char* bytes, size_t size) {
@@ -206,12 +202,7 @@ std::string Dashboard::State::Page() {
                   {"workers", WorkersJson(service.workers(), service.clock().Now())},
                   {"curve", CurveJson(history, 0)},
                   {"policy", PolicyJson(service, kFirstSituation)}};
-  // Inside <script>, a "</" in a string would end the script.
-  std::string json = Dump(initial);
-  for (size_t at = json.find("</"); at != std::string::npos; at = json.find("</", at + 3)) {
-    json.replace(at, 2, "<\\/");
-  }
-  return page_head + json + page_tail;
+  return page_head + ScriptJsonText(initial) + page_tail;
 }
 
 void Dashboard::State::Route() {

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "common/base/json_text.h"
 #include "common/process/child_process.h"
 #include "learner/dashboard_assets.h"
 #include "learner/training/run_folder.h"
@@ -229,19 +230,12 @@ std::string CurvesHtml(const std::vector<RunCurve>& runs, const std::string& cha
     data.push_back(std::move(entry));
   }
   const nlohmann::json band = runs.size() >= 3 ? GapBand(runs) : nlohmann::json(nullptr);
-  // "</" cannot close the script early: nlohmann leaves '/' alone, so escape it here.
-  auto script_safe = [](std::string json) {
-    for (size_t at = json.find("</"); at != std::string::npos; at = json.find("</", at + 3)) {
-      json.replace(at, 2, "<\\/");
-    }
-    return json;
-  };
   return "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>" + HtmlEscape(title) +
          "</title>\n<style>body{font-family:sans-serif;margin:1em}.chart{width:900px;"
          "height:420px;margin-bottom:2em}</style>\n<script>" +
          chart_js + "</script>\n</head><body>\n<h1>" + HtmlEscape(title) +
-         "</h1>\n<div id=\"charts\"></div>\n<script>\nconst RUNS = " + script_safe(data.dump()) +
-         ";\nconst BAND = " + script_safe(band.dump()) + ";\n" + kScript +
+         "</h1>\n<div id=\"charts\"></div>\n<script>\nconst RUNS = " + ScriptJsonText(data) +
+         ";\nconst BAND = " + ScriptJsonText(band) + ";\n" + kScript +
          "</script>\n</body></html>\n";
 }
 

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "common/base/format.h"
+#include "common/base/json_text.h"
 
 namespace taxirl {
 namespace {
@@ -204,7 +205,7 @@ void WriteSolveJson(const TabularSolveOptions& options, const TabularSolveResult
     }
     json["sweeps_shown"] = std::move(sweeps);
   }
-  out << json.dump() << "\n";
+  out << JsonText(json) << "\n";
 }
 
 }  // namespace taxirl

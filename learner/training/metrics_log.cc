@@ -5,6 +5,8 @@
 #include <cerrno>
 #include <cstring>
 
+#include "common/base/json_text.h"
+
 namespace taxirl {
 
 Status MetricsLog::Open(const std::string& path, MetricsFile mode) {
@@ -15,7 +17,7 @@ Status MetricsLog::Open(const std::string& path, MetricsFile mode) {
 }
 
 void MetricsLog::Write(const nlohmann::ordered_json& line) {
-  std::string text = line.dump();
+  std::string text = JsonText(line);
   if (file_.is_open() && !failed_) {
     file_ << text << "\n";
     file_.flush();

@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <filesystem>
 
+#include "common/base/json_text.h"
 #include "common/base/random.h"
 #include "learner/training/a2c_step.h"
 
@@ -320,7 +321,8 @@ Status Trainer::Finish() {
     }
   }
   if (!trainer_.run_dir.empty()) {
-    const std::string report = ReportJson(options_, trainer_.description, stats()).dump(2) + "\n";
+    const std::string report =
+        JsonText(ReportJson(options_, trainer_.description, stats()), 2) + "\n";
     if (Status status = WriteTextFile(RunPaths{trainer_.run_dir}.report(), report); !status.ok()) {
       spdlog::error(fmt::runtime("trainer: report: {}"), status.message());
       if (result.ok()) result = status;

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "common/base/format.h"
+#include "common/base/json_text.h"
 
 #ifndef TAXIRL_VERSION
 #define TAXIRL_VERSION "unknown"
@@ -92,7 +93,7 @@ nlohmann::ordered_json ReportJson(const TrainOptions& options, const RunDescript
 void WriteReport(const TrainOptions& options, const RunDescription& run, const TrainingStats& stats,
                  ReportFormat format, std::ostream& out) {
   if (format == ReportFormat::kJson) {
-    out << ReportJson(options, run, stats).dump() << "\n";
+    out << JsonText(ReportJson(options, run, stats)) << "\n";
     return;
   }
   const PolicyScore& score = stats.score;

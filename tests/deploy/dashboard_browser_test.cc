@@ -2,7 +2,8 @@
 // workers on loopback, its HTTP endpoints read with an HTTP client, /metrics checked by
 // Prometheus's promtool, and the page loaded in headless Chromium twice: the curve, the
 // workers table and the grid are in the DOM, the curve grows, the console stays silent,
-// and a screenshot is saved (build/tests/dashboard.png).
+// and a screenshot is saved (build/tests/dashboard.png). The second worker's id is markup
+// (kMarkupId): the page shows it as text and loses nothing to it.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <httplib.h>
@@ -36,6 +37,9 @@ const std::filesystem::path kChromium = "/usr/bin/chromium";
 const std::filesystem::path kPromtool = "/usr/bin/promtool";
 // Generous: the machine may be busy compiling; every wait ends as soon as its condition holds.
 constexpr auto kStartTimeout = seconds(60);
+// A worker id is whatever the peer sent; this one would open a comment and a script if the
+// page embedded it as it is.
+const std::string kMarkupId = "x<!--<script>alert(1)</script>";
 
 // The port of "taxi-learner: dashboard at http://127.0.0.1:PORT/" in a log, or 0.
 int DashboardPort(const std::string& log) {
@@ -52,7 +56,8 @@ class DashboardTest : public ::testing::Test {
   BackgroundProcess* Start(const std::vector<std::string>& argv) { return processes_.Start(argv); }
 
   // A learner on classic that keeps training (no stop when solved, no step limit) with a
-  // dashboard on a free port, and two workers; returns the dashboard's port.
+  // dashboard on a free port, and two workers, "worker-1" and kMarkupId; returns the
+  // dashboard's port.
   int StartRun() {
     const std::string endpoint = "ipc://" + (folder_ / "learner.sock").string();
     learner_ = Start({kLearner,
@@ -83,7 +88,7 @@ class DashboardTest : public ::testing::Test {
         << learner_->Stderr();
     for (int seed : {1, 2}) {
       Start({kWorker, "--connect", endpoint, "--seed", std::to_string(seed), "--id",
-             "worker-" + std::to_string(seed), "--quiet", "--give-up-after", "30"});
+             seed == 1 ? "worker-1" : kMarkupId, "--quiet", "--give-up-after", "30"});
     }
     return port;
   }
@@ -165,6 +170,19 @@ TEST_F(DashboardTest, EndpointsServeTheRunAndMetricsPassPromtool) {
       << learner_->Stderr();
 
   EXPECT_EQ(Get(port, "/healthz"), "ok\n");
+  // The page embeds the run's state at load time in a script: the markup id is data there.
+  const std::string page = Get(port, "/");
+  const std::string assignment = "window.TAXIRL_INITIAL = ";
+  const size_t start = page.find(assignment);
+  ASSERT_NE(start, std::string::npos) << page;
+  const size_t data_start = start + assignment.size();
+  const std::string data = page.substr(data_start, page.find(";\n", data_start) - data_start);
+  for (const char* markup : {"<!--", "<script", "</script", "<"}) {
+    EXPECT_THAT(data, Not(HasSubstr(markup))) << data;
+  }
+  const nlohmann::json initial = nlohmann::json::parse(data, nullptr, /*allow_exceptions=*/false);
+  ASSERT_TRUE(initial.is_object()) << data;
+  EXPECT_EQ(initial["workers"][1]["id"], kMarkupId) << data;
   // What the learner turned away, as /api/stats gives it to the page.
   const nlohmann::json stats = GetJson(port, "/api/stats");
   for (const char* key :
@@ -180,7 +198,7 @@ TEST_F(DashboardTest, EndpointsServeTheRunAndMetricsPassPromtool) {
 
   const nlohmann::json workers = GetJson(port, "/api/workers");
   EXPECT_EQ(workers[0]["id"], "worker-1");
-  EXPECT_EQ(workers[1]["id"], "worker-2");
+  EXPECT_EQ(workers[1]["id"], kMarkupId);
   for (const auto& w : workers) {
     EXPECT_GT(w["env_steps"].get<int64_t>(), 0);
     EXPECT_LT(w["last_heard_seconds"].get<double>(), 5.0);
@@ -260,6 +278,7 @@ TEST_F(DashboardTest, HeadlessChromiumShowsCurveWorkersAndGridAndTheCurveGrows) 
   // The workers table, the 25 cells of the grid with their arrows, the figures.
   EXPECT_EQ(CountOf(first.out, "<tr class=\"worker\">"), 2) << first.out;
   EXPECT_THAT(first.out, HasSubstr("<td>worker-1</td>"));
+  EXPECT_THAT(first.out, HasSubstr("<td>x&lt;!--&lt;script&gt;alert(1)&lt;/script&gt;</td>"));
   EXPECT_EQ(CountOf(first.out, "<g class=\"cell\""), 25) << first.out;
   EXPECT_GE(CountOf(first.out, "class=\"wall\""), 6);  // the map's inner walls
   EXPECT_THAT(first.out, Not(HasSubstr("<div id=\"gap\">-</div>")));
