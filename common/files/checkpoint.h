@@ -136,8 +136,12 @@ enum class ExistingCheckpoint {
 
 // Checks, at the start of a run, that its checkpoint can be written at the end: the
 // folder exists and accepts new files (tried, not guessed from permission bits; IoError
-// otherwise), and `path` is not an existing file unless `existing` is kReuse
-// (FailedPrecondition, naming the options that allow it). Then removes the temporary files an
+// otherwise), `path` names nothing or a regular file (CheckReplaceableFile: a link, a FIFO,
+// a device or a directory is InvalidArgument "required a regular file, got a FIFO", whatever
+// `existing` says), and it is not an existing file unless `existing` is kReuse
+// (FailedPrecondition, naming the options that allow it). Every program that writes a
+// checkpoint calls this before it starts anything, and takes both refusals as usage errors
+// (cli::ExitStatusOf). Then removes the temporary files an
 // earlier, killed writer of this same path left behind (`<path>.tmp.<pid>.<n>` of a process no
 // longer alive). Returns the number of temporary files removed through `removed` when not null.
 Status PrepareCheckpointPath(const std::string& path, ExistingCheckpoint existing,

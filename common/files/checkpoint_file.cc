@@ -70,7 +70,15 @@ Status PrepareCheckpointPath(const std::string& path, ExistingCheckpoint existin
     return Status::IoError("checkpoint '" + path +
                            "' could not be written at the end: " + status.message());
   }
-  if (existing == ExistingCheckpoint::kRefuse && file_system.Exists(path)) {
+  if (Status status = CheckReplaceableFile(file_system, path); !status.ok()) {
+    return status.code() == Status::Code::kInvalidArgument
+               ? Status::InvalidArgument("checkpoint " + status.message())
+               : Status::IoError("checkpoint '" + path + "': " + status.message());
+  }
+  // Nothing is there now, or a regular file: an earlier run's checkpoint.
+  Result<FileKind> kind = file_system.KindAt(path);
+  if (!kind.ok()) return kind.status();
+  if (existing == ExistingCheckpoint::kRefuse && *kind == FileKind::kRegular) {
     return Status::FailedPrecondition(
         "checkpoint '" + path +
         "' already exists: give --resume to continue that run, --force to overwrite it, or "

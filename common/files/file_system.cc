@@ -42,13 +42,21 @@ int OpenWaitingForDescriptors(const char* path, int flags, mode_t mode = 0) {
   }
 }
 
-std::string KindOf(mode_t mode) {
-  if (S_ISDIR(mode)) return "a directory";
-  if (S_ISFIFO(mode)) return "a FIFO";
-  if (S_ISCHR(mode)) return "a character device";
-  if (S_ISBLK(mode)) return "a block device";
-  if (S_ISSOCK(mode)) return "a socket";
-  return "not a regular file";
+FileKind KindOf(mode_t mode) {
+  if (S_ISREG(mode)) return FileKind::kRegular;
+  if (S_ISDIR(mode)) return FileKind::kDirectory;
+  if (S_ISLNK(mode)) return FileKind::kSymbolicLink;
+  if (S_ISFIFO(mode)) return FileKind::kFifo;
+  if (S_ISCHR(mode)) return FileKind::kCharacterDevice;
+  if (S_ISBLK(mode)) return FileKind::kBlockDevice;
+  if (S_ISSOCK(mode)) return FileKind::kSocket;
+  return FileKind::kOther;
+}
+
+// Why a file may not take the place of what is there now; empty when it may.
+std::string WhyNotReplaceable(FileKind kind) {
+  if (kind == FileKind::kMissing || kind == FileKind::kRegular) return "";
+  return "required a regular file, got " + std::string(FileKindName(kind));
 }
 
 mode_t ModeOf(FileAccess access) { return access == FileAccess::kOwnerOnly ? 0600 : 0644; }
@@ -132,7 +140,7 @@ class Posix final : public FileSystem {
     if (!S_ISREG(info.st_mode)) {
       ::close(fd);
       return Status::InvalidArgument("'" + path + "': required a regular file, got " +
-                                     KindOf(info.st_mode));
+                                     std::string(FileKindName(KindOf(info.st_mode))));
     }
     const uint64_t size = static_cast<uint64_t>(info.st_size);
     if (size > max_bytes) {
@@ -242,9 +250,11 @@ class Posix final : public FileSystem {
     return names;
   }
 
-  bool Exists(const std::string& path) override {
+  Result<FileKind> KindAt(const std::string& path) override {
     struct stat info {};
-    return ::lstat(path.c_str(), &info) == 0;
+    if (::lstat(path.c_str(), &info) == 0) return KindOf(info.st_mode);
+    if (errno == ENOENT) return FileKind::kMissing;
+    return Errno("cannot stat", path, errno);
   }
 
   Status CheckWritableFolder(const std::string& folder) override {
@@ -264,6 +274,39 @@ class Posix final : public FileSystem {
 
 }  // namespace
 
+std::string_view FileKindName(FileKind kind) {
+  switch (kind) {
+    case FileKind::kMissing:
+      return "nothing";
+    case FileKind::kRegular:
+      return "a regular file";
+    case FileKind::kDirectory:
+      return "a directory";
+    case FileKind::kSymbolicLink:
+      return "a symbolic link";
+    case FileKind::kFifo:
+      return "a FIFO";
+    case FileKind::kCharacterDevice:
+      return "a character device";
+    case FileKind::kBlockDevice:
+      return "a block device";
+    case FileKind::kSocket:
+      return "a socket";
+    case FileKind::kOther:
+      break;
+  }
+  return "not a regular file";
+}
+
+Status CheckReplaceableFile(FileSystem& file_system, const std::string& path) {
+  Result<FileKind> kind = file_system.KindAt(path);
+  if (!kind.ok()) return kind.status();
+  if (std::string why = WhyNotReplaceable(*kind); !why.empty()) {
+    return Status::InvalidArgument("'" + path + "': " + why);
+  }
+  return Status::Ok();
+}
+
 Status WriteFileAtomically(FileSystem& file_system, const std::string& path, std::string_view bytes,
                            FileAccess access) {
   static std::atomic<uint64_t> counter{0};
@@ -282,6 +325,13 @@ Status WriteFileAtomically(FileSystem& file_system, const std::string& path, std
   if (Status status = (*file)->Append(bytes); !status.ok()) return fail(status);
   if (Status status = (*file)->Sync(); !status.ok()) return fail(status);
   if (Status status = (*file)->Close(); !status.ok()) return fail(status);
+  // Checked last, so that nothing put there while the file was written is replaced either.
+  Result<FileKind> kind = file_system.KindAt(path);
+  if (!kind.ok()) return fail(kind.status());
+  if (std::string why = WhyNotReplaceable(*kind); !why.empty()) {
+    (void)file_system.RemoveFile(temporary);  // best effort: the error reported is the refusal
+    return Status::InvalidArgument("'" + path + "' not written: " + why);
+  }
   if (Status status = file_system.Rename(temporary, path); !status.ok()) return fail(status);
   // The rename is durable only once the folder's entry is on disk.
   if (Status status = file_system.SyncFolder(FolderOf(path)); !status.ok()) {

@@ -43,6 +43,22 @@ enum class FileAccess {
   kOwnerOnly,  // 0600: secret keys
 };
 
+// What a path names, the last symbolic link not followed (lstat(2)).
+enum class FileKind {
+  kMissing,  // nothing
+  kRegular,
+  kDirectory,
+  kSymbolicLink,
+  kFifo,
+  kCharacterDevice,
+  kBlockDevice,
+  kSocket,
+  kOther,  // a kind POSIX does not name
+};
+
+// "a regular file", "a FIFO", "nothing", ...: the kind as an error message says it.
+std::string_view FileKindName(FileKind kind);
+
 class FileSystem {
  public:
   virtual ~FileSystem() = default;
@@ -64,7 +80,8 @@ class FileSystem {
   // sees half a line. `line` must not hold a newline. One writer per file.
   virtual Status AppendLine(const std::string& path, std::string_view line) = 0;
 
-  // Atomically replaces `to` with `from` (rename(2)).
+  // Atomically replaces `to` with `from` (rename(2)), whatever `to` is: callers that must
+  // not replace a link, a FIFO or a device check first (CheckReplaceableFile).
   virtual Status Rename(const std::string& from, const std::string& to) = 0;
   // Removes a file; removing a file that does not exist is OK.
   virtual Status RemoveFile(const std::string& path) = 0;
@@ -72,8 +89,8 @@ class FileSystem {
   virtual Status SyncFolder(const std::string& folder) = 0;
   // The names (not paths) of the entries of `folder`.
   virtual Result<std::vector<std::string>> ListFolder(const std::string& folder) = 0;
-  // True when something (of any kind) exists at `path`.
-  virtual bool Exists(const std::string& path) = 0;
+  // What `path` names; IoError when the system cannot say (e.g. EACCES on its folder).
+  virtual Result<FileKind> KindAt(const std::string& path) = 0;
   // OK when a new file can be created in `folder` (it is tried: a probe file is created
   // and removed, as permission bits alone do not say, e.g. for root or a read-only mount).
   virtual Status CheckWritableFolder(const std::string& folder) = 0;
@@ -87,12 +104,21 @@ FileSystem& PosixFileSystem();
 // dead writer's leftovers from a live writer's file.
 inline constexpr std::string_view kTemporaryInfix = ".tmp.";
 
+// OK when `path` names nothing or a regular file: all that a program may replace with a file
+// of its own. InvalidArgument "'<path>': required a regular file, got a FIFO" for anything
+// else, a symbolic link included (a rename would replace the link, and a tool writing
+// through it would write the file it names); IoError when the system cannot say.
+Status CheckReplaceableFile(FileSystem& file_system, const std::string& path);
+
 // Replaces `path` with `bytes` atomically and durably: a new temporary file in the same
 // folder, written, fsync-ed and closed, renamed over `path`, then the folder fsync-ed.
 // Readers see the old file or the new one, never a mixture; a replaced file takes
-// `access`, whatever the old one had. IoError "'<path>' not written: ..." when a step up
-// to the rename fails (`path` is as it was and the temporary file is removed), "'<path>'
-// written but not durable: ..." when only the folder's fsync does.
+// `access`, whatever the old one had. Only nothing or a regular file is ever replaced
+// (CheckReplaceableFile, just before the rename): InvalidArgument "'<path>' not written:
+// required a regular file, got a FIFO" otherwise. IoError "'<path>' not written: ..." when
+// another step up to the rename fails; either way `path` is as it was and the temporary
+// file is removed. IoError "'<path>' written but not durable: ..." when only the folder's
+// fsync fails.
 Status WriteFileAtomically(FileSystem& file_system, const std::string& path, std::string_view bytes,
                            FileAccess access);
 

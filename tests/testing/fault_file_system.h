@@ -4,8 +4,9 @@
 // idea).
 //
 // Files are a map from path to bytes, each with the FileAccess it was created with; a
-// folder exists when it was added with AddFolder or holds a file. Not thread-safe: one
-// test thread uses it.
+// folder exists when it was added with AddFolder or holds a file; a link, a FIFO or a
+// device is an entry of that kind only (AddSpecial), which Rename replaces as rename(2)
+// would. Not thread-safe: one test thread uses it.
 #ifndef TAXIRL_TESTS_TESTING_FAULT_FILE_SYSTEM_H_
 #define TAXIRL_TESTS_TESTING_FAULT_FILE_SYSTEM_H_
 
@@ -43,7 +44,14 @@ class FaultFileSystem final : public FileSystem {
     access_[path] = access;
     folders_.insert(FolderOf(path));
   }
+  // Puts a `kind` entry (a link, a FIFO, a device: no regular file, no folder) at `path`.
+  void AddSpecial(const std::string& path, FileKind kind) {
+    specials_[path] = kind;
+    folders_.insert(FolderOf(path));
+  }
   const std::map<std::string, std::string>& files() const { return files_; }
+  // The link, FIFO and device entries, by path.
+  const std::map<std::string, FileKind>& specials() const { return specials_; }
   // How `path` was created; std::nullopt when there is no such file.
   std::optional<FileAccess> access(const std::string& path) const {
     const auto it = access_.find(path);
@@ -54,6 +62,10 @@ class FaultFileSystem final : public FileSystem {
   const std::vector<std::string>& synced() const { return synced_; }
 
   Result<std::string> ReadRegularFile(const std::string& path, uint64_t max_bytes) override {
+    if (const auto special = specials_.find(path); special != specials_.end()) {
+      return Status::InvalidArgument("'" + path + "': required a regular file, got " +
+                                     std::string(FileKindName(special->second)));
+    }
     const auto file = files_.find(path);
     if (file == files_.end()) {
       return Status::IoError("cannot open '" + path + "': No such file or directory");
@@ -79,7 +91,9 @@ class FaultFileSystem final : public FileSystem {
     if (faults.unwritable_folders.contains(folder)) {
       return Status::IoError("cannot create '" + path + "': Permission denied");
     }
-    if (files_.contains(path)) return Status::IoError("cannot create '" + path + "': File exists");
+    if (files_.contains(path) || specials_.contains(path)) {
+      return Status::IoError("cannot create '" + path + "': File exists");
+    }
     files_[path];
     access_[path] = access;
     return std::unique_ptr<WritableFile>(std::make_unique<File>(this, path));
@@ -122,6 +136,7 @@ class FaultFileSystem final : public FileSystem {
     }
     std::string bytes = std::move(file->second);
     files_.erase(file);
+    specials_.erase(to);
     files_[to] = std::move(bytes);
     access_[to] = access_[from];
     access_.erase(from);
@@ -129,6 +144,7 @@ class FaultFileSystem final : public FileSystem {
   }
 
   Status RemoveFile(const std::string& path) override {
+    specials_.erase(path);
     files_.erase(path);
     access_.erase(path);
     return Status::Ok();
@@ -153,8 +169,13 @@ class FaultFileSystem final : public FileSystem {
     return names;
   }
 
-  bool Exists(const std::string& path) override {
-    return files_.contains(path) || folders_.contains(path);
+  Result<FileKind> KindAt(const std::string& path) override {
+    if (const auto special = specials_.find(path); special != specials_.end()) {
+      return special->second;
+    }
+    if (files_.contains(path)) return FileKind::kRegular;
+    if (folders_.contains(path)) return FileKind::kDirectory;
+    return FileKind::kMissing;
   }
 
   Status CheckWritableFolder(const std::string& folder) override {
@@ -209,6 +230,7 @@ class FaultFileSystem final : public FileSystem {
 
   std::map<std::string, std::string> files_;
   std::map<std::string, FileAccess> access_;
+  std::map<std::string, FileKind> specials_;
   std::set<std::string> folders_;
   std::vector<std::string> synced_;
 };

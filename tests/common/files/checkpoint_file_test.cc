@@ -10,6 +10,8 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -17,6 +19,7 @@
 #include "common/files/file_system.h"
 #include "common/net/actor_critic_net.h"
 #include "tests/testing/fault_file_system.h"
+#include "tests/testing/occupied_path.h"
 
 namespace taxirl {
 namespace {
@@ -118,6 +121,28 @@ TEST_F(CheckpointFaultTest, AnExistingCheckpointIsRefusedUnlessReused) {
   EXPECT_TRUE(
       PrepareCheckpointPath("/runs/new.ckpt", ExistingCheckpoint::kRefuse, nullptr, file_system_)
           .ok());
+}
+
+// Neither --resume nor --force lets a run put its checkpoint in the place of a link, a FIFO
+// or a device.
+TEST_F(CheckpointFaultTest, ALinkAFifoOrADeviceIsRefusedWhateverTheRunMayReuse) {
+  for (const FileKind kind : {FileKind::kSymbolicLink, FileKind::kFifo, FileKind::kCharacterDevice,
+                              FileKind::kBlockDevice, FileKind::kSocket}) {
+    file_system_.AddSpecial("/runs/special.ckpt", kind);
+    for (const ExistingCheckpoint existing :
+         {ExistingCheckpoint::kRefuse, ExistingCheckpoint::kReuse}) {
+      const Status status =
+          PrepareCheckpointPath("/runs/special.ckpt", existing, nullptr, file_system_);
+      EXPECT_EQ(status.code(), Status::Code::kInvalidArgument) << FileKindName(kind);
+      EXPECT_EQ(status.message(), "checkpoint '/runs/special.ckpt': required a regular file, got " +
+                                      std::string(FileKindName(kind)));
+    }
+    const Status saved = SaveCheckpoint(TinyCheckpoint(), "/runs/special.ckpt", file_system_);
+    EXPECT_THAT(saved.message(),
+                HasSubstr("required a regular file, got " + std::string(FileKindName(kind))));
+    EXPECT_EQ(file_system_.specials().at("/runs/special.ckpt"), kind);
+    ExpectOldFileIntactAndNoTemporary();
+  }
 }
 
 TEST_F(CheckpointFaultTest, AnUnwritableFolderIsReportedAtTheStart) {
@@ -228,6 +253,31 @@ TEST_F(CheckpointSpecialFileTest, RealFolderChecksAndStaleFiles) {
       PrepareCheckpointPath(Path("no/such/run.ckpt"), ExistingCheckpoint::kRefuse);
   ASSERT_FALSE(missing.ok());
   EXPECT_THAT(missing.message(), HasSubstr("No such file or directory"));
+}
+
+TEST_F(CheckpointSpecialFileTest, ALinkAFifoOrADeviceIsNeitherReusedNorReplaced) {
+  for (const testutil::Occupant occupant : testutil::kOccupants) {
+    if (occupant == testutil::Occupant::kRegularFile) continue;
+    const std::string name(testutil::OccupantName(occupant));
+    SCOPED_TRACE(name);
+    const std::string path = Path("run.ckpt");
+    if (std::optional<std::string> skipped = testutil::MakeOccupant(occupant, path)) {
+      std::cout << "skipping " << name << ": " << *skipped << "\n";
+      continue;
+    }
+    const std::optional<testutil::Entry> before = testutil::EntryAt(path);
+    ASSERT_TRUE(before.has_value());
+    const Status prepared = PrepareCheckpointPath(path, ExistingCheckpoint::kReuse);
+    EXPECT_EQ(prepared.code(), Status::Code::kInvalidArgument);
+    EXPECT_THAT(prepared.message(), HasSubstr("required a regular file, got " + name));
+    EXPECT_FALSE(SaveCheckpoint(TinyCheckpoint(), path).ok());
+    EXPECT_EQ(testutil::EntryAt(path), before);
+    EXPECT_EQ(std::distance(std::filesystem::directory_iterator(folder_),
+                            std::filesystem::directory_iterator()),
+              1)
+        << "no temporary file is left";
+    std::filesystem::remove(path);
+  }
 }
 
 }  // namespace

@@ -16,11 +16,14 @@
 #include <atomic>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "tests/testing/fault_file_system.h"
+#include "tests/testing/occupied_path.h"
 
 namespace taxirl {
 namespace {
@@ -152,6 +155,50 @@ class PosixFileSystemTest : public ::testing::Test {
   fs::path dir_;
 };
 
+// A link, a FIFO or a device where a file is to go is refused, untouched, and the
+// temporary file is gone; a regular file is replaced (the test above).
+TEST_F(PosixFileSystemTest, WriteFileAtomicallyReplacesNothingButARegularFile) {
+  for (const testutil::Occupant occupant : testutil::kOccupants) {
+    if (occupant == testutil::Occupant::kRegularFile) continue;
+    const std::string name(testutil::OccupantName(occupant));
+    SCOPED_TRACE(name);
+    const std::string path = Path("occupied");
+    if (std::optional<std::string> skipped = testutil::MakeOccupant(occupant, path)) {
+      std::cout << "skipping " << name << ": " << *skipped << "\n";
+      continue;
+    }
+    const std::optional<testutil::Entry> before = testutil::EntryAt(path);
+    ASSERT_TRUE(before.has_value());
+    EXPECT_EQ(CheckReplaceableFile(PosixFileSystem(), path).code(), Status::Code::kInvalidArgument);
+    const Status status = WriteFileAtomically(PosixFileSystem(), path, "new", FileAccess::kShared);
+    EXPECT_EQ(status.code(), Status::Code::kInvalidArgument);
+    EXPECT_EQ(status.message(), "'" + path + "' not written: required a regular file, got " + name);
+    EXPECT_EQ(testutil::EntryAt(path), before);
+    auto names = PosixFileSystem().ListFolder(dir_.string());
+    ASSERT_TRUE(names.ok());
+    EXPECT_EQ(*names, std::vector<std::string>{"occupied"}) << "no temporary file is left";
+    fs::remove(path);
+  }
+  const Status folder =
+      WriteFileAtomically(PosixFileSystem(), dir_.string(), "new", FileAccess::kShared);
+  EXPECT_EQ(folder.code(), Status::Code::kInvalidArgument);
+  EXPECT_THAT(folder.message(), HasSubstr("required a regular file, got a directory"));
+  EXPECT_TRUE(fs::is_directory(dir_));
+}
+
+TEST_F(PosixFileSystemTest, NothingOrARegularFileIsReplaceable) {
+  EXPECT_TRUE(CheckReplaceableFile(PosixFileSystem(), Path("missing")).ok());
+  { std::ofstream(Path("file")) << "bytes"; }
+  EXPECT_TRUE(CheckReplaceableFile(PosixFileSystem(), Path("file")).ok());
+  const Status folder = CheckReplaceableFile(PosixFileSystem(), dir_.string());
+  EXPECT_EQ(folder.code(), Status::Code::kInvalidArgument);
+  EXPECT_THAT(folder.message(), HasSubstr(dir_.string()));
+  EXPECT_THAT(folder.message(), HasSubstr("': required a regular file, got a directory"));
+  EXPECT_EQ(CheckReplaceableFile(PosixFileSystem(), Path("file/below")).code(),
+            Status::Code::kIoError)
+      << "a path the system cannot look up is not taken for a missing file";
+}
+
 // The process's umask, read without changing it for longer than the call.
 mode_t CurrentUmask() {
   const mode_t mask = ::umask(022);
@@ -249,6 +296,21 @@ TEST(FaultFileSystemTest, WriteFileAtomicallySyncsTheFileThenTheFolder) {
   EXPECT_EQ(file_system.synced()[1], "/run");
   EXPECT_EQ(file_system.files(), (std::map<std::string, std::string>{{"/run/report.json", "{}"}}));
   EXPECT_EQ(file_system.access("/run/report.json"), FileAccess::kShared);
+}
+
+TEST(FaultFileSystemTest, WriteFileAtomicallyLeavesALinkAFifoOrADeviceAsItIs) {
+  for (const FileKind kind : {FileKind::kSymbolicLink, FileKind::kFifo, FileKind::kCharacterDevice,
+                              FileKind::kBlockDevice, FileKind::kSocket}) {
+    SCOPED_TRACE(std::string(FileKindName(kind)));
+    testutil::FaultFileSystem file_system;
+    file_system.AddSpecial("/run/out", kind);
+    const Status status = WriteFileAtomically(file_system, "/run/out", "{}", FileAccess::kShared);
+    EXPECT_EQ(status.code(), Status::Code::kInvalidArgument);
+    EXPECT_EQ(status.message(), "'/run/out' not written: required a regular file, got " +
+                                    std::string(FileKindName(kind)));
+    EXPECT_EQ(file_system.specials(), (std::map<std::string, FileKind>{{"/run/out", kind}}));
+    EXPECT_TRUE(file_system.files().empty()) << "the temporary file is removed";
+  }
 }
 
 }  // namespace
