@@ -177,8 +177,8 @@ std::optional<int> SecureTransport(const ProgramFlags& flags, ZmqServerOptions* 
   return std::nullopt;
 }
 
-// Refuses to overwrite a checkpoint (unless resumed or forced) and removes the temporary
-// files a killed writer left.
+// Refuses to overwrite a checkpoint (unless resumed or forced) or to put one in the place of
+// a link, a FIFO or a device, and removes the temporary files a killed writer left.
 std::optional<int> PrepareCheckpoint(const ProgramFlags& flags) {
   const std::string& checkpoint = flags.train.checkpoint;
   if (checkpoint.empty()) return std::nullopt;
@@ -187,9 +187,7 @@ std::optional<int> PrepareCheckpoint(const ProgramFlags& flags) {
                                           : ExistingCheckpoint::kRefuse;
   int removed = 0;
   if (Status status = PrepareCheckpointPath(checkpoint, existing, &removed); !status.ok()) {
-    return Fail(status.message(), status.code() == Status::Code::kFailedPrecondition
-                                      ? cli::kExitUsage
-                                      : cli::kExitFailure);
+    return Fail(status.message(), cli::ExitStatusOf(status));
   }
   if (removed > 0) {
     spdlog::info(fmt::runtime("removed {} partial temporary file(s) of {} left by a killed writer"),

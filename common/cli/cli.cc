@@ -55,6 +55,13 @@ CLI::Validator ChoiceOf(std::vector<std::string> names) {
       set);
 }
 
+int ExitStatusOf(const Status& status) {
+  const Status::Code code = status.code();
+  return code == Status::Code::kInvalidArgument || code == Status::Code::kFailedPrecondition
+             ? kExitUsage
+             : kExitFailure;
+}
+
 void AddStandardOptions(CLI::App* app, bool* quiet) {
   app->formatter(MakeHelpFormatter());
   app->footer(

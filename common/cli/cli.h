@@ -13,6 +13,7 @@
 #include <utility>
 #include <vector>
 
+#include "common/base/status.h"
 #include "common/game/taxi_world.h"
 
 namespace taxirl::cli {
@@ -20,6 +21,11 @@ namespace taxirl::cli {
 inline constexpr int kExitOk = 0;
 inline constexpr int kExitFailure = 1;
 inline constexpr int kExitUsage = 2;
+
+// The exit status of a failed `status`: kExitUsage when what the user asked for is refused
+// (InvalidArgument, FailedPrecondition: a bad value, a file in the way), kExitFailure when
+// the system or the run failed (IoError and the rest).
+int ExitStatusOf(const Status& status);
 
 // Adds --config, --quiet, --print-config and --help, and the help's layout: options under
 // their group's heading, values shown short ("--gamma X (default 0.99)", "--game

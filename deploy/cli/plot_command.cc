@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "common/cli/cli.h"
+#include "common/files/file_system.h"
 #include "deploy/cli/commands.h"
 #include "learner/presentation/learning_curves.h"
 
@@ -23,6 +24,11 @@ int Plot(int argc, const char* const* argv) {
   app.add_option("--out", out, "Output file: F.html (self-contained), F.svg or F.png")->required();
   app.add_option("--title", title, "Title of the page")->capture_default_str();
   if (auto exit_code = cli::Parse(&app, argc, argv)) return *exit_code;
+  // An existing page is redrawn; a link, a FIFO or a device in its place is refused untouched.
+  if (Status status = CheckReplaceableFile(PosixFileSystem(), out); !status.ok()) {
+    std::cerr << argv[0] << ": error: --out " << status.message() << "\n";
+    return cli::ExitStatusOf(status);
+  }
   std::vector<RunCurve> curves;
   for (const std::string& run : runs) {
     auto curve = ReadRunCurve(run);

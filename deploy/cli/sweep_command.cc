@@ -10,6 +10,7 @@
 
 #include "common/cli/cli.h"
 #include "common/cli/train_flags.h"
+#include "common/files/checkpoint.h"
 #include "common/process/stop_signal.h"
 #include "common/training/train_options.h"
 #include "deploy/cli/commands.h"
@@ -82,6 +83,15 @@ int Sweep(int argc, const char* const* argv) {
     if (!status.ok()) {
       std::cerr << argv[0] << ": error: " << status.message() << "\n";
       return cli::kExitUsage;
+    }
+  }
+  // Every seed writes --checkpoint in turn: it must not overwrite an earlier run's, nor take
+  // the place of a link, a FIFO or a device. Checked before any folder is made.
+  if (!options.checkpoint.empty()) {
+    if (Status status = PrepareCheckpointPath(options.checkpoint, ExistingCheckpoint::kRefuse);
+        !status.ok()) {
+      std::cerr << argv[0] << ": error: " << status.message() << "\n";
+      return cli::ExitStatusOf(status);
     }
   }
   cli::PrintEffectiveOptions(app, quiet);

@@ -13,6 +13,7 @@
 
 #include "common/cli/cli.h"
 #include "common/cli/train_flags.h"
+#include "common/files/checkpoint.h"
 #include "common/process/stop_signal.h"
 #include "common/training/train_options.h"
 #include "common/wire/frame_limits.h"
@@ -134,6 +135,17 @@ std::optional<int> CheckFlags(const char* program, const CLI::App& app, const Tr
     if (Result<int64_t> limit = FrameLimitBytes(options.network_shape()); !limit.ok()) {
       std::cerr << program << ": error: " << limit.status().message() << "\n";
       return cli::kExitUsage;
+    }
+  }
+  // Before anything is made or started: a fresh run must not overwrite an earlier run's
+  // checkpoint, and no run may put one in the place of a link, a FIFO or a device. (The
+  // default, <run>/checkpoint, is the trainer's to check with the run folder.)
+  if (!options.checkpoint.empty()) {
+    const ExistingCheckpoint existing =
+        flags.resume.empty() ? ExistingCheckpoint::kRefuse : ExistingCheckpoint::kReuse;
+    if (Status status = PrepareCheckpointPath(options.checkpoint, existing); !status.ok()) {
+      std::cerr << program << ": error: " << status.message() << "\n";
+      return cli::ExitStatusOf(status);
     }
   }
   return std::nullopt;

@@ -163,11 +163,13 @@ Status WriteSvg(const std::vector<RunCurve>& runs, const std::string& out,
   gp << "set terminal svg size 900,500 dynamic\nset output '" << out << "'\n"
      << "set title '" << title << ": exact greedy gap'\nset xlabel 'env steps'\n"
      << "set ylabel 'gap'\nset logscale y\nset key outside right\nplot " << plot << "\n";
+  // The scratch files this call wrote go whether gnuplot ran or not (one that cannot be
+  // removed is no error); what stood in the place of one it could not write stays.
   Status written = WriteTextFile(data, table.str());
-  if (written.ok()) written = WriteTextFile(script, gp.str());
+  if (!written.ok()) return written;
+  written = WriteTextFile(script, gp.str());
   const bool ok = written.ok() && RunTool({"gnuplot", script});
-  // The scratch files go whether gnuplot ran or not; one that cannot be removed is no error.
-  (void)PosixFileSystem().RemoveFile(script);
+  if (written.ok()) (void)PosixFileSystem().RemoveFile(script);
   (void)PosixFileSystem().RemoveFile(data);
   if (!written.ok()) return written;
   if (!ok)
@@ -247,6 +249,8 @@ std::string CurvesHtml(const std::vector<RunCurve>& runs, const std::string& cha
 
 Status WriteCurves(const std::vector<RunCurve>& runs, const std::string& out,
                    const std::string& title) {
+  // gnuplot and chromium write `out` in place, through a link, into a FIFO or a device.
+  if (Status status = CheckReplaceableFile(PosixFileSystem(), out); !status.ok()) return status;
   const std::string extension = std::filesystem::path(out).extension().string();
   if (extension == ".svg") return WriteSvg(runs, out, title);
   if (extension != ".html" && extension != ".png") {

@@ -31,8 +31,9 @@ std::string CurvesHtml(const std::vector<RunCurve>& runs, const std::string& cha
                        const std::string& title);
 
 // Writes the curves of `runs` to `out`: .html (CurvesHtml with the built-in Chart.js), .png
-// (that page rendered by headless chromium) or .svg (gnuplot). The tool that is missing is
-// named in the error.
+// (that page rendered by headless chromium) or .svg (gnuplot). `out` must name nothing or a
+// regular file (CheckReplaceableFile: InvalidArgument for a link, a FIFO, a device). The
+// tool that is missing is named in the error.
 Status WriteCurves(const std::vector<RunCurve>& runs, const std::string& out,
                    const std::string& title);
 
