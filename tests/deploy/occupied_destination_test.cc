@@ -31,8 +31,8 @@ constexpr int kExitFailure = 1;
 constexpr int kExitUsage = 2;
 
 // A run small enough to finish at once, should a program wrongly start it.
-const std::vector<std::string> kTinyRun = {"--quiet", "--game", "classic", "--hidden", "16",
-                                           "--max-steps", "3000"};
+const std::vector<std::string> kTinyRun = {"--quiet", "--game",      "classic", "--hidden",
+                                           "16",      "--max-steps", "3000"};
 
 std::vector<std::string> Concat(std::vector<std::string> a, const std::vector<std::string>& b) {
   a.insert(a.end(), b.begin(), b.end());
@@ -87,9 +87,9 @@ class OccupiedDestinationTest : public ::testing::TestWithParam<Occupant> {
 
 TEST_P(OccupiedDestinationTest, TrainInProcessRefusesBeforeMakingItsRunFolder) {
   const fs::path run = dir_ / "run";
-  const ProgramResult result = RunProgram(Concat(
-      {kTaxiBinary, "train", "--in-process"},
-      Concat(kTinyRun, {"--checkpoint", occupied_, "--run-dir", run.string()})));
+  const ProgramResult result =
+      RunProgram(Concat({kTaxiBinary, "train", "--in-process"},
+                        Concat(kTinyRun, {"--checkpoint", occupied_, "--run-dir", run.string()})));
   ExpectRefusedAndLeftAlone(result, Refusal());
   EXPECT_FALSE(fs::exists(run));
 }
@@ -98,9 +98,9 @@ TEST_P(OccupiedDestinationTest, TrainInProcessRefusesBeforeMakingItsRunFolder) {
 TEST_P(OccupiedDestinationTest, TrainDistributedRefusesAtOnceWithTheLearnersMessage) {
   const fs::path run = dir_ / "run";
   const auto started = std::chrono::steady_clock::now();
-  const ProgramResult result = RunProgram(
-      Concat({kTaxiBinary, "train", "--workers", "2"},
-             Concat(kTinyRun, {"--checkpoint", occupied_, "--run-dir", run.string()})));
+  const ProgramResult result =
+      RunProgram(Concat({kTaxiBinary, "train", "--workers", "2"},
+                        Concat(kTinyRun, {"--checkpoint", occupied_, "--run-dir", run.string()})));
   const auto took = std::chrono::steady_clock::now() - started;
   ExpectRefusedAndLeftAlone(result, Refusal());
   EXPECT_FALSE(fs::exists(run)) << "no run folder, not even its config";
@@ -109,18 +109,17 @@ TEST_P(OccupiedDestinationTest, TrainDistributedRefusesAtOnceWithTheLearnersMess
   // Started workers would retry their learner for 5 s before the front door gave up.
   EXPECT_LT(took, std::chrono::seconds(4));
 
-  const ProgramResult learner =
-      RunProgram({kLearner, "--quiet", "--game", "classic", "--bind", "tcp://127.0.0.1:*",
-                  "--checkpoint", occupied_});
+  const ProgramResult learner = RunProgram({kLearner, "--quiet", "--game", "classic", "--bind",
+                                            "tcp://127.0.0.1:*", "--checkpoint", occupied_});
   EXPECT_EQ(learner.exit_code, kExitUsage) << learner.err;
   EXPECT_EQ(ErrorMessage(result.err), ErrorMessage(learner.err));
 }
 
 TEST_P(OccupiedDestinationTest, SweepRefusesBeforeMakingItsFolder) {
   const fs::path sweep = dir_ / "sweep";
-  const ProgramResult result = RunProgram(
-      Concat({kTaxiBinary, "sweep", "--seeds", "1-2"},
-             Concat(kTinyRun, {"--checkpoint", occupied_, "--out", sweep.string()})));
+  const ProgramResult result =
+      RunProgram(Concat({kTaxiBinary, "sweep", "--seeds", "1-2"},
+                        Concat(kTinyRun, {"--checkpoint", occupied_, "--out", sweep.string()})));
   ExpectRefusedAndLeftAlone(result, Refusal());
   EXPECT_FALSE(fs::exists(sweep));
 }
@@ -128,8 +127,8 @@ TEST_P(OccupiedDestinationTest, SweepRefusesBeforeMakingItsFolder) {
 // --force lets the learner overwrite an earlier run's checkpoint, never a link, a FIFO or a
 // device.
 TEST_P(OccupiedDestinationTest, LearnerRefusesWithoutForceAndAnythingButAFileWithIt) {
-  const std::vector<std::string> learner = {kLearner,   "--quiet",           "--game",
-                                            "classic",  "--bind",            "tcp://127.0.0.1:*",
+  const std::vector<std::string> learner = {kLearner,       "--quiet", "--game",
+                                            "classic",      "--bind",  "tcp://127.0.0.1:*",
                                             "--checkpoint", occupied_};
   ExpectRefusedAndLeftAlone(RunProgram(learner), Refusal());
   if (GetParam() == Occupant::kRegularFile) return;
