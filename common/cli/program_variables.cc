@@ -88,6 +88,7 @@ constexpr std::string_view kOptionNames[] = {
     "ppo-clip",
     "ppo-epochs",
     "ppo-minibatches",
+    "ppo-normalize",
     "progress-interval",
     "pushes-in-flight",
     "quiet",

@@ -95,6 +95,12 @@ void AddRolloutAndLossOptions(CLI::App* app, TrainOptions* o) {
   app->add_option("--ppo-clip", o->ppo_clip, "ppo: the clipped surrogate's epsilon")
       ->capture_default_str();
   app->add_option("--gae-lambda", o->gae_lambda, "ppo: GAE's lambda")->capture_default_str();
+  cli::AddChoiceOption(app, "--ppo-normalize",
+                       {{"minibatch", TrainOptions::AdvantageNormalization::kPerMinibatch},
+                        {"none", TrainOptions::AdvantageNormalization::kNone}},
+                       &o->ppo_normalize,
+                       "ppo: normalise the advantages per minibatch (the paper's), or use them as "
+                       "they are");
   app->add_option("--entropy-beta", o->entropy_beta, "Weight of the entropy bonus")
       ->capture_default_str();
   app->add_option("--value-coefficient", o->value_coefficient,

@@ -250,6 +250,8 @@ std::map<std::string, std::string> TrainOptions::OptionValues() const {
       {"ppo-minibatches", std::to_string(ppo_minibatches)},
       {"ppo-clip", ShortNumber(ppo_clip)},
       {"gae-lambda", ShortNumber(gae_lambda)},
+      {"ppo-normalize",
+       ppo_normalize == AdvantageNormalization::kPerMinibatch ? "minibatch" : "none"},
       {"entropy-beta", ShortNumber(entropy_beta)},
       {"value-coefficient", ShortNumber(value_coefficient)},
       {"reward-scale", ShortNumber(reward_scale)},

@@ -129,13 +129,17 @@ struct TrainOptions {
   // impala, ppo: environments a worker (or in-process actor) steps together; a push holds
   // one segment of each, and the learner makes one update (one version) of the whole push.
   int actor_envs = 16;
-  int unroll = 20;                 // impala, ppo: steps per segment (IMPALA's unroll length)
-  double rho_bar = 1.0;            // impala: V-trace's clip of the TD error's importance weight
-  double c_bar = 1.0;              // impala: V-trace's clip of the trace's importance weight
-  int ppo_epochs = 4;              // ppo: passes over each batch (the paper's K)
-  int ppo_minibatches = 4;         // ppo: minibatches each pass splits the batch into
-  double ppo_clip = 0.2;           // ppo: the surrogate's clip epsilon
-  double gae_lambda = 0.95;        // ppo: GAE's lambda
+  int unroll = 20;           // impala, ppo: steps per segment (IMPALA's unroll length)
+  double rho_bar = 1.0;      // impala: V-trace's clip of the TD error's importance weight
+  double c_bar = 1.0;        // impala: V-trace's clip of the trace's importance weight
+  int ppo_epochs = 4;        // ppo: passes over each batch (the paper's K)
+  int ppo_minibatches = 4;   // ppo: minibatches each pass splits the batch into
+  double ppo_clip = 0.2;     // ppo: the surrogate's clip epsilon
+  double gae_lambda = 0.95;  // ppo: GAE's lambda
+  // ppo: advantages normalised per minibatch (SPEC 8). With it, 4 of 30 classic seeds
+  // stall at a gap of 52 for 1.5 M steps; without, 30 of 30 solve (bench/RESULTS.md).
+  enum class AdvantageNormalization { kPerMinibatch, kNone };
+  AdvantageNormalization ppo_normalize = AdvantageNormalization::kPerMinibatch;
   double entropy_beta = 0.01;      // weight of the entropy bonus
   double value_coefficient = 0.5;  // c_v, weight of the value loss (R - V)^2 / 2
   // Rewards are multiplied by this before they enter the returns (the critic's scale);

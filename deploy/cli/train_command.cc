@@ -164,7 +164,8 @@ Result<std::string> RunFolder(const TrainFlags& flags, const TrainOptions& optio
 }  // namespace
 
 int Train(int argc, const char* const* argv) {
-  CLI::App app("Train a policy-gradient agent (a3c, a2c or vpg) and score it exactly.", argv[0]);
+  CLI::App app("Train a policy-gradient agent (a3c, a2c, vpg, impala or ppo) and score it exactly.",
+               argv[0]);
   TrainFlags flags;
   TrainOptions options;
   cli::AddStandardOptions(&app, &flags.quiet);

@@ -69,8 +69,12 @@ void PpoLearner::NextStepGradient(const Eigen::VectorXf& weights, Eigen::VectorX
   double squares = 0.0;
   for (int c = 0; c < size; ++c) squares += std::pow(advantages_[members[c]] - mean, 2);
   const double deviation = size > 1 ? std::sqrt(squares / (size - 1)) : 0.0;
+  const bool normalise =
+      options_.ppo_normalize == TrainOptions::AdvantageNormalization::kPerMinibatch;
   for (int c = 0; c < size; ++c) {
-    normalised_[c] = static_cast<float>((advantages_[members[c]] - mean) / (deviation + 1e-8));
+    const double advantage = advantages_[members[c]];
+    normalised_[c] =
+        static_cast<float>(normalise ? (advantage - mean) / (deviation + 1e-8) : advantage);
   }
   // The loss's gradient at the outputs, the mean over the minibatch; one backward pass.
   net_.SetParameters(std::span<const float>(weights.data(), weights.size()));

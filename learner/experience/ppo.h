@@ -5,14 +5,13 @@
 //   mean_t [ -min(r_t A_t, clip(r_t, 1 - eps, 1 + eps) A_t)  -  beta H(pi(.|x_t))
 //            + c_v (G_t - V(x_t))^2 / 2 ],   r_t = pi(a_t|x_t) / pi_old(a_t|x_t),
 // the mean over the minibatch's steps, with A_t the GAE(lambda) advantages of each segment
-// (learner/experience/advantages.h) normalised over the minibatch, and G_t = A_t + V_old(x_t)
-// before normalising. A_t and G_t are computed once per batch with the weights held when
-// it arrives (in one process those it was acted with). Rewards enter scaled by
-// reward_scale; masking as the run says. Each minibatch is one batched forward pass (the
-// first layer a gather) and one backward pass.
-// The caller runs the steps (ParameterServer::ApplySteps): Prepare(), then num_steps()
-// calls of NextStepGradient(), each at the weights the steps before made.
-// Not thread-safe: one caller.
+// (learner/experience/advantages.h) normalised over the minibatch (unless ppo_normalize
+// says none), and G_t = A_t + V_old(x_t) before normalising. A_t and G_t are computed once per
+// batch with the weights held when it arrives (in one process those it was acted with). Rewards
+// enter scaled by reward_scale; masking as the run says. Each minibatch is one batched forward pass
+// (the first layer a gather) and one backward pass. The caller runs the steps
+// (ParameterServer::ApplySteps): Prepare(), then num_steps() calls of NextStepGradient(), each at
+// the weights the steps before made. Not thread-safe: one caller.
 #pragma once
 
 #include <Eigen/Core>

@@ -9,6 +9,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "worker/rules/experience_actor.h"
@@ -76,7 +78,7 @@ double Value(const TrainOptions& o, const Eigen::VectorXf& weights, int state) {
 }
 
 // GAE by its recursion over each segment, with the values of `weights`; the advantages
-// normalised over the whole batch (one minibatch), and the value targets.
+// normalised over the whole batch (one minibatch) as the options say, and the value targets.
 void NaiveAdvantages(const TrainOptions& o, const ExperienceBatch& batch,
                      const Eigen::VectorXf& weights, std::vector<double>* normalised,
                      std::vector<double>* targets) {
@@ -97,6 +99,10 @@ void NaiveAdvantages(const TrainOptions& o, const ExperienceBatch& batch,
       (*targets)[i] = advantages[i] + v;
       next_advantage = advantages[i];
     }
+  }
+  if (o.ppo_normalize == TrainOptions::AdvantageNormalization::kNone) {
+    *normalised = advantages;
+    return;
   }
   double mean = 0.0;
   for (double a : advantages) mean += a / n;
@@ -123,9 +129,14 @@ double NaiveLoss(const TrainOptions& o, const ExperienceBatch& batch,
 }
 
 TEST(PpoLearnerTest, AStepsGradientIsTheClippedLossGradientByCentralDifferences) {
-  for (Game game : {Game::kClassic, Game::kThreePassengers}) {
-    SCOPED_TRACE(GameName(game));
+  for (const auto& [game, normalize] :
+       {std::pair{Game::kClassic, TrainOptions::AdvantageNormalization::kPerMinibatch},
+        std::pair{Game::kThreePassengers, TrainOptions::AdvantageNormalization::kPerMinibatch},
+        std::pair{Game::kClassic, TrainOptions::AdvantageNormalization::kNone}}) {
+    SCOPED_TRACE(std::string(GameName(game)) +
+                 (normalize == TrainOptions::AdvantageNormalization::kNone ? ", raw" : ""));
     TrainOptions options = Small(game);
+    options.ppo_normalize = normalize;
     options.ppo_epochs = 1;
     options.ppo_minibatches = 1;  // one step over the whole batch: a loss to differentiate
     const Eigen::VectorXf behaviour = InitialWeights(options.network_shape(), 2);
