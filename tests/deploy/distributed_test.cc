@@ -263,13 +263,14 @@ TEST_F(DistributedTest, LateJoinerAndAKilledWorkerStillSolveAndTheCountFollows) 
 }
 
 // Workers that only act, killed mid-run: the learner forgets the dead one and learns on
-// from the other's experience to the end of the run.
+// from the other's experience to the end of the run. The run is bounded in seconds, not
+// steps: under the sanitizers PPO's learner moves a tenth of its steps.
 TEST_F(DistributedTest, AKilledExperienceWorkerIsForgottenAndTheRunGoesOnToItsEnd) {
   for (const char* algorithm : {"impala", "ppo"}) {
     SCOPED_TRACE(algorithm);
     BackgroundProcess* learner = StartLearner(
-        {"--algo", algorithm, "--game", "three", "--seed", "2", "--max-steps", "1500000",
-         "--stop-when-solved", "no", "--heartbeat-ms", "100", "--heartbeat-liveness", "3"});
+        {"--algo", algorithm, "--game", "three", "--seed", "2", "--max-steps", "0", "--max-seconds",
+         "6", "--stop-when-solved", "no", "--heartbeat-ms", "100", "--heartbeat-liveness", "3"});
     StartWorker(1);
     BackgroundProcess* doomed = StartWorker(2);
     ASSERT_TRUE(WaitForStats([](const auto& s) { return s.workers_alive() == 2; }, seconds(20)));
@@ -278,11 +279,11 @@ TEST_F(DistributedTest, AKilledExperienceWorkerIsForgottenAndTheRunGoesOnToItsEn
     ASSERT_TRUE(doomed->Wait(seconds(10)));
     ASSERT_TRUE(WaitForStats([](const auto& s) { return s.workers_alive() == 1 && !s.finished(); },
                              seconds(20)))
-        << "the run ended before the dead worker was forgotten: give it a higher --max-steps";
+        << "the run ended before the dead worker was forgotten: give it a higher --max-seconds";
     ASSERT_TRUE(learner->ExitsCleanly(seconds(120))) << learner->Stderr();
     const std::string report = learner->Stdout();
-    EXPECT_EQ(JsonField(report, "stop_reason"), "max-steps") << report;
-    EXPECT_GE(JsonNumber(report, "env_steps"), 1500000) << report;
+    EXPECT_EQ(JsonField(report, "stop_reason"), "max-seconds") << report;
+    EXPECT_GT(JsonNumber(report, "updates"), 20) << report;
     EXPECT_NE(learner->Stderr().find("worker 'worker-2' silent"), std::string::npos)
         << learner->Stderr();
   }
