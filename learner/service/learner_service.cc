@@ -270,15 +270,23 @@ void LearnerService::HandleRegister(const ServerMessage& message, const wire::Re
   Reply(peer, &out_);
 }
 
-void LearnerService::HandleGradient(const PeerId& peer, const wire::GradientPush& push) {
-  const Clock::TimePoint now = clock_->Now();
-  WorkerRegistry::Worker* worker = registry_.Heard(push.worker_id(), peer, now);
+WorkerRegistry::Worker* LearnerService::PushSender(const PeerId& peer, const std::string& worker_id,
+                                                   std::string_view kind, Clock::TimePoint now) {
+  WorkerRegistry::Worker* worker = registry_.Heard(worker_id, peer, now);
   if (worker == nullptr) {
-    return CountMalformed(peer, wire::Error::ERROR_NOT_REGISTERED,
-                          "gradient from unregistered worker '" + push.worker_id() + "'");
+    CountMalformed(peer, wire::Error::ERROR_NOT_REGISTERED,
+                   std::string(kind) + " from unregistered worker '" + worker_id + "'");
+    return nullptr;
   }
   ++worker->pushes;
   ++peers_.pushes;
+  return worker;
+}
+
+void LearnerService::HandleGradient(const PeerId& peer, const wire::GradientPush& push) {
+  const Clock::TimePoint now = clock_->Now();
+  WorkerRegistry::Worker* worker = PushSender(peer, push.worker_id(), "gradient", now);
+  if (worker == nullptr) return;
   PushAnswer answer = AnswerTo(push);
   // Nothing of the push is used before both checks said yes (learner/service/push_admission.h).
   const wire::RolloutCounters& counters = push.counters();
@@ -323,13 +331,8 @@ void LearnerService::RefusePush(PushAnswer answer, const Status& why, Clock::Tim
 
 void LearnerService::HandleExperience(const PeerId& peer, const wire::ExperiencePush& push) {
   const Clock::TimePoint now = clock_->Now();
-  WorkerRegistry::Worker* worker = registry_.Heard(push.worker_id(), peer, now);
-  if (worker == nullptr) {
-    return CountMalformed(peer, wire::Error::ERROR_NOT_REGISTERED,
-                          "experience from unregistered worker '" + push.worker_id() + "'");
-  }
-  ++worker->pushes;
-  ++peers_.pushes;
+  WorkerRegistry::Worker* worker = PushSender(peer, push.worker_id(), "experience", now);
+  if (worker == nullptr) return;
   PushAnswer answer = AnswerTo(push);
   // Nothing of the push is used before every check said yes.
   const wire::RolloutCounters& counters = push.counters();

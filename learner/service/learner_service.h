@@ -50,6 +50,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "common/base/clock.h"
@@ -124,6 +125,10 @@ class LearnerService {
 
   void Handle(const ServerMessage& message);
   void HandleRegister(const ServerMessage& message, const wire::Register& request);
+  // The registered worker a push of `kind` comes from, its push counted; nullptr when it is
+  // not registered (the frame then counted as malformed and answered).
+  WorkerRegistry::Worker* PushSender(const PeerId& peer, const std::string& worker_id,
+                                     std::string_view kind, Clock::TimePoint now);
   void HandleGradient(const PeerId& peer, const wire::GradientPush& push);
   void HandleA2cGradient(const wire::GradientPush& push, double gradient_norm);
   // An experience push (impala): checked against the game (common/wire/experience_codec.h)
